@@ -1,0 +1,97 @@
+//! The simulation box and its periodicity.
+
+use bevy_ecs::resource::Resource;
+use glam::DVec3;
+
+/// Axis-aligned simulation box `[lo, hi]` (m) with periodicity per axis.
+///
+/// Along a periodic axis positions are wrapped into `[lo, hi)` and distances use the minimum
+/// image; along a non-periodic axis the box only bounds the neighbour cells (particles outside
+/// are still simulated and binned into the edge cells).
+#[derive(Resource, Clone, Debug, PartialEq)]
+pub struct Domain {
+    /// Lower corner, m.
+    pub lo: DVec3,
+    /// Upper corner, m.
+    pub hi: DVec3,
+    /// Periodicity of the x, y and z axes.
+    pub periodic: [bool; 3],
+}
+
+impl Domain {
+    /// A box from `lo` to `hi` with the given periodic axes.
+    pub fn new(lo: DVec3, hi: DVec3, periodic: [bool; 3]) -> Self {
+        Self { lo, hi, periodic }
+    }
+
+    /// Edge lengths `hi - lo`, m.
+    pub fn length(&self) -> DVec3 {
+        self.hi - self.lo
+    }
+
+    /// Box volume, m³.
+    pub fn volume(&self) -> f64 {
+        let l = self.length();
+        l.x * l.y * l.z
+    }
+
+    /// The minimum-image form of a separation vector `d` (periodic axes only).
+    #[inline]
+    pub fn minimum_image(&self, mut d: DVec3) -> DVec3 {
+        let l = self.length();
+        for a in 0..3 {
+            if self.periodic[a] {
+                let half = 0.5 * l[a];
+                if d[a] > half {
+                    d[a] -= l[a];
+                } else if d[a] < -half {
+                    d[a] += l[a];
+                }
+            }
+        }
+        d
+    }
+
+    /// Wraps a position into the box along the periodic axes.
+    #[inline]
+    pub fn wrap(&self, mut x: DVec3) -> DVec3 {
+        let l = self.length();
+        for a in 0..3 {
+            if self.periodic[a] {
+                if x[a] >= self.hi[a] {
+                    x[a] -= l[a] * ((x[a] - self.lo[a]) / l[a]).floor();
+                    if x[a] >= self.hi[a] {
+                        x[a] = self.lo[a];
+                    }
+                } else if x[a] < self.lo[a] {
+                    x[a] += l[a] * ((self.hi[a] - x[a]) / l[a]).floor();
+                    if x[a] >= self.hi[a] || x[a] < self.lo[a] {
+                        x[a] = x[a].clamp(self.lo[a], self.hi[a] - f64::EPSILON * l[a]);
+                    }
+                }
+            }
+        }
+        x
+    }
+
+    /// Whether `x` lies inside the box (periodic axes always count as inside).
+    pub fn contains(&self, x: DVec3) -> bool {
+        (0..3).all(|a| self.periodic[a] || (x[a] >= self.lo[a] && x[a] <= self.hi[a]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrap_and_minimum_image() {
+        let d = Domain::new(DVec3::ZERO, DVec3::ONE, [true, false, true]);
+        let w = d.wrap(DVec3::new(1.25, 1.5, -0.25));
+        assert!((w - DVec3::new(0.25, 1.5, 0.75)).length() < 1e-15);
+        let m = d.minimum_image(DVec3::new(0.9, 0.9, -0.8));
+        assert!((m - DVec3::new(-0.1, 0.9, 0.2)).length() < 1e-15);
+        let w = d.wrap(DVec3::new(-3.5, 0.0, 7.0));
+        assert!((w - DVec3::new(0.5, 0.0, 0.0)).length() < 1e-15);
+    }
+}

@@ -1,0 +1,29 @@
+//! Grist core: the particle components, simulation clock and domain, the ordered timestep
+//! schedules every other crate plugs into, the [`Simulation`] driver and the counter-based RNG.
+
+pub mod components;
+pub mod domain;
+pub mod error;
+pub mod parallel;
+pub mod rng;
+pub mod schedule;
+pub mod simulation;
+
+pub use components::{Force, Group, Mass, Omega, ParticleId, Position, Radius, Torque, Velocity};
+pub use domain::Domain;
+pub use error::{SimError, SimStatus};
+pub use parallel::Threads;
+pub use rng::{CounterRng, RngStream};
+pub use schedule::{SimClock, SimStartup, SimStep, StartupSystems, StepSystems};
+pub use simulation::{SimPlugin, SimSeed, Simulation, SimulationBuilder};
+
+/// Re-exports for `use grist_core::prelude::*`.
+pub mod prelude {
+    pub use crate::components::*;
+    pub use crate::domain::Domain;
+    pub use crate::error::{SimError, SimStatus};
+    pub use crate::parallel::Threads;
+    pub use crate::rng::{CounterRng, RngStream};
+    pub use crate::schedule::{SimClock, SimStartup, SimStep, StartupSystems, StepSystems};
+    pub use crate::simulation::{SimPlugin, SimSeed, Simulation, SimulationBuilder};
+}

@@ -1,0 +1,146 @@
+//! The timestep: two schedules and the chained system sets that order every system.
+
+use bevy_ecs::{
+    resource::Resource,
+    schedule::{
+        IntoScheduleConfigs, LogLevel, Schedule, ScheduleBuildSettings, ScheduleLabel,
+        SingleThreadedExecutor, SystemSet,
+    },
+};
+
+/// Simulation time: the step counter is the source of truth, `time = step·dt`.
+#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+pub struct SimClock {
+    /// Number of completed steps (during a step: the number of the step being computed).
+    pub step: u64,
+    /// Timestep, s.
+    pub dt: f64,
+}
+
+impl SimClock {
+    /// Simulated time `step·dt`, s.
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.dt
+    }
+}
+
+/// The schedule run once per timestep.
+#[derive(ScheduleLabel, Clone, Debug, PartialEq, Eq, Hash)]
+pub struct SimStep;
+
+/// The schedule run once when the simulation is built (LAMMPS `setup()`): walls and grids,
+/// initial insertion, a first neighbour build and force evaluation, so that the first half kick
+/// sees real forces.
+#[derive(ScheduleLabel, Clone, Debug, PartialEq, Eq, Hash)]
+pub struct SimStartup;
+
+/// The phases of one timestep, run in this order (the LAMMPS stage each mirrors in brackets):
+///
+/// 0. `First`: advance [`SimClock`].
+/// 1. `InitialIntegrate` [initial_integrate]: half kick, drift (translation and rotation).
+/// 2. `PostIntegrate` [post_integrate]: periodic wrap, moving-wall update.
+/// 3. `Neighbor` [pre_neighbor]: insertion, neighbour rebuild when a particle has moved more
+///    than half the skin, particle → Euler-cell binning.
+/// 4. `Force` [force]: clear forces, contact forces (particle and wall).
+/// 5. `PostForce` [post_force]: gravity, steady-state forcing, other body forces.
+/// 6. `FinalIntegrate` [final_integrate]: second half kick, non-finite check.
+/// 7. `Measure` [end_of_step]: Euler and temporal averaging, global scalars.
+/// 8. `Output`: dumps, time series, restart files.
+/// 9. `Last`: diagnostics, counters.
+#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum StepSystems {
+    /// Advance the clock.
+    First,
+    /// Half kick and drift.
+    InitialIntegrate,
+    /// Periodic wrap and wall motion.
+    PostIntegrate,
+    /// Insertion and neighbour lists.
+    Neighbor,
+    /// Contact forces.
+    Force,
+    /// Body forces.
+    PostForce,
+    /// Second half kick.
+    FinalIntegrate,
+    /// Averaging and global scalars.
+    Measure,
+    /// Files.
+    Output,
+    /// Diagnostics.
+    Last,
+}
+
+/// The phases of [`SimStartup`], in order.
+///
+/// 0. `Prepare`: walls, grids, material tables, timestep checks.
+/// 1. `Insert`: initial particles.
+/// 2. `Neighbor`: first neighbour build.
+/// 3. `Force`: first contact forces.
+/// 4. `PostForce`: first body forces.
+/// 5. `Finish`: anything that needs the complete initial state.
+#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum StartupSystems {
+    /// Walls, grids, tables, checks.
+    Prepare,
+    /// Initial insertion.
+    Insert,
+    /// First neighbour build.
+    Neighbor,
+    /// First contact forces.
+    Force,
+    /// First body forces.
+    PostForce,
+    /// Final setup.
+    Finish,
+}
+
+fn strict_settings() -> ScheduleBuildSettings {
+    ScheduleBuildSettings {
+        ambiguity_detection: LogLevel::Error,
+        ..ScheduleBuildSettings::default()
+    }
+}
+
+/// A new [`SimStep`] schedule: single-threaded executor, ambiguity detection as an error, and
+/// the [`StepSystems`] chained.
+pub fn new_step_schedule() -> Schedule {
+    let mut schedule = Schedule::new(SimStep);
+    schedule.set_executor(SingleThreadedExecutor::new());
+    schedule.set_build_settings(strict_settings());
+    schedule.configure_sets(
+        (
+            StepSystems::First,
+            StepSystems::InitialIntegrate,
+            StepSystems::PostIntegrate,
+            StepSystems::Neighbor,
+            StepSystems::Force,
+            StepSystems::PostForce,
+            StepSystems::FinalIntegrate,
+            StepSystems::Measure,
+            StepSystems::Output,
+            StepSystems::Last,
+        )
+            .chain(),
+    );
+    schedule
+}
+
+/// A new [`SimStartup`] schedule with the [`StartupSystems`] chained.
+pub fn new_startup_schedule() -> Schedule {
+    let mut schedule = Schedule::new(SimStartup);
+    schedule.set_executor(SingleThreadedExecutor::new());
+    schedule.set_build_settings(strict_settings());
+    schedule.configure_sets(
+        (
+            StartupSystems::Prepare,
+            StartupSystems::Insert,
+            StartupSystems::Neighbor,
+            StartupSystems::Force,
+            StartupSystems::PostForce,
+            StartupSystems::Finish,
+        )
+            .chain(),
+    );
+    schedule
+}

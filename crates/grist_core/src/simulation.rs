@@ -1,0 +1,223 @@
+//! The [`Simulation`] driver: owns the `World` and its schedules.
+
+use bevy_ecs::{
+    prelude::*,
+    schedule::{ScheduleConfigs, ScheduleLabel},
+    system::ScheduleSystem,
+};
+use glam::DVec3;
+
+use crate::{
+    components::{Omega, ParticleId, Position, Velocity},
+    domain::Domain,
+    error::{SimError, SimStatus},
+    parallel::Threads,
+    schedule::{
+        SimClock, SimStartup, SimStep, StepSystems, new_startup_schedule, new_step_schedule,
+    },
+};
+
+/// The scenario seed every random draw is keyed by.
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SimSeed(pub u64);
+
+/// A unit of behaviour: registers resources and systems on a simulation being built.
+///
+/// The phase each system runs in is chosen by the plugin with `in_set(StepSystems::...)`;
+/// plugins added later run later within a phase when they chain after earlier ones.
+pub trait SimPlugin {
+    /// Adds this plugin's resources and systems; a configuration error names its field.
+    fn build(&self, sim: &mut Simulation) -> Result<(), SimError>;
+}
+
+/// Builds a [`Simulation`] from code: timestep, domain, seed, threads and plugins.
+pub struct SimulationBuilder {
+    dt: f64,
+    domain: Domain,
+    seed: u64,
+    threads: usize,
+    plugins: Vec<Box<dyn SimPlugin>>,
+}
+
+impl SimulationBuilder {
+    /// Timestep, s.
+    pub fn dt(mut self, dt: f64) -> Self {
+        self.dt = dt;
+        self
+    }
+
+    /// Simulation box.
+    pub fn domain(mut self, domain: Domain) -> Self {
+        self.domain = domain;
+        self
+    }
+
+    /// Seed of every random draw.
+    pub fn seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    /// Threads of the inner loops (results do not depend on it).
+    pub fn threads(mut self, threads: usize) -> Self {
+        self.threads = threads.max(1);
+        self
+    }
+
+    /// Adds a plugin; plugins build in the order they are added.
+    pub fn plugin(mut self, plugin: impl SimPlugin + 'static) -> Self {
+        self.plugins.push(Box::new(plugin));
+        self
+    }
+
+    /// Builds every plugin, the schedules, and runs [`SimStartup`].
+    pub fn build(self) -> Result<Simulation, SimError> {
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(SimError::config("dt", format!("must be > 0 s, got {}", self.dt)));
+        }
+        let l = self.domain.length();
+        if !(l.is_finite() && l.min_element() > 0.0) {
+            return Err(SimError::config("domain", "hi must exceed lo on every axis"));
+        }
+        let threads = Threads(self.threads);
+        threads.init_pool();
+        let mut world = World::new();
+        world.insert_resource(SimClock {
+            step: 0,
+            dt: self.dt,
+        });
+        world.insert_resource(self.domain);
+        world.insert_resource(SimSeed(self.seed));
+        world.insert_resource(threads);
+        world.init_resource::<SimStatus>();
+        world.add_schedule(new_step_schedule());
+        world.add_schedule(new_startup_schedule());
+        let mut sim = Simulation { world };
+        sim.add_systems(SimStep, advance_clock.in_set(StepSystems::First));
+        for plugin in &self.plugins {
+            plugin.build(&mut sim)?;
+        }
+        for label in [SimStartup.intern(), SimStep.intern()] {
+            sim.world.schedule_scope(label, |world, schedule| {
+                schedule
+                    .initialize(world)
+                    .map(|_| ())
+                    .map_err(|e| SimError::Schedule(e.to_string(schedule.graph(), world)))
+            })?;
+        }
+        sim.world.run_schedule(SimStartup);
+        sim.check_status()?;
+        Ok(sim)
+    }
+}
+
+fn advance_clock(mut clock: ResMut<SimClock>) {
+    clock.step += 1;
+}
+
+/// A running simulation: the `World` (particles, resources) plus its schedules.
+pub struct Simulation {
+    world: World,
+}
+
+impl Simulation {
+    /// A builder with `dt = 1e-5` s, a unit box, seed 0 and one thread.
+    pub fn builder() -> SimulationBuilder {
+        SimulationBuilder {
+            dt: 1e-5,
+            domain: Domain::new(DVec3::ZERO, DVec3::ONE, [false; 3]),
+            seed: 0,
+            threads: 1,
+            plugins: Vec::new(),
+        }
+    }
+
+    /// Adds systems to the schedule `label` (used by plugins while building).
+    pub fn add_systems<M>(
+        &mut self,
+        label: impl ScheduleLabel,
+        systems: impl IntoScheduleConfigs<ScheduleSystem, M>,
+    ) -> &mut Self {
+        let configs: ScheduleConfigs<ScheduleSystem> = systems.into_configs();
+        self.world
+            .schedule_scope(label, |_, schedule| {
+                schedule.add_systems(configs);
+            });
+        self
+    }
+
+    /// Advances one timestep.
+    pub fn step(&mut self) -> Result<(), SimError> {
+        self.check_status()?;
+        self.world.run_schedule(SimStep);
+        self.check_status()
+    }
+
+    /// Advances `n` timesteps, stopping at the first error.
+    pub fn run(&mut self, n: u64) -> Result<(), SimError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    fn check_status(&self) -> Result<(), SimError> {
+        match &self.world.resource::<SimStatus>().error {
+            Some(e) => Err(e.clone()),
+            None => Ok(()),
+        }
+    }
+
+    /// The world: particles are entities, configuration and state are resources.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Mutable access to the world (tools may edit particles between steps).
+    pub fn world_mut(&mut self) -> &mut World {
+        &mut self.world
+    }
+
+    /// The clock.
+    pub fn clock(&self) -> SimClock {
+        *self.world.resource::<SimClock>()
+    }
+
+    /// Warnings collected while building and running.
+    pub fn warnings(&self) -> &[String] {
+        &self.world.resource::<SimStatus>().warnings
+    }
+
+    /// Number of particles.
+    pub fn particle_count(&mut self) -> usize {
+        self.world.query::<&ParticleId>().iter(&self.world).count()
+    }
+
+    /// FNV-1a hash of every particle's id, position, velocity and angular velocity bits, in id
+    /// order: equal hashes mean bit-identical states.
+    pub fn state_hash(&mut self) -> u64 {
+        let mut rows: Vec<(u64, DVec3, DVec3, DVec3)> = self
+            .world
+            .query::<(&ParticleId, &Position, &Velocity, &Omega)>()
+            .iter(&self.world)
+            .map(|(id, x, v, w)| (id.0, x.0, v.0, w.0))
+            .collect();
+        rows.sort_by_key(|r| r.0);
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |bits: u64| {
+            for b in bits.to_le_bytes() {
+                h ^= b as u64;
+                h = h.wrapping_mul(0x0100_0000_01b3);
+            }
+        };
+        for (id, x, v, w) in rows {
+            eat(id);
+            for q in [x, v, w] {
+                eat(q.x.to_bits());
+                eat(q.y.to_bits());
+                eat(q.z.to_bits());
+            }
+        }
+        h
+    }
+}

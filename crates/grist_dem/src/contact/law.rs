@@ -1,0 +1,149 @@
+//! The contact laws: Hertz-Mindlin with tangential history (LIGGGHTS `model hertz tangential
+//! history`) and the linear spring-dashpot (LIGGGHTS `model hooke tangential history`).
+
+use glam::DVec3;
+
+use crate::material::PairCoefficients;
+
+/// `2·sqrt(5/6)`, the damping prefactor of the Hertz model.
+const TWO_SQRT_5_6: f64 = 1.825_741_858_350_553_8;
+
+/// Which normal/tangential law the contacts use.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ContactModel {
+    /// Hertz normal force `4/3·Y*·sqrt(R*)·δ^{3/2}` with viscous damping from the restitution,
+    /// Mindlin tangential spring `k_t = 8·G*·sqrt(R*·δ)` with history and Coulomb limit.
+    HertzMindlin,
+    /// Linear springs `k_n = k_t` chosen so that an impact at `characteristic_velocity` (m/s)
+    /// reaches the same maximum overlap as Hertz (LIGGGHTS `hooke`), with restitution damping.
+    Hooke {
+        /// Characteristic impact velocity, m/s.
+        characteristic_velocity: f64,
+    },
+}
+
+/// The geometry and kinematics of one contact, as seen from particle `i`.
+#[derive(Clone, Copy, Debug)]
+pub struct ContactInput {
+    /// Overlap `δ = r_i + r_j - |x_i - x_j|` (> 0), m.
+    pub overlap: f64,
+    /// Unit normal from `j` (or the wall) to `i`.
+    pub normal: DVec3,
+    /// Effective radius `R* = r_i·r_j/(r_i+r_j)` (wall: `r_i`), m.
+    pub r_star: f64,
+    /// Effective mass `m* = m_i·m_j/(m_i+m_j)` (wall: `m_i`), kg.
+    pub m_star: f64,
+    /// Relative velocity of the centres `v_i - v_j` (wall: `v_i -` surface velocity), m/s.
+    pub v_rel: DVec3,
+    /// `r_i·ω_i + r_j·ω_j` (wall: `r_i·ω_i`): the rotational part of the sliding velocity is
+    /// `-(this × n)`, m/s.
+    pub spin: DVec3,
+    /// Relative angular velocity `ω_i - ω_j` for rolling resistance, rad/s.
+    pub omega_rel: DVec3,
+}
+
+/// Forces of one contact on particle `i` (the partner receives the opposite force).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ContactOutput {
+    /// Total contact force on `i`, N.
+    pub force: DVec3,
+    /// Tangential force on `i` (for the torques `-r·n × F_t`), N.
+    pub tangential: DVec3,
+    /// Rolling-resistance torque on `i` (the partner gets the opposite), N·m.
+    pub rolling_torque: DVec3,
+}
+
+impl ContactModel {
+    /// Normal and tangential stiffness (N/m) at overlap `δ`.
+    #[inline]
+    pub fn stiffness(&self, c: &PairCoefficients, overlap: f64, r_star: f64, m_star: f64) -> (f64, f64) {
+        match *self {
+            ContactModel::HertzMindlin => {
+                let s = (r_star * overlap).sqrt();
+                (4.0 / 3.0 * c.y_star * s, 8.0 * c.g_star * s)
+            }
+            ContactModel::Hooke {
+                characteristic_velocity: v,
+            } => {
+                let kn = hooke_stiffness(c, r_star, m_star, v);
+                (kn, kn)
+            }
+        }
+    }
+
+    /// Computes the contact force and updates the tangential history `shear` (m), integrating
+    /// the sliding velocity over `dt` (s), as LIGGGHTS `tangential history` does: project the
+    /// history onto the tangent plane, `F_t = -k_t·ξ - γ_t·v_t` limited to `μ·|F_n|` (at the
+    /// limit the history is rescaled and damping is dropped).
+    #[inline]
+    pub fn force(&self, c: &PairCoefficients, k: &ContactInput, shear: &mut DVec3, dt: f64) -> ContactOutput {
+        let n = k.normal;
+        let (kn, kt, gn, gt) = match *self {
+            ContactModel::HertzMindlin => {
+                let s = (k.r_star * k.overlap).sqrt();
+                let sn = 2.0 * c.y_star * s;
+                let st = 8.0 * c.g_star * s;
+                let gn = -TWO_SQRT_5_6 * c.beta * (sn * k.m_star).sqrt();
+                let gt = -TWO_SQRT_5_6 * c.beta * (st * k.m_star).sqrt();
+                (4.0 / 3.0 * c.y_star * s, st, gn, gt)
+            }
+            ContactModel::Hooke {
+                characteristic_velocity: v,
+            } => {
+                let kn = hooke_stiffness(c, k.r_star, k.m_star, v);
+                let g = -2.0 * c.beta * (k.m_star * kn).sqrt();
+                (kn, kn, g, g)
+            }
+        };
+        let vn = k.v_rel.dot(n);
+        let fn_mag = kn * k.overlap - gn * vn;
+        let vt = k.v_rel - vn * n - k.spin.cross(n);
+
+        *shear += vt * dt;
+        *shear -= shear.dot(n) * n;
+        let mut ft = -kt * *shear;
+        let ft_limit = c.friction * fn_mag.abs();
+        let ft_shear = kt * shear.length();
+        if ft_shear > ft_limit {
+            if ft_shear > 0.0 {
+                ft *= ft_limit / ft_shear;
+                *shear = -ft / kt;
+            } else {
+                ft = DVec3::ZERO;
+            }
+        } else {
+            ft -= gt * vt;
+        }
+
+        let mut rolling_torque = DVec3::ZERO;
+        if c.rolling_friction > 0.0 {
+            let w = k.omega_rel.length();
+            if w > 0.0 {
+                rolling_torque = -(c.rolling_friction * fn_mag.abs() * k.r_star / w) * k.omega_rel;
+            }
+        }
+        ContactOutput {
+            force: fn_mag * n + ft,
+            tangential: ft,
+            rolling_torque,
+        }
+    }
+
+    /// Elastic energy held in a contact at overlap `δ` with tangential history `shear`, J:
+    /// Hertz `8/15·Y*·sqrt(R*)·δ^{5/2}` (Hooke `½·k_n·δ²`) plus `½·k_t·|ξ|²`.
+    pub fn elastic_energy(&self, c: &PairCoefficients, overlap: f64, r_star: f64, m_star: f64, shear: DVec3) -> f64 {
+        let (kn, kt) = self.stiffness(c, overlap, r_star, m_star);
+        let normal = match self {
+            ContactModel::HertzMindlin => 0.4 * kn * overlap * overlap,
+            ContactModel::Hooke { .. } => 0.5 * kn * overlap * overlap,
+        };
+        normal + 0.5 * kt * shear.length_squared()
+    }
+}
+
+/// LIGGGHTS `hooke` stiffness `16/15·sqrt(R*)·Y*·(15·m*·V²/(16·sqrt(R*)·Y*))^{1/5}`, N/m.
+#[inline]
+fn hooke_stiffness(c: &PairCoefficients, r_star: f64, m_star: f64, v: f64) -> f64 {
+    let sr = r_star.sqrt();
+    16.0 / 15.0 * sr * c.y_star * (15.0 * m_star * v * v / (16.0 * sr * c.y_star)).powf(0.2)
+}

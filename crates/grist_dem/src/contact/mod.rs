@@ -1,0 +1,232 @@
+//! Particle-particle and particle-wall contacts: linked-cell neighbour lists with a skin and the
+//! Hertz-Mindlin or Hooke contact law with tangential history.
+
+mod kernel;
+pub mod law;
+mod neighbor;
+pub mod state;
+
+use bevy_ecs::prelude::*;
+use glam::DVec3;
+use grist_core::{
+    Domain, Force, Mass, Omega, ParticleId, Position, Radius, SimClock, SimError, SimPlugin,
+    SimStartup, SimStatus, SimStep, Simulation, StartupSystems, StepSystems, Threads, Torque,
+    Velocity,
+};
+
+pub use law::{ContactInput, ContactModel, ContactOutput};
+pub use state::{ContactSlot, ContactState};
+
+use crate::{material::MaterialId, material::Materials, wall::Walls};
+
+/// Configuration of the contact system.
+#[derive(Resource, Clone, Debug, PartialEq)]
+pub struct ContactConfig {
+    /// Contact law. Default: `HertzMindlin`.
+    pub model: ContactModel,
+    /// Neighbour skin, m: pairs closer than `r_i + r_j + skin` are listed, and the list is
+    /// rebuilt when any particle has moved more than `skin/2` since the last build.
+    /// Default: 0.2 mm (the LIGGGHTS benchmark value, a fifth of a 1 mm grain).
+    pub skin: f64,
+}
+
+impl Default for ContactConfig {
+    fn default() -> Self {
+        Self {
+            model: ContactModel::HertzMindlin,
+            skin: 2e-4,
+        }
+    }
+}
+
+/// System sets of the contact plugin, in order within their phase.
+#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ContactSystems {
+    /// Gather positions and velocities, rebuild the neighbour list when needed.
+    UpdateNeighbors,
+    /// Contact forces.
+    Forces,
+}
+
+/// Adds particle and wall contacts to a simulation.
+#[derive(Clone, Debug, Default)]
+pub struct ContactPlugin(pub ContactConfig);
+
+impl SimPlugin for ContactPlugin {
+    fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
+        let c = &self.0;
+        if !(c.skin.is_finite() && c.skin > 0.0) {
+            return Err(SimError::config("contacts.skin", format!("must be > 0 m, got {}", c.skin)));
+        }
+        if let ContactModel::Hooke {
+            characteristic_velocity: v,
+        } = c.model
+            && !(v.is_finite() && v > 0.0)
+        {
+            return Err(SimError::config(
+                "contacts.characteristic_velocity",
+                format!("must be > 0 m/s, got {v}"),
+            ));
+        }
+        let world = sim.world_mut();
+        world.insert_resource(c.clone());
+        world.init_resource::<ContactState>();
+        world.init_resource::<Walls>();
+        world.init_resource::<Materials>();
+        sim.add_systems(
+            SimStep,
+            (update_neighbors.in_set(crate::NeighborSystems::Lists), compute_contacts.in_set(StepSystems::Force)),
+        );
+        sim.add_systems(
+            SimStartup,
+            (update_neighbors.in_set(StartupSystems::Neighbor), compute_contacts.in_set(StartupSystems::Force)),
+        );
+        Ok(())
+    }
+}
+
+/// Gathers positions and velocities into the dense buffers; rebuilds the neighbour list when
+/// particles were added or removed or any particle moved more than half the skin.
+pub fn update_neighbors(
+    mut state: ResMut<ContactState>,
+    mut particles: Query<(
+        &ParticleId,
+        &Position,
+        &Velocity,
+        &Omega,
+        &Radius,
+        &Mass,
+        &MaterialId,
+        &mut ContactSlot,
+    )>,
+    config: Res<ContactConfig>,
+    domain: Res<Domain>,
+    walls: Res<Walls>,
+    mut status: ResMut<SimStatus>,
+) {
+    let state = &mut *state;
+    let n = state.len();
+    let half_skin_sq = 0.25 * config.skin * config.skin;
+    let mut count = 0;
+    let mut rebuild = walls.0.len() != state.n_walls || state.grid.is_none();
+    for (_, x, v, w, _, _, _, slot) in &particles {
+        count += 1;
+        let s = slot.0 as usize;
+        if s >= n {
+            rebuild = true;
+            continue;
+        }
+        state.x[s] = x.0;
+        state.v[s] = v.0;
+        state.w[s] = w.0;
+        if domain.minimum_image(x.0 - state.x_build[s]).length_squared() > half_skin_sq {
+            rebuild = true;
+        }
+    }
+    if !(rebuild || count != n) {
+        return;
+    }
+    let rows: Vec<neighbor::Gathered> = particles
+        .iter()
+        .map(|(id, x, v, w, r, m, mat, slot)| neighbor::Gathered {
+            id: id.0,
+            x: x.0,
+            v: v.0,
+            w: w.0,
+            r: r.0,
+            m: m.0,
+            mat: mat.0,
+            old_slot: slot.0,
+        })
+        .collect();
+    match neighbor::rebuild(state, &rows, &domain, config.skin, walls.0.len()) {
+        Ok(slots) => {
+            for ((.., mut slot), s) in particles.iter_mut().zip(slots) {
+                slot.0 = s;
+            }
+        }
+        Err(e) => status.fail(e),
+    }
+}
+
+/// Computes contact forces and torques and adds them to the particles' `Force` and `Torque`.
+pub fn compute_contacts(
+    mut state: ResMut<ContactState>,
+    mut particles: Query<(&ContactSlot, &mut Force, &mut Torque)>,
+    config: Res<ContactConfig>,
+    domain: Res<Domain>,
+    materials: Res<Materials>,
+    walls: Res<Walls>,
+    clock: Res<SimClock>,
+    threads: Res<Threads>,
+) {
+    kernel::compute_forces(&mut state, &domain, &materials, &walls.0, config.model, clock.dt, *threads);
+    let state = &*state;
+    let apply = |(slot, mut f, mut t): (&ContactSlot, Mut<Force>, Mut<Torque>)| {
+        if let (Some(df), Some(dt)) = (state.f.get(slot.0 as usize), state.t.get(slot.0 as usize)) {
+            f.0 += *df;
+            t.0 += *dt;
+        }
+    };
+    if threads.is_serial() {
+        particles.iter_mut().for_each(apply);
+    } else {
+        particles.par_iter_mut().for_each(apply);
+    }
+}
+
+/// The particle pairs currently in contact (overlapping), by id, each `(smaller, larger)`,
+/// sorted; from the neighbour list, as of the last force evaluation.
+pub fn pairs_in_contact(world: &World) -> Vec<(u64, u64)> {
+    let Some(state) = world.get_resource::<ContactState>() else {
+        return Vec::new();
+    };
+    let domain = world.resource::<Domain>();
+    let mut out: Vec<(u64, u64)> = state
+        .pairs()
+        .filter(|&(i, j, _)| {
+            let rs = state.r[i] + state.r[j];
+            domain.minimum_image(state.x[i] - state.x[j]).length_squared() < rs * rs
+        })
+        .map(|(i, j, _)| {
+            let (a, b) = (state.ids[i], state.ids[j]);
+            (a.min(b), a.max(b))
+        })
+        .collect();
+    out.sort_unstable();
+    out
+}
+
+/// Elastic energy stored in every open particle and wall contact, J (see
+/// [`ContactModel::elastic_energy`]).
+pub fn contact_elastic_energy(world: &World) -> f64 {
+    let (Some(state), Some(config)) = (world.get_resource::<ContactState>(), world.get_resource::<ContactConfig>())
+    else {
+        return 0.0;
+    };
+    let domain = world.resource::<Domain>();
+    let materials = world.resource::<Materials>();
+    let walls = world.resource::<Walls>();
+    let mut e = 0.0;
+    for (i, j, k) in state.pairs() {
+        let rs = state.r[i] + state.r[j];
+        let dist = domain.minimum_image(state.x[i] - state.x[j]).length();
+        if dist < rs {
+            let c = materials.pair(state.mat[i], state.mat[j]);
+            let r_star = state.r[i] * state.r[j] / rs;
+            let m_star = state.m[i] * state.m[j] / (state.m[i] + state.m[j]);
+            e += config.model.elastic_energy(c, rs - dist, r_star, m_star, state.shear[k]);
+        }
+    }
+    let nw = state.n_walls;
+    for s in 0..state.len() {
+        for (iw, wall) in walls.0.iter().enumerate() {
+            if let Some(t) = wall.touch(state.x[s], state.r[s]) {
+                let c = materials.pair(state.mat[s], wall.material.0);
+                let shear = state.wall_shear.get(s * nw + iw).copied().unwrap_or(DVec3::ZERO);
+                e += config.model.elastic_energy(c, t.overlap, state.r[s], state.m[s], shear);
+            }
+        }
+    }
+    e
+}

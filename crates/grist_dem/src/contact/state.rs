@@ -1,0 +1,85 @@
+//! Dense, neighbour-cell-ordered working copies of the particles and the half neighbour list
+//! with its tangential history. Entities stay the source of truth: positions and velocities are
+//! gathered from them every step and forces are scattered back.
+
+use bevy_ecs::{component::Component, resource::Resource};
+use glam::DVec3;
+
+use crate::grid::CellGrid;
+
+/// A particle's index in the dense contact buffers (`NEW` until the next neighbour build).
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ContactSlot(pub u32);
+
+impl ContactSlot {
+    /// The slot of a particle inserted since the last neighbour build.
+    pub const NEW: Self = Self(u32::MAX);
+}
+
+impl Default for ContactSlot {
+    fn default() -> Self {
+        Self::NEW
+    }
+}
+
+/// The contact working set: particle copies in slot order (sorted by neighbour cell, then id),
+/// the half neighbour list in CSR form (`nbr[first[i]..first[i+1]]` holds the partners `j > i`
+/// of slot `i`), one tangential history per listed pair and per (particle, wall).
+#[derive(Resource, Debug, Default)]
+pub struct ContactState {
+    pub(crate) ids: Vec<u64>,
+    pub(crate) x: Vec<DVec3>,
+    pub(crate) v: Vec<DVec3>,
+    pub(crate) w: Vec<DVec3>,
+    pub(crate) r: Vec<f64>,
+    pub(crate) m: Vec<f64>,
+    pub(crate) mat: Vec<u16>,
+    pub(crate) f: Vec<DVec3>,
+    pub(crate) t: Vec<DVec3>,
+    /// Positions at the last build, for the half-skin displacement test.
+    pub(crate) x_build: Vec<DVec3>,
+    pub(crate) first: Vec<u32>,
+    pub(crate) nbr: Vec<u32>,
+    /// Tangential history of each listed pair, from the first particle's side, m.
+    pub(crate) shear: Vec<DVec3>,
+    /// `rev_pair[rev_first[j]..rev_first[j+1]]`: the pairs in which slot `j` is the second.
+    pub(crate) rev_first: Vec<u32>,
+    pub(crate) rev_pair: Vec<u32>,
+    /// Force and torque on the second particle of each pair, written by the pair pass.
+    pub(crate) reaction_f: Vec<DVec3>,
+    pub(crate) reaction_t: Vec<DVec3>,
+    /// Tangential history per (slot, wall), row-major with `n_walls` columns, m.
+    pub(crate) wall_shear: Vec<DVec3>,
+    pub(crate) n_walls: usize,
+    pub(crate) grid: Option<CellGrid>,
+    pub(crate) builds: u64,
+}
+
+impl ContactState {
+    /// Number of particles in the working set.
+    pub fn len(&self) -> usize {
+        self.ids.len()
+    }
+
+    /// Whether the working set is empty.
+    pub fn is_empty(&self) -> bool {
+        self.ids.is_empty()
+    }
+
+    /// Number of neighbour-list builds so far.
+    pub fn builds(&self) -> u64 {
+        self.builds
+    }
+
+    /// Number of pairs in the neighbour list (within `r_i + r_j + skin`).
+    pub fn listed_pairs(&self) -> usize {
+        self.nbr.len()
+    }
+
+    /// Iterates the listed pairs as `(slot i, slot j, pair index)`.
+    pub(crate) fn pairs(&self) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
+        (0..self.len()).flat_map(move |i| {
+            (self.first[i] as usize..self.first[i + 1] as usize).map(move |k| (i, self.nbr[k] as usize, k))
+        })
+    }
+}

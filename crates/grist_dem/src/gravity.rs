@@ -1,0 +1,39 @@
+//! Uniform gravity, a body force `f += m·g` in the post-force phase.
+
+use bevy_ecs::prelude::*;
+use glam::DVec3;
+use grist_core::{Force, Mass, SimError, SimPlugin, SimStep, Simulation, StartupSystems, StepSystems, Threads};
+
+/// Gravitational acceleration, m/s².
+#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+pub struct Gravity(pub DVec3);
+
+/// Adds uniform gravity `g` (m/s²).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GravityPlugin {
+    /// Acceleration, m/s² (Earth: `(0, 0, -9.81)` with z up).
+    pub g: DVec3,
+}
+
+impl SimPlugin for GravityPlugin {
+    fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
+        if !self.g.is_finite() {
+            return Err(SimError::config("gravity.g", "must be finite"));
+        }
+        sim.world_mut().insert_resource(Gravity(self.g));
+        sim.add_systems(SimStep, apply_gravity.in_set(StepSystems::PostForce));
+        sim.add_systems(grist_core::SimStartup, apply_gravity.in_set(StartupSystems::PostForce));
+        Ok(())
+    }
+}
+
+/// Adds `m·g` to every particle's force.
+pub fn apply_gravity(mut particles: Query<(&mut Force, &Mass)>, g: Res<Gravity>, threads: Res<Threads>) {
+    let g = g.0;
+    let add = |(mut f, m): (Mut<Force>, &Mass)| f.0 += m.0 * g;
+    if threads.is_serial() {
+        particles.iter_mut().for_each(add);
+    } else {
+        particles.par_iter_mut().for_each(add);
+    }
+}

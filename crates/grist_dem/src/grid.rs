@@ -1,0 +1,148 @@
+//! A linked-cell grid over the domain: cell lookup and the 27-cell stencil, with periodic wrap.
+
+use glam::DVec3;
+use grist_core::Domain;
+
+/// Uniform cells of edge at least `min_size` covering the domain. Along non-periodic axes a
+/// point outside the domain falls into the nearest edge cell, which keeps every pair closer
+/// than one cell edge in the same or an adjacent cell.
+#[derive(Clone, Debug)]
+pub struct CellGrid {
+    lo: DVec3,
+    inv_h: DVec3,
+    n: [i64; 3],
+    periodic: [bool; 3],
+}
+
+impl CellGrid {
+    /// Cells of edge `>= min_size` (m) over `domain`.
+    pub fn new(domain: &Domain, min_size: f64) -> Self {
+        let l = domain.length();
+        let mut n = [1i64; 3];
+        let mut inv_h = DVec3::ZERO;
+        for a in 0..3 {
+            n[a] = ((l[a] / min_size).floor() as i64).clamp(1, 1 << 20);
+            inv_h[a] = n[a] as f64 / l[a];
+        }
+        // Keep the total number of cells bounded (a huge box with tiny particles).
+        while n[0] * n[1] * n[2] > 1 << 26 {
+            let a = (0..3).max_by_key(|&a| n[a]).unwrap_or(0);
+            n[a] = (n[a] / 2).max(1);
+            inv_h[a] = n[a] as f64 / l[a];
+        }
+        Self {
+            lo: domain.lo,
+            inv_h,
+            n,
+            periodic: domain.periodic,
+        }
+    }
+
+    /// Total number of cells.
+    pub fn len(&self) -> usize {
+        (self.n[0] * self.n[1] * self.n[2]) as usize
+    }
+
+    /// Whether the grid has no cells (never: there is at least one).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Integer cell coordinates of `x`, clamped (non-periodic) or wrapped (periodic).
+    #[inline]
+    pub fn coords(&self, x: DVec3) -> [i64; 3] {
+        let mut c = [0i64; 3];
+        for a in 0..3 {
+            let i = ((x[a] - self.lo[a]) * self.inv_h[a]).floor();
+            let i = if i.is_finite() { i as i64 } else { 0 };
+            c[a] = if self.periodic[a] {
+                i.rem_euclid(self.n[a])
+            } else {
+                i.clamp(0, self.n[a] - 1)
+            };
+        }
+        c
+    }
+
+    /// Linear index `i + nx·(j + ny·k)` of cell coordinates.
+    #[inline]
+    pub fn index(&self, c: [i64; 3]) -> usize {
+        (c[0] + self.n[0] * (c[1] + self.n[1] * c[2])) as usize
+    }
+
+    /// Linear index of the cell holding `x`.
+    #[inline]
+    pub fn cell_of(&self, x: DVec3) -> usize {
+        self.index(self.coords(x))
+    }
+
+    /// The distinct cells within one cell of `c` (itself included), written into `out`;
+    /// returns how many. Periodic axes wrap; non-periodic axes stop at the edge.
+    pub fn stencil(&self, c: [i64; 3], out: &mut [usize; 27]) -> usize {
+        let mut count = 0;
+        for dz in -1..=1 {
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let mut q = [0i64; 3];
+                    let mut inside = true;
+                    for (a, d) in [dx, dy, dz].into_iter().enumerate() {
+                        let v = c[a] + d;
+                        q[a] = if self.periodic[a] {
+                            v.rem_euclid(self.n[a])
+                        } else if (0..self.n[a]).contains(&v) {
+                            v
+                        } else {
+                            inside = false;
+                            0
+                        };
+                    }
+                    if !inside {
+                        continue;
+                    }
+                    let idx = self.index(q);
+                    if !out[..count].contains(&idx) {
+                        out[count] = idx;
+                        count += 1;
+                    }
+                }
+            }
+        }
+        count
+    }
+}
+
+/// Particles binned into a [`CellGrid`] as a compact cell → members table (counting sort).
+#[derive(Clone, Debug, Default)]
+pub struct CellBins {
+    /// `start[c]..start[c+1]` indexes `members` for cell `c`.
+    pub start: Vec<u32>,
+    /// Item indices grouped by cell, in increasing item order within a cell.
+    pub members: Vec<u32>,
+}
+
+impl CellBins {
+    /// Bins items whose cells are `cells[i]` into `grid.len()` cells.
+    pub fn build(&mut self, n_cells: usize, cells: &[u32]) {
+        self.start.clear();
+        self.start.resize(n_cells + 1, 0);
+        for &c in cells {
+            self.start[c as usize + 1] += 1;
+        }
+        for c in 0..n_cells {
+            self.start[c + 1] += self.start[c];
+        }
+        self.members.clear();
+        self.members.resize(cells.len(), 0);
+        let mut fill = self.start.clone();
+        for (i, &c) in cells.iter().enumerate() {
+            self.members[fill[c as usize] as usize] = i as u32;
+            fill[c as usize] += 1;
+        }
+    }
+
+    /// Items in cell `c`.
+    #[inline]
+    pub fn cell(&self, c: usize) -> &[u32] {
+        &self.members[self.start[c] as usize..self.start[c + 1] as usize]
+    }
+}

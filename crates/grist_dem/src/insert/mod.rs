@@ -1,0 +1,382 @@
+//! Seeded insertion: random non-overlapping packing, lattices, pouring at a rate, and explicit
+//! particle lists.
+
+mod overlap;
+pub mod radius;
+pub mod region;
+
+use bevy_ecs::prelude::*;
+use glam::DVec3;
+use grist_core::{
+    CounterRng, Domain, Force, Group, Mass, Omega, ParticleId, Position, Radius, RngStream,
+    SimClock, SimError, SimSeed, SimStatus, Torque, Velocity,
+};
+
+use crate::{
+    contact::ContactSlot,
+    material::{MaterialId, Materials},
+};
+use overlap::OverlapIndex;
+pub use radius::RadiusDistribution;
+pub use region::Region;
+
+/// One particle to create.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParticleSpec {
+    /// Centre, m.
+    pub position: DVec3,
+    /// Velocity, m/s.
+    pub velocity: DVec3,
+    /// Angular velocity, rad/s.
+    pub omega: DVec3,
+    /// Radius, m.
+    pub radius: f64,
+    /// Material.
+    pub material: MaterialId,
+    /// Group tag.
+    pub group: Group,
+}
+
+impl ParticleSpec {
+    /// A particle at rest.
+    pub fn new(position: DVec3, radius: f64, material: MaterialId) -> Self {
+        Self {
+            position,
+            velocity: DVec3::ZERO,
+            omega: DVec3::ZERO,
+            radius,
+            material,
+            group: Group::default(),
+        }
+    }
+
+    /// With velocity `v`, m/s.
+    pub fn with_velocity(mut self, v: DVec3) -> Self {
+        self.velocity = v;
+        self
+    }
+
+    /// With angular velocity `w`, rad/s.
+    pub fn with_omega(mut self, w: DVec3) -> Self {
+        self.omega = w;
+        self
+    }
+}
+
+/// How much a `Pack` inserts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PackTarget {
+    /// A number of particles.
+    Count(usize),
+    /// Solid volume over region volume, in (0, 0.6].
+    VolumeFraction(f64),
+}
+
+/// Properties shared by every inserted particle of one insertion.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Template {
+    /// Radius distribution.
+    pub radius: RadiusDistribution,
+    /// Material.
+    pub material: MaterialId,
+    /// Group tag.
+    pub group: Group,
+    /// Initial velocity, m/s.
+    pub velocity: DVec3,
+}
+
+/// One insertion command.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Insert {
+    /// Random sequential, non-overlapping packing inside `region` at startup (LIGGGHTS
+    /// `insert/pack ... all_in yes overlapcheck yes`).
+    Pack {
+        /// Where.
+        region: Region,
+        /// How many.
+        target: PackTarget,
+        /// What.
+        template: Template,
+        /// Random tries per particle before giving up (a warning says how many were placed).
+        max_attempts: usize,
+    },
+    /// A simple cubic lattice of spacing `spacing` (m) filling `region`, at startup.
+    Lattice {
+        /// Where.
+        region: Region,
+        /// Lattice spacing, m (at least the largest diameter).
+        spacing: f64,
+        /// What.
+        template: Template,
+    },
+    /// Pours `rate` particles per second into `region` until time `until` (s); particles that
+    /// do not fit yet are retried on later steps.
+    Pour {
+        /// Where.
+        region: Region,
+        /// Particles per second.
+        rate: f64,
+        /// End time, s.
+        until: f64,
+        /// What.
+        template: Template,
+    },
+    /// Explicit particles, at startup.
+    Particles(Vec<ParticleSpec>),
+}
+
+impl Insert {
+    /// Checks the parameters; errors name `insert[index]`.
+    pub fn validate(&self, index: usize, materials: &Materials) -> Result<(), SimError> {
+        let field = format!("insert[{index}]");
+        let template = |t: &Template| -> Result<(), SimError> {
+            t.radius.validate(&format!("{field}.radius"))?;
+            if t.material.0 as usize >= materials.len() {
+                return Err(SimError::config(format!("{field}.material"), "unknown material"));
+            }
+            if !t.velocity.is_finite() {
+                return Err(SimError::config(format!("{field}.velocity"), "must be finite"));
+            }
+            Ok(())
+        };
+        match self {
+            Insert::Pack { region, target, template: t, max_attempts } => {
+                region.validate(&format!("{field}.region"))?;
+                template(t)?;
+                if let PackTarget::VolumeFraction(f) = target
+                    && !(*f > 0.0 && *f <= 0.6)
+                {
+                    return Err(SimError::config(format!("{field}.volume_fraction"), format!("must be in (0, 0.6], got {f}")));
+                }
+                if *max_attempts == 0 {
+                    return Err(SimError::config(format!("{field}.max_attempts"), "must be >= 1"));
+                }
+            }
+            Insert::Lattice { region, spacing, template: t } => {
+                region.validate(&format!("{field}.region"))?;
+                template(t)?;
+                if !(spacing.is_finite() && *spacing >= 2.0 * t.radius.max()) {
+                    return Err(SimError::config(
+                        format!("{field}.spacing"),
+                        format!("must be at least the largest diameter {} m, got {spacing}", 2.0 * t.radius.max()),
+                    ));
+                }
+            }
+            Insert::Pour { region, rate, until, template: t } => {
+                region.validate(&format!("{field}.region"))?;
+                template(t)?;
+                if !(rate.is_finite() && *rate > 0.0) {
+                    return Err(SimError::config(format!("{field}.rate"), format!("must be > 0 particles/s, got {rate}")));
+                }
+                if !(until.is_finite() && *until > 0.0) {
+                    return Err(SimError::config(format!("{field}.until"), format!("must be > 0 s, got {until}")));
+                }
+            }
+            Insert::Particles(list) => {
+                for (k, p) in list.iter().enumerate() {
+                    let ok = p.position.is_finite()
+                        && p.velocity.is_finite()
+                        && p.omega.is_finite()
+                        && p.radius.is_finite()
+                        && p.radius > 0.0;
+                    if !ok {
+                        return Err(SimError::config(format!("{field}.particles[{k}]"), "needs a finite state and radius > 0"));
+                    }
+                    if p.material.0 as usize >= materials.len() {
+                        return Err(SimError::config(format!("{field}.particles[{k}].material"), "unknown material"));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// (material, smallest radius) of the particles this can create.
+    pub fn smallest(&self) -> Vec<(MaterialId, f64)> {
+        match self {
+            Insert::Pack { template, .. } | Insert::Lattice { template, .. } | Insert::Pour { template, .. } => {
+                vec![(template.material, template.radius.min())]
+            }
+            Insert::Particles(list) => list.iter().map(|p| (p.material, p.radius)).collect(),
+        }
+    }
+}
+
+/// The insertion commands of a simulation and the pour progress.
+#[derive(Resource, Clone, Debug, Default)]
+pub struct Insertions {
+    /// Commands, in order.
+    pub commands: Vec<Insert>,
+    /// Particles poured so far by each command (zero for non-pour commands).
+    pub poured: Vec<u64>,
+}
+
+/// The next unused particle id.
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct NextParticleId(pub u64);
+
+/// Spawns one particle entity with every component the DEM systems need.
+pub fn spawn_particle(world: &mut World, p: &ParticleSpec) -> Entity {
+    let density = world.resource::<Materials>().get(p.material).density;
+    let id = {
+        let mut next = world.get_resource_or_init::<NextParticleId>();
+        let id = next.0;
+        next.0 += 1;
+        id
+    };
+    let x = world.resource::<Domain>().wrap(p.position);
+    world
+        .spawn((
+            ParticleId(id),
+            Position(x),
+            Velocity(p.velocity),
+            Omega(p.omega),
+            Force::default(),
+            Torque::default(),
+            Radius(p.radius),
+            Mass::sphere(p.radius, density),
+            p.material,
+            p.group,
+            ContactSlot::NEW,
+        ))
+        .id()
+}
+
+fn existing_index<'d>(world: &mut World, domain: &'d Domain, r_new: f64) -> OverlapIndex<'d> {
+    let mut q = world.query::<(&Position, &Radius)>();
+    let rows: Vec<(DVec3, f64)> = q.iter(world).map(|(x, r)| (x.0, r.0)).collect();
+    let r_max = rows.iter().map(|p| p.1).fold(r_new, f64::max);
+    let mut index = OverlapIndex::new(domain, r_max);
+    for (x, r) in rows {
+        index.add(x, r);
+    }
+    index
+}
+
+/// Places up to `count` (or up to `volume` m³) particles from `template` in `region` with
+/// random sequential addition; returns how many were placed and their volume (m³).
+fn place_random(
+    world: &mut World,
+    rng: &mut CounterRng,
+    region: &Region,
+    template: &Template,
+    count: Option<u64>,
+    volume: Option<f64>,
+    max_attempts: usize,
+) -> (u64, f64) {
+    let domain = world.resource::<Domain>().clone();
+    let mut index = existing_index(world, &domain, template.radius.max());
+    let (mut placed, mut placed_volume) = (0u64, 0.0);
+    loop {
+        if count.is_some_and(|c| placed >= c) || volume.is_some_and(|v| placed_volume >= v) {
+            return (placed, placed_volume);
+        }
+        let r = template.radius.sample(rng);
+        let spot = (0..max_attempts).find_map(|_| region.sample_ball(rng, r).filter(|&x| !index.overlaps(x, r)));
+        let Some(x) = spot else {
+            return (placed, placed_volume);
+        };
+        index.add(x, r);
+        let spec = ParticleSpec {
+            position: x,
+            velocity: template.velocity,
+            omega: DVec3::ZERO,
+            radius: r,
+            material: template.material,
+            group: template.group,
+        };
+        spawn_particle(world, &spec);
+        placed += 1;
+        placed_volume += 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    }
+}
+
+/// Startup insertion: runs every non-pour command in order.
+pub fn insert_initial(world: &mut World) {
+    let commands = world.resource::<Insertions>().commands.clone();
+    let seed = world.resource::<SimSeed>().0;
+    for (k, cmd) in commands.iter().enumerate() {
+        let mut rng = CounterRng::new(seed, k as u64, 0, RngStream::Insertion);
+        match cmd {
+            Insert::Pack {
+                region,
+                target,
+                template,
+                max_attempts,
+            } => {
+                let (count, volume, wanted) = match *target {
+                    PackTarget::Count(n) => (Some(n as u64), None, format!("{n} particles")),
+                    PackTarget::VolumeFraction(f) => (None, Some(f * region.volume()), format!("volume fraction {f}")),
+                };
+                let (placed, placed_volume) =
+                    place_random(world, &mut rng, region, template, count, volume, *max_attempts);
+                let short = count.is_some_and(|c| placed < c) || volume.is_some_and(|v| placed_volume < v);
+                if short {
+                    world.resource_mut::<SimStatus>().warnings.push(format!(
+                        "insert[{k}]: placed {placed} particles, short of {wanted} after {max_attempts} attempts per particle"
+                    ));
+                }
+            }
+            Insert::Lattice {
+                region,
+                spacing,
+                template,
+            } => {
+                let (lo, hi) = region.bounds();
+                let n = ((hi - lo) / *spacing).floor().as_ivec3();
+                for k3 in 0..n.z.max(0) {
+                    for j in 0..n.y.max(0) {
+                        for i in 0..n.x.max(0) {
+                            let x = lo + (DVec3::new(i as f64, j as f64, k3 as f64) + 0.5) * *spacing;
+                            let r = template.radius.sample(&mut rng);
+                            if region.contains_ball(x, r) {
+                                let spec = ParticleSpec {
+                                    position: x,
+                                    velocity: template.velocity,
+                                    omega: DVec3::ZERO,
+                                    radius: r,
+                                    material: template.material,
+                                    group: template.group,
+                                };
+                                spawn_particle(world, &spec);
+                            }
+                        }
+                    }
+                }
+            }
+            Insert::Particles(list) => {
+                for p in list {
+                    spawn_particle(world, p);
+                }
+            }
+            Insert::Pour { .. } => {}
+        }
+    }
+}
+
+/// Pours the particles due by now for every `Pour` command (neighbour phase, before the
+/// neighbour update).
+pub fn pour_particles(world: &mut World) {
+    let clock = *world.resource::<SimClock>();
+    let seed = world.resource::<SimSeed>().0;
+    let insertions = world.resource::<Insertions>().clone();
+    for (k, cmd) in insertions.commands.iter().enumerate() {
+        let Insert::Pour {
+            region,
+            rate,
+            until,
+            template,
+        } = cmd
+        else {
+            continue;
+        };
+        let due = (rate * clock.time().min(*until)).floor() as u64;
+        let done = insertions.poured[k];
+        if due <= done {
+            continue;
+        }
+        let mut rng = CounterRng::new(seed, k as u64, clock.step, RngStream::Pour);
+        let (placed, _) = place_random(world, &mut rng, region, template, Some(due - done), None, 50);
+        world.resource_mut::<Insertions>().poured[k] += placed;
+    }
+}

@@ -1,0 +1,101 @@
+//! Velocity Verlet for translation and rotation of spheres (LAMMPS/LIGGGHTS `nve/sphere`),
+//! the periodic wrap, and the non-finite check.
+
+use bevy_ecs::prelude::*;
+use grist_core::{
+    Domain, Force, Mass, Omega, ParticleId, Position, Radius, SimClock, SimError, SimStatus,
+    Threads, Torque, Velocity,
+};
+
+/// First half kick and drift: `v += ½·dt·f/m`, `ω += ½·dt·τ/I`, `x += dt·v`, with
+/// `I = 2/5·m·r²`; then clears `f` and `τ` for the force phase to accumulate into.
+pub fn initial_integrate(
+    mut particles: Query<(&mut Position, &mut Velocity, &mut Omega, &mut Force, &mut Torque, &Mass, &Radius)>,
+    clock: Res<SimClock>,
+    threads: Res<Threads>,
+) {
+    let dt = clock.dt;
+    let half = 0.5 * dt;
+    let kick = |(mut x, mut v, mut w, mut f, mut t, m, r): (
+        Mut<Position>,
+        Mut<Velocity>,
+        Mut<Omega>,
+        Mut<Force>,
+        Mut<Torque>,
+        &Mass,
+        &Radius,
+    )| {
+        v.0 += f.0 * (half / m.0);
+        w.0 += t.0 * (half / m.sphere_inertia(r.0));
+        x.0 += v.0 * dt;
+        f.0 = Default::default();
+        t.0 = Default::default();
+    };
+    if threads.is_serial() {
+        particles.iter_mut().for_each(kick);
+    } else {
+        particles.par_iter_mut().for_each(kick);
+    }
+}
+
+/// Second half kick: `v += ½·dt·f/m`, `ω += ½·dt·τ/I`.
+pub fn final_integrate(
+    mut particles: Query<(&mut Velocity, &mut Omega, &Force, &Torque, &Mass, &Radius)>,
+    clock: Res<SimClock>,
+    threads: Res<Threads>,
+) {
+    let half = 0.5 * clock.dt;
+    let kick = |(mut v, mut w, f, t, m, r): (Mut<Velocity>, Mut<Omega>, &Force, &Torque, &Mass, &Radius)| {
+        v.0 += f.0 * (half / m.0);
+        w.0 += t.0 * (half / m.sphere_inertia(r.0));
+    };
+    if threads.is_serial() {
+        particles.iter_mut().for_each(kick);
+    } else {
+        particles.par_iter_mut().for_each(kick);
+    }
+}
+
+/// Stops the run when a position, velocity or angular velocity is NaN or infinite, naming the
+/// lowest such particle id and the step.
+pub fn check_finite(
+    particles: Query<(&ParticleId, &Position, &Velocity, &Omega)>,
+    clock: Res<SimClock>,
+    mut status: ResMut<SimStatus>,
+) {
+    let mut worst: Option<(u64, &'static str)> = None;
+    for (id, x, v, w) in &particles {
+        let quantity = if !x.0.is_finite() {
+            "position"
+        } else if !v.0.is_finite() {
+            "velocity"
+        } else if !w.0.is_finite() {
+            "angular velocity"
+        } else {
+            continue;
+        };
+        if worst.is_none_or(|(wid, _)| id.0 < wid) {
+            worst = Some((id.0, quantity));
+        }
+    }
+    if let Some((id, quantity)) = worst {
+        status.fail(SimError::NonFinite {
+            id,
+            step: clock.step,
+            quantity,
+        });
+    }
+}
+
+/// Wraps positions into the domain along its periodic axes.
+pub fn wrap_periodic(mut particles: Query<&mut Position>, domain: Res<Domain>) {
+    if !domain.periodic.iter().any(|&p| p) {
+        return;
+    }
+    for mut x in &mut particles {
+        let w = domain.wrap(x.0);
+        if w != x.0 {
+            x.0 = w;
+        }
+    }
+}

@@ -1,0 +1,94 @@
+//! Grist DEM: spheres integrated by velocity Verlet, linked-cell neighbour lists, Hertz-Mindlin
+//! and Hooke contacts with tangential history, walls, periodicity, gravity and insertion.
+
+pub mod contact;
+pub mod gravity;
+pub mod grid;
+pub mod insert;
+pub mod integrate;
+pub mod material;
+pub mod measure;
+pub mod timestep;
+pub mod wall;
+
+use bevy_ecs::prelude::*;
+use grist_core::{SimError, SimPlugin, SimStartup, SimStep, Simulation, StartupSystems, StepSystems};
+
+pub use contact::{ContactConfig, ContactModel, ContactPlugin, ContactState};
+pub use gravity::GravityPlugin;
+pub use insert::{Insert, PackTarget, ParticleSpec, RadiusDistribution, Region, Template};
+pub use material::{Material, MaterialId, Materials};
+pub use wall::{Axis, Wall, WallShape, Walls};
+
+/// Sub-phases of [`StepSystems::Neighbor`], in order.
+#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum NeighborSystems {
+    /// Pouring new particles.
+    Insert,
+    /// Neighbour lists (the contact plugin).
+    Lists,
+    /// Particle → cell binning of averaging systems.
+    Bin,
+}
+
+/// The DEM base every granular simulation needs: materials, walls, insertion, velocity-Verlet
+/// integration, the periodic wrap, wall motion, the timestep check and the non-finite check.
+/// Contacts ([`ContactPlugin`]) and gravity ([`GravityPlugin`]) are separate plugins.
+#[derive(Clone, Debug, Default)]
+pub struct DemPlugin {
+    /// Materials by name.
+    pub materials: Materials,
+    /// Wall primitives.
+    pub walls: Vec<Wall>,
+    /// Insertion commands, in order.
+    pub insert: Vec<Insert>,
+}
+
+impl SimPlugin for DemPlugin {
+    fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
+        self.materials.validate()?;
+        for w in &self.walls {
+            w.validate()?;
+            if w.material.0 as usize >= self.materials.len() {
+                return Err(SimError::config(format!("walls.{}.material", w.id), "unknown material"));
+            }
+        }
+        for (k, i) in self.insert.iter().enumerate() {
+            i.validate(k, &self.materials)?;
+        }
+        let world = sim.world_mut();
+        world.insert_resource(self.materials.clone());
+        world.insert_resource(Walls(self.walls.clone()));
+        world.insert_resource(insert::Insertions {
+            commands: self.insert.clone(),
+            poured: vec![0; self.insert.len()],
+        });
+        world.init_resource::<insert::NextParticleId>();
+        world.schedule_scope(SimStep, |_, s| {
+            s.configure_sets(
+                (NeighborSystems::Insert, NeighborSystems::Lists, NeighborSystems::Bin)
+                    .chain()
+                    .in_set(StepSystems::Neighbor),
+            );
+        });
+        sim.add_systems(
+            SimStep,
+            (
+                integrate::initial_integrate.in_set(StepSystems::InitialIntegrate),
+                (integrate::wrap_periodic, wall::move_walls).chain().in_set(StepSystems::PostIntegrate),
+                insert::pour_particles.in_set(NeighborSystems::Insert),
+                (integrate::final_integrate, integrate::check_finite)
+                    .chain()
+                    .in_set(StepSystems::FinalIntegrate),
+            ),
+        );
+        sim.add_systems(
+            SimStartup,
+            (
+                insert::insert_initial.in_set(StartupSystems::Insert),
+                timestep::check_timestep.in_set(StartupSystems::Finish),
+            ),
+        );
+        Ok(())
+    }
+}

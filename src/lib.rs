@@ -1,0 +1,19 @@
+//! Grist: granular-flow simulation on an ECS.
+//!
+//! The facade re-exports the crates: [`core`] (components, clock, schedules, [`Simulation`])
+//! and [`dem`] (contacts, walls, insertion, integration).
+
+pub use grist_core as core;
+pub use grist_dem as dem;
+
+pub use grist_core::{Domain, SimError, SimPlugin, Simulation};
+
+/// Everything a simulation set-up in code usually needs.
+pub mod prelude {
+    pub use grist_core::prelude::*;
+    pub use grist_dem::{
+        Axis, ContactConfig, ContactModel, ContactPlugin, DemPlugin, GravityPlugin, Insert, Material, MaterialId,
+        Materials, PackTarget, ParticleSpec, RadiusDistribution, Region, Template, Wall,
+    };
+    pub use glam::DVec3;
+}
