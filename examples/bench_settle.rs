@@ -1,1 +1,112 @@
-fn main(){}
+//! The settle-bed benchmark of `../shared/peers/liggghts/in.bench_settle`: ~30,000 beads
+//! (d = 1 mm) packed at solid fraction 0.35 in a 25 mm × 25 mm box periodic in x and y, settled
+//! on a floor, then timed on one and on two threads.
+//!
+//! `cargo run --release --example bench_settle [-- --settle 15000 --steps 4000]`
+//!
+//! stdout: `threads=1 particle_steps_per_second=<n>` and `threads=2 ...`; details on stderr.
+//! Timed blocks run A (1 thread), B (2 threads), A2 (1 thread), as the LIGGGHTS input brackets
+//! its runs; the one-thread figure is the mean of A and A2.
+
+use std::time::Instant;
+
+use grist::prelude::*;
+
+fn arg(name: &str, default: u64) -> u64 {
+    let args: Vec<String> = std::env::args().collect();
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|k| args.get(k + 1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+fn main() -> anyhow::Result<()> {
+    let settle = arg("--settle", 15_000);
+    let steps = arg("--steps", 4_000);
+    let mut materials = Materials::default();
+    let bead = materials.add(
+        "bead",
+        Material {
+            density: 2500.0,
+            youngs_modulus: 1e7,
+            poisson_ratio: 0.3,
+            restitution: 0.5,
+            friction: 0.5,
+            rolling_friction: 0.0,
+        },
+    );
+    let l = 0.025;
+    let build = Instant::now();
+    let mut sim = Simulation::builder()
+        .dt(5e-6)
+        .seed(32_452_867)
+        .threads(2)
+        .domain(Domain::new(
+            DVec3::ZERO,
+            DVec3::new(l, l, 0.08),
+            [true, true, false],
+        ))
+        .plugin(DemPlugin {
+            materials,
+            walls: vec![Wall::plane("floor", DVec3::ZERO, DVec3::Z, bead)],
+            insert: vec![Insert::Pack {
+                region: Region::Box {
+                    lo: DVec3::new(0.0, 0.0, 0.0015),
+                    hi: DVec3::new(l, l, 0.078),
+                },
+                target: PackTarget::VolumeFraction(0.35),
+                template: Template {
+                    radius: RadiusDistribution::Constant(5e-4),
+                    material: bead,
+                    group: Group::default(),
+                    velocity: DVec3::ZERO,
+                },
+                max_attempts: 200,
+            }],
+        })
+        .plugin(ContactPlugin(ContactConfig {
+            model: ContactModel::HertzMindlin,
+            skin: 2e-4,
+        }))
+        .plugin(GravityPlugin {
+            g: DVec3::new(0.0, 0.0, -9.81),
+        })
+        .build()?;
+    let n = sim.particle_count();
+    eprintln!(
+        "{n} particles inserted in {:.1} s",
+        build.elapsed().as_secs_f64()
+    );
+    let t = Instant::now();
+    sim.run(settle)?;
+    eprintln!(
+        "settled {settle} steps in {:.1} s (2 threads)",
+        t.elapsed().as_secs_f64()
+    );
+
+    let timed = |sim: &mut Simulation, threads: usize, label: &str| -> anyhow::Result<f64> {
+        sim.world_mut().insert_resource(Threads(threads));
+        let builds0 = sim.world().resource::<ContactState>().builds();
+        let t = Instant::now();
+        sim.run(steps)?;
+        let secs = t.elapsed().as_secs_f64();
+        let rate = n as f64 * steps as f64 / secs;
+        let state = sim.world().resource::<ContactState>();
+        eprintln!(
+            "block {label}: threads={threads} {steps} steps in {secs:.2} s = {rate:.4e} particle-steps/s ({:.1} ns per particle-step; {} neighbour builds, {} listed pairs)",
+            1e9 / rate,
+            state.builds() - builds0,
+            state.listed_pairs()
+        );
+        Ok(rate)
+    };
+    let a = timed(&mut sim, 1, "A")?;
+    let b = timed(&mut sim, 2, "B")?;
+    let a2 = timed(&mut sim, 1, "A2")?;
+    let one = 0.5 * (a + a2);
+    eprintln!("two-thread speed-up {:.2}x", b / one);
+    println!("threads=1 particle_steps_per_second={one:.0}");
+    println!("threads=2 particle_steps_per_second={b:.0}");
+    Ok(())
+}

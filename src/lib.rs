@@ -10,10 +10,11 @@ pub use grist_core::{Domain, SimError, SimPlugin, Simulation};
 
 /// Everything a simulation set-up in code usually needs.
 pub mod prelude {
+    pub use glam::DVec3;
     pub use grist_core::prelude::*;
     pub use grist_dem::{
-        Axis, ContactConfig, ContactModel, ContactPlugin, DemPlugin, GravityPlugin, Insert, Material, MaterialId,
-        Materials, PackTarget, ParticleSpec, RadiusDistribution, Region, Template, Wall,
+        Axis, ContactConfig, ContactModel, ContactPlugin, ContactState, DemPlugin, GravityPlugin,
+        Insert, Material, MaterialId, Materials, PackTarget, ParticleSpec, RadiusDistribution,
+        Region, Template, Wall,
     };
-    pub use glam::DVec3;
 }

@@ -21,7 +21,7 @@ pub enum RngStream {
     User = 100,
 }
 
-/// SplitMix64 finaliser: a bijective 64-bit mixer with full avalanche.
+/// `SplitMix64` finaliser: a bijective 64-bit mixer with full avalanche.
 #[inline]
 fn mix64(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -33,7 +33,7 @@ const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
 
 /// A random generator whose sequence is fully determined by `(seed, id, step, stream)`.
 ///
-/// The n-th output is `mix64(key + (n+1)·φ)` (SplitMix64 over a keyed counter), where the key is
+/// The n-th output is `mix64(key + (n+1)·φ)` (`SplitMix64` over a keyed counter), where the key is
 /// a chained mix of the four key words. It implements [`rand::Rng`], so every `rand_distr`
 /// distribution can draw from it.
 #[derive(Clone, Debug)]

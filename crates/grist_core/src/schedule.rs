@@ -34,17 +34,17 @@ pub struct SimStep;
 #[derive(ScheduleLabel, Clone, Debug, PartialEq, Eq, Hash)]
 pub struct SimStartup;
 
-/// The phases of one timestep, run in this order (the LAMMPS stage each mirrors in brackets):
+/// The phases of one timestep, run in this order (with the LAMMPS stage each mirrors):
 ///
 /// 0. `First`: advance [`SimClock`].
-/// 1. `InitialIntegrate` [initial_integrate]: half kick, drift (translation and rotation).
-/// 2. `PostIntegrate` [post_integrate]: periodic wrap, moving-wall update.
-/// 3. `Neighbor` [pre_neighbor]: insertion, neighbour rebuild when a particle has moved more
+/// 1. `InitialIntegrate` (LAMMPS `initial_integrate`): half kick, drift (translation and rotation).
+/// 2. `PostIntegrate` (LAMMPS `post_integrate`): periodic wrap, moving-wall update.
+/// 3. `Neighbor` (LAMMPS `pre_neighbor`): insertion, neighbour rebuild when a particle has moved more
 ///    than half the skin, particle → Euler-cell binning.
-/// 4. `Force` [force]: clear forces, contact forces (particle and wall).
-/// 5. `PostForce` [post_force]: gravity, steady-state forcing, other body forces.
-/// 6. `FinalIntegrate` [final_integrate]: second half kick, non-finite check.
-/// 7. `Measure` [end_of_step]: Euler and temporal averaging, global scalars.
+/// 4. `Force` (LAMMPS `force`): clear forces, contact forces (particle and wall).
+/// 5. `PostForce` (LAMMPS `post_force`): gravity, steady-state forcing, other body forces.
+/// 6. `FinalIntegrate` (LAMMPS `final_integrate`): second half kick, non-finite check.
+/// 7. `Measure` (LAMMPS `end_of_step`): Euler and temporal averaging, global scalars.
 /// 8. `Output`: dumps, time series, restart files.
 /// 9. `Last`: diagnostics, counters.
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]

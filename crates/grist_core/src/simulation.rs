@@ -73,11 +73,17 @@ impl SimulationBuilder {
     /// Builds every plugin, the schedules, and runs [`SimStartup`].
     pub fn build(self) -> Result<Simulation, SimError> {
         if !(self.dt.is_finite() && self.dt > 0.0) {
-            return Err(SimError::config("dt", format!("must be > 0 s, got {}", self.dt)));
+            return Err(SimError::config(
+                "dt",
+                format!("must be > 0 s, got {}", self.dt),
+            ));
         }
         let l = self.domain.length();
         if !(l.is_finite() && l.min_element() > 0.0) {
-            return Err(SimError::config("domain", "hi must exceed lo on every axis"));
+            return Err(SimError::config(
+                "domain",
+                "hi must exceed lo on every axis",
+            ));
         }
         let threads = Threads(self.threads);
         threads.init_pool();
@@ -139,10 +145,9 @@ impl Simulation {
         systems: impl IntoScheduleConfigs<ScheduleSystem, M>,
     ) -> &mut Self {
         let configs: ScheduleConfigs<ScheduleSystem> = systems.into_configs();
-        self.world
-            .schedule_scope(label, |_, schedule| {
-                schedule.add_systems(configs);
-            });
+        self.world.schedule_scope(label, |_, schedule| {
+            schedule.add_systems(configs);
+        });
         self
     }
 

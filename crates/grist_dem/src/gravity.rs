@@ -2,7 +2,9 @@
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
-use grist_core::{Force, Mass, SimError, SimPlugin, SimStep, Simulation, StartupSystems, StepSystems, Threads};
+use grist_core::{
+    Force, Mass, SimError, SimPlugin, SimStep, Simulation, StartupSystems, StepSystems, Threads,
+};
 
 /// Gravitational acceleration, m/s².
 #[derive(Resource, Clone, Copy, Debug, PartialEq)]
@@ -22,13 +24,20 @@ impl SimPlugin for GravityPlugin {
         }
         sim.world_mut().insert_resource(Gravity(self.g));
         sim.add_systems(SimStep, apply_gravity.in_set(StepSystems::PostForce));
-        sim.add_systems(grist_core::SimStartup, apply_gravity.in_set(StartupSystems::PostForce));
+        sim.add_systems(
+            grist_core::SimStartup,
+            apply_gravity.in_set(StartupSystems::PostForce),
+        );
         Ok(())
     }
 }
 
 /// Adds `m·g` to every particle's force.
-pub fn apply_gravity(mut particles: Query<(&mut Force, &Mass)>, g: Res<Gravity>, threads: Res<Threads>) {
+pub fn apply_gravity(
+    mut particles: Query<(&mut Force, &Mass)>,
+    g: Res<Gravity>,
+    threads: Res<Threads>,
+) {
     let g = g.0;
     let add = |(mut f, m): (Mut<Force>, &Mass)| f.0 += m.0 * g;
     if threads.is_serial() {

@@ -17,21 +17,44 @@ pub struct CellGrid {
 impl CellGrid {
     /// Cells of edge `>= min_size` (m) over `domain`.
     pub fn new(domain: &Domain, min_size: f64) -> Self {
-        let l = domain.length();
-        let mut n = [1i64; 3];
-        let mut inv_h = DVec3::ZERO;
+        Self::covering(domain, domain.lo, domain.hi, min_size, 1 << 26)
+    }
+
+    /// Cells of edge `>= min_size` (m) spanning the domain along periodic axes and
+    /// `[lo, hi]` (typically the particles' bounding box) along the others, with at most about
+    /// `max_cells` cells (coarser cells are still correct, only slower).
+    pub fn covering(
+        domain: &Domain,
+        lo: DVec3,
+        hi: DVec3,
+        min_size: f64,
+        max_cells: usize,
+    ) -> Self {
+        let mut origin = domain.lo;
+        let mut l = domain.length();
         for a in 0..3 {
-            n[a] = ((l[a] / min_size).floor() as i64).clamp(1, 1 << 20);
-            inv_h[a] = n[a] as f64 / l[a];
+            if !domain.periodic[a] {
+                origin[a] = lo[a];
+                l[a] = (hi[a] - lo[a]).max(min_size);
+            }
         }
-        // Keep the total number of cells bounded (a huge box with tiny particles).
-        while n[0] * n[1] * n[2] > 1 << 26 {
+        let mut n = [1i64; 3];
+        for a in 0..3 {
+            let k = (l[a] / min_size).floor();
+            n[a] = if k.is_finite() {
+                (k as i64).clamp(1, 1 << 20)
+            } else {
+                1
+            };
+        }
+        let max_cells = max_cells.max(1) as i64;
+        while n[0] * n[1] * n[2] > max_cells {
             let a = (0..3).max_by_key(|&a| n[a]).unwrap_or(0);
             n[a] = (n[a] / 2).max(1);
-            inv_h[a] = n[a] as f64 / l[a];
         }
+        let inv_h = DVec3::new(n[0] as f64 / l[0], n[1] as f64 / l[1], n[2] as f64 / l[2]);
         Self {
-            lo: domain.lo,
+            lo: origin,
             inv_h,
             n,
             periodic: domain.periodic,

@@ -10,7 +10,15 @@ use grist_core::{
 /// First half kick and drift: `v += ½·dt·f/m`, `ω += ½·dt·τ/I`, `x += dt·v`, with
 /// `I = 2/5·m·r²`; then clears `f` and `τ` for the force phase to accumulate into.
 pub fn initial_integrate(
-    mut particles: Query<(&mut Position, &mut Velocity, &mut Omega, &mut Force, &mut Torque, &Mass, &Radius)>,
+    mut particles: Query<(
+        &mut Position,
+        &mut Velocity,
+        &mut Omega,
+        &mut Force,
+        &mut Torque,
+        &Mass,
+        &Radius,
+    )>,
     clock: Res<SimClock>,
     threads: Res<Threads>,
 ) {
@@ -45,7 +53,14 @@ pub fn final_integrate(
     threads: Res<Threads>,
 ) {
     let half = 0.5 * clock.dt;
-    let kick = |(mut v, mut w, f, t, m, r): (Mut<Velocity>, Mut<Omega>, &Force, &Torque, &Mass, &Radius)| {
+    let kick = |(mut v, mut w, f, t, m, r): (
+        Mut<Velocity>,
+        Mut<Omega>,
+        &Force,
+        &Torque,
+        &Mass,
+        &Radius,
+    )| {
         v.0 += f.0 * (half / m.0);
         w.0 += t.0 * (half / m.sphere_inertia(r.0));
     };

@@ -12,7 +12,9 @@ pub mod timestep;
 pub mod wall;
 
 use bevy_ecs::prelude::*;
-use grist_core::{SimError, SimPlugin, SimStartup, SimStep, Simulation, StartupSystems, StepSystems};
+use grist_core::{
+    SimError, SimPlugin, SimStartup, SimStep, Simulation, StartupSystems, StepSystems,
+};
 
 pub use contact::{ContactConfig, ContactModel, ContactPlugin, ContactState};
 pub use gravity::GravityPlugin;
@@ -50,7 +52,10 @@ impl SimPlugin for DemPlugin {
         for w in &self.walls {
             w.validate()?;
             if w.material.0 as usize >= self.materials.len() {
-                return Err(SimError::config(format!("walls.{}.material", w.id), "unknown material"));
+                return Err(SimError::config(
+                    format!("walls.{}.material", w.id),
+                    "unknown material",
+                ));
             }
         }
         for (k, i) in self.insert.iter().enumerate() {
@@ -66,7 +71,11 @@ impl SimPlugin for DemPlugin {
         world.init_resource::<insert::NextParticleId>();
         world.schedule_scope(SimStep, |_, s| {
             s.configure_sets(
-                (NeighborSystems::Insert, NeighborSystems::Lists, NeighborSystems::Bin)
+                (
+                    NeighborSystems::Insert,
+                    NeighborSystems::Lists,
+                    NeighborSystems::Bin,
+                )
                     .chain()
                     .in_set(StepSystems::Neighbor),
             );
@@ -75,7 +84,9 @@ impl SimPlugin for DemPlugin {
             SimStep,
             (
                 integrate::initial_integrate.in_set(StepSystems::InitialIntegrate),
-                (integrate::wrap_periodic, wall::move_walls).chain().in_set(StepSystems::PostIntegrate),
+                (integrate::wrap_periodic, wall::move_walls)
+                    .chain()
+                    .in_set(StepSystems::PostIntegrate),
                 insert::pour_particles.in_set(NeighborSystems::Insert),
                 (integrate::final_integrate, integrate::check_finite)
                     .chain()

@@ -16,7 +16,7 @@ pub struct Material {
     pub restitution: f64,
     /// Coulomb sliding friction coefficient μ, ≥ 0.
     pub friction: f64,
-    /// Rolling friction coefficient μ_r (constant directional torque model), ≥ 0.
+    /// Rolling friction coefficient `μ_r` (constant directional torque model), ≥ 0.
     pub rolling_friction: f64,
 }
 
@@ -31,7 +31,12 @@ impl Material {
                 Err(SimError::config(field(f), format!("{msg}, got {v}")))
             }
         };
-        check(self.density.is_finite() && self.density > 0.0, "density", "must be > 0 kg/m³", self.density)?;
+        check(
+            self.density.is_finite() && self.density > 0.0,
+            "density",
+            "must be > 0 kg/m³",
+            self.density,
+        )?;
         check(
             self.youngs_modulus.is_finite() && self.youngs_modulus > 0.0,
             "youngs_modulus",
@@ -50,7 +55,12 @@ impl Material {
             "must be in (0, 1]",
             self.restitution,
         )?;
-        check(self.friction.is_finite() && self.friction >= 0.0, "friction", "must be >= 0", self.friction)?;
+        check(
+            self.friction.is_finite() && self.friction >= 0.0,
+            "friction",
+            "must be >= 0",
+            self.friction,
+        )?;
         check(
             self.rolling_friction.is_finite() && self.rolling_friction >= 0.0,
             "rolling_friction",
@@ -146,7 +156,10 @@ impl Materials {
 
     /// The id of material `name`.
     pub fn id(&self, name: &str) -> Option<MaterialId> {
-        self.names.iter().position(|n| n == name).map(|i| MaterialId(i as u16))
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| MaterialId(i as u16))
     }
 
     /// The material with id `id`.

@@ -9,11 +9,17 @@ pub fn kinetic_energy(world: &mut World) -> f64 {
     world
         .query::<(&Mass, &Radius, &Velocity, &Omega)>()
         .iter(world)
-        .map(|(m, r, v, w)| 0.5 * m.0 * v.0.length_squared() + 0.5 * m.sphere_inertia(r.0) * w.0.length_squared())
+        .map(|(m, r, v, w)| {
+            0.5 * m.0 * v.0.length_squared() + 0.5 * m.sphere_inertia(r.0) * w.0.length_squared()
+        })
         .sum()
 }
 
 /// Total linear momentum `Σ m·v`, kg·m/s.
 pub fn momentum(world: &mut World) -> DVec3 {
-    world.query::<(&Mass, &Velocity)>().iter(world).map(|(m, v)| m.0 * v.0).sum()
+    world
+        .query::<(&Mass, &Velocity)>()
+        .iter(world)
+        .map(|(m, v)| m.0 * v.0)
+        .sum()
 }

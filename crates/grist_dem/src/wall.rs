@@ -100,7 +100,14 @@ impl Wall {
     }
 
     /// A cylinder wall.
-    pub fn cylinder(id: &str, axis: Axis, center: DVec3, radius: f64, inside: bool, material: MaterialId) -> Self {
+    pub fn cylinder(
+        id: &str,
+        axis: Axis,
+        center: DVec3,
+        radius: f64,
+        inside: bool,
+        material: MaterialId,
+    ) -> Self {
         Self {
             id: id.to_owned(),
             shape: WallShape::Cylinder {
@@ -122,7 +129,12 @@ impl Wall {
             .map(|f| {
                 let a = f / 2;
                 let (point, sign) = if f % 2 == 0 { (lo, 1.0) } else { (hi, -1.0) };
-                Self::plane(&format!("{id}.{}", names[f]), point, DVec3::AXES[a] * sign, material)
+                Self::plane(
+                    &format!("{id}.{}", names[f]),
+                    point,
+                    DVec3::AXES[a] * sign,
+                    material,
+                )
             })
             .collect()
     }
@@ -151,13 +163,22 @@ impl Wall {
         let field = format!("walls.{}", self.id);
         match &self.shape {
             WallShape::Plane { point, normal } => {
-                if !(point.is_finite() && normal.is_finite() && (normal.length() - 1.0).abs() < 1e-9) {
-                    return Err(SimError::config(field + ".normal", "must be a finite non-zero vector"));
+                if !(point.is_finite()
+                    && normal.is_finite()
+                    && (normal.length() - 1.0).abs() < 1e-9)
+                {
+                    return Err(SimError::config(
+                        field + ".normal",
+                        "must be a finite non-zero vector",
+                    ));
                 }
             }
             WallShape::Cylinder { center, radius, .. } => {
                 if !(center.is_finite() && radius.is_finite() && *radius > 0.0) {
-                    return Err(SimError::config(field + ".radius", format!("must be > 0 m, got {radius}")));
+                    return Err(SimError::config(
+                        field + ".radius",
+                        format!("must be > 0 m, got {radius}"),
+                    ));
                 }
             }
         }

@@ -89,7 +89,11 @@ pub(crate) fn compute_forces(
     let mut chunks = Vec::with_capacity(ranges.len());
     {
         let (mut f, mut t) = (&mut state.f[..], &mut state.t[..]);
-        let (mut sh, mut rf, mut rt) = (&mut state.shear[..], &mut state.reaction_f[..], &mut state.reaction_t[..]);
+        let (mut sh, mut rf, mut rt) = (
+            &mut state.shear[..],
+            &mut state.reaction_f[..],
+            &mut state.reaction_t[..],
+        );
         for &(a, b) in &ranges {
             let np = (shared.first[b] - shared.first[a]) as usize;
             let (f0, f1) = f.split_at_mut(b - a);
@@ -115,7 +119,11 @@ pub(crate) fn compute_forces(
     let ranges = threads.balanced_ranges(shared.rev_first, CHUNKS_PER_THREAD);
     let mut chunks = Vec::with_capacity(ranges.len());
     {
-        let (mut f, mut t, mut ws) = (&mut state.f[..], &mut state.t[..], &mut state.wall_shear[..]);
+        let (mut f, mut t, mut ws) = (
+            &mut state.f[..],
+            &mut state.t[..],
+            &mut state.wall_shear[..],
+        );
         for &(a, b) in &ranges {
             let (f0, f1) = f.split_at_mut(b - a);
             let (t0, t1) = t.split_at_mut(b - a);

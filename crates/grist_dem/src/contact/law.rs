@@ -56,7 +56,13 @@ pub struct ContactOutput {
 impl ContactModel {
     /// Normal and tangential stiffness (N/m) at overlap `δ`.
     #[inline]
-    pub fn stiffness(&self, c: &PairCoefficients, overlap: f64, r_star: f64, m_star: f64) -> (f64, f64) {
+    pub fn stiffness(
+        &self,
+        c: &PairCoefficients,
+        overlap: f64,
+        r_star: f64,
+        m_star: f64,
+    ) -> (f64, f64) {
         match *self {
             ContactModel::HertzMindlin => {
                 let s = (r_star * overlap).sqrt();
@@ -76,7 +82,13 @@ impl ContactModel {
     /// history onto the tangent plane, `F_t = -k_t·ξ - γ_t·v_t` limited to `μ·|F_n|` (at the
     /// limit the history is rescaled and damping is dropped).
     #[inline]
-    pub fn force(&self, c: &PairCoefficients, k: &ContactInput, shear: &mut DVec3, dt: f64) -> ContactOutput {
+    pub fn force(
+        &self,
+        c: &PairCoefficients,
+        k: &ContactInput,
+        shear: &mut DVec3,
+        dt: f64,
+    ) -> ContactOutput {
         let n = k.normal;
         let (kn, kt, gn, gt) = match *self {
             ContactModel::HertzMindlin => {
@@ -131,7 +143,14 @@ impl ContactModel {
 
     /// Elastic energy held in a contact at overlap `δ` with tangential history `shear`, J:
     /// Hertz `8/15·Y*·sqrt(R*)·δ^{5/2}` (Hooke `½·k_n·δ²`) plus `½·k_t·|ξ|²`.
-    pub fn elastic_energy(&self, c: &PairCoefficients, overlap: f64, r_star: f64, m_star: f64, shear: DVec3) -> f64 {
+    pub fn elastic_energy(
+        &self,
+        c: &PairCoefficients,
+        overlap: f64,
+        r_star: f64,
+        m_star: f64,
+        shear: DVec3,
+    ) -> f64 {
         let (kn, kt) = self.stiffness(c, overlap, r_star, m_star);
         let normal = match self {
             ContactModel::HertzMindlin => 0.4 * kn * overlap * overlap,

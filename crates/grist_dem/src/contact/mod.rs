@@ -56,7 +56,10 @@ impl SimPlugin for ContactPlugin {
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         let c = &self.0;
         if !(c.skin.is_finite() && c.skin > 0.0) {
-            return Err(SimError::config("contacts.skin", format!("must be > 0 m, got {}", c.skin)));
+            return Err(SimError::config(
+                "contacts.skin",
+                format!("must be > 0 m, got {}", c.skin),
+            ));
         }
         if let ContactModel::Hooke {
             characteristic_velocity: v,
@@ -75,11 +78,17 @@ impl SimPlugin for ContactPlugin {
         world.init_resource::<Materials>();
         sim.add_systems(
             SimStep,
-            (update_neighbors.in_set(crate::NeighborSystems::Lists), compute_contacts.in_set(StepSystems::Force)),
+            (
+                update_neighbors.in_set(crate::NeighborSystems::Lists),
+                compute_contacts.in_set(StepSystems::Force),
+            ),
         );
         sim.add_systems(
             SimStartup,
-            (update_neighbors.in_set(StartupSystems::Neighbor), compute_contacts.in_set(StartupSystems::Force)),
+            (
+                update_neighbors.in_set(StartupSystems::Neighbor),
+                compute_contacts.in_set(StartupSystems::Force),
+            ),
         );
         Ok(())
     }
@@ -119,7 +128,11 @@ pub fn update_neighbors(
         state.x[s] = x.0;
         state.v[s] = v.0;
         state.w[s] = w.0;
-        if domain.minimum_image(x.0 - state.x_build[s]).length_squared() > half_skin_sq {
+        if domain
+            .minimum_image(x.0 - state.x_build[s])
+            .length_squared()
+            > half_skin_sq
+        {
             rebuild = true;
         }
     }
@@ -160,7 +173,15 @@ pub fn compute_contacts(
     clock: Res<SimClock>,
     threads: Res<Threads>,
 ) {
-    kernel::compute_forces(&mut state, &domain, &materials, &walls.0, config.model, clock.dt, *threads);
+    kernel::compute_forces(
+        &mut state,
+        &domain,
+        &materials,
+        &walls.0,
+        config.model,
+        clock.dt,
+        *threads,
+    );
     let state = &*state;
     let apply = |(slot, mut f, mut t): (&ContactSlot, Mut<Force>, Mut<Torque>)| {
         if let (Some(df), Some(dt)) = (state.f.get(slot.0 as usize), state.t.get(slot.0 as usize)) {
@@ -186,7 +207,10 @@ pub fn pairs_in_contact(world: &World) -> Vec<(u64, u64)> {
         .pairs()
         .filter(|&(i, j, _)| {
             let rs = state.r[i] + state.r[j];
-            domain.minimum_image(state.x[i] - state.x[j]).length_squared() < rs * rs
+            domain
+                .minimum_image(state.x[i] - state.x[j])
+                .length_squared()
+                < rs * rs
         })
         .map(|(i, j, _)| {
             let (a, b) = (state.ids[i], state.ids[j]);
@@ -200,8 +224,10 @@ pub fn pairs_in_contact(world: &World) -> Vec<(u64, u64)> {
 /// Elastic energy stored in every open particle and wall contact, J (see
 /// [`ContactModel::elastic_energy`]).
 pub fn contact_elastic_energy(world: &World) -> f64 {
-    let (Some(state), Some(config)) = (world.get_resource::<ContactState>(), world.get_resource::<ContactConfig>())
-    else {
+    let (Some(state), Some(config)) = (
+        world.get_resource::<ContactState>(),
+        world.get_resource::<ContactConfig>(),
+    ) else {
         return 0.0;
     };
     let domain = world.resource::<Domain>();
@@ -215,7 +241,9 @@ pub fn contact_elastic_energy(world: &World) -> f64 {
             let c = materials.pair(state.mat[i], state.mat[j]);
             let r_star = state.r[i] * state.r[j] / rs;
             let m_star = state.m[i] * state.m[j] / (state.m[i] + state.m[j]);
-            e += config.model.elastic_energy(c, rs - dist, r_star, m_star, state.shear[k]);
+            e += config
+                .model
+                .elastic_energy(c, rs - dist, r_star, m_star, state.shear[k]);
         }
     }
     let nw = state.n_walls;
@@ -223,8 +251,14 @@ pub fn contact_elastic_energy(world: &World) -> f64 {
         for (iw, wall) in walls.0.iter().enumerate() {
             if let Some(t) = wall.touch(state.x[s], state.r[s]) {
                 let c = materials.pair(state.mat[s], wall.material.0);
-                let shear = state.wall_shear.get(s * nw + iw).copied().unwrap_or(DVec3::ZERO);
-                e += config.model.elastic_energy(c, t.overlap, state.r[s], state.m[s], shear);
+                let shear = state
+                    .wall_shear
+                    .get(s * nw + iw)
+                    .copied()
+                    .unwrap_or(DVec3::ZERO);
+                e += config
+                    .model
+                    .elastic_energy(c, t.overlap, state.r[s], state.m[s], shear);
             }
         }
     }

@@ -44,7 +44,17 @@ pub(crate) fn rebuild(
             ));
         }
     }
-    let grid = CellGrid::new(domain, cell);
+    let (lo, hi) = rows
+        .iter()
+        .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), g| {
+            (lo.min(g.x), hi.max(g.x))
+        });
+    let (lo, hi) = if n == 0 {
+        (domain.lo, domain.hi)
+    } else {
+        (lo, hi)
+    };
+    let grid = CellGrid::covering(domain, lo, hi, cell, (4 * n).max(64));
     let coords: Vec<[i64; 3]> = rows.iter().map(|g| grid.coords(g.x)).collect();
     let mut order: Vec<u32> = (0..n as u32).collect();
     order.sort_unstable_by_key(|&k| (grid.index(coords[k as usize]), rows[k as usize].id));
@@ -69,7 +79,11 @@ pub(crate) fn rebuild(
     for (s, &k) in order.iter().enumerate() {
         let g = &rows[k as usize];
         slot_of_row[k as usize] = s as u32;
-        old_slot[s] = if (g.old_slot as usize) < old_len { g.old_slot } else { u32::MAX };
+        old_slot[s] = if (g.old_slot as usize) < old_len {
+            g.old_slot
+        } else {
+            u32::MAX
+        };
         state.ids.push(g.id);
         state.x.push(g.x);
         state.v.push(g.v);
@@ -174,12 +188,7 @@ pub(crate) fn rebuild(
 
 /// The history of the pair of old slots `(a, b)` from `a`'s side, or zero when the pair was not
 /// listed before (or either particle is new).
-fn carried_shear(
-    (a, b): (u32, u32),
-    first: &[u32],
-    nbr: &[u32],
-    shear: &[DVec3],
-) -> DVec3 {
+fn carried_shear((a, b): (u32, u32), first: &[u32], nbr: &[u32], shear: &[DVec3]) -> DVec3 {
     if a == u32::MAX || b == u32::MAX {
         return DVec3::ZERO;
     }

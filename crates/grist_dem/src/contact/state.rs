@@ -79,7 +79,8 @@ impl ContactState {
     /// Iterates the listed pairs as `(slot i, slot j, pair index)`.
     pub(crate) fn pairs(&self) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
         (0..self.len()).flat_map(move |i| {
-            (self.first[i] as usize..self.first[i + 1] as usize).map(move |k| (i, self.nbr[k] as usize, k))
+            (self.first[i] as usize..self.first[i + 1] as usize)
+                .map(move |k| (i, self.nbr[k] as usize, k))
         })
     }
 }

@@ -97,7 +97,8 @@ pub enum Insert {
         target: PackTarget,
         /// What.
         template: Template,
-        /// Random tries per particle before giving up (a warning says how many were placed).
+        /// Random draws per requested particle (LIGGGHTS `maxattempt`); a warning says how many
+        /// were placed when the budget runs out first.
         max_attempts: usize,
     },
     /// A simple cubic lattice of spacing `spacing` (m) filling `region`, at startup.
@@ -132,44 +133,79 @@ impl Insert {
         let template = |t: &Template| -> Result<(), SimError> {
             t.radius.validate(&format!("{field}.radius"))?;
             if t.material.0 as usize >= materials.len() {
-                return Err(SimError::config(format!("{field}.material"), "unknown material"));
+                return Err(SimError::config(
+                    format!("{field}.material"),
+                    "unknown material",
+                ));
             }
             if !t.velocity.is_finite() {
-                return Err(SimError::config(format!("{field}.velocity"), "must be finite"));
+                return Err(SimError::config(
+                    format!("{field}.velocity"),
+                    "must be finite",
+                ));
             }
             Ok(())
         };
         match self {
-            Insert::Pack { region, target, template: t, max_attempts } => {
+            Insert::Pack {
+                region,
+                target,
+                template: t,
+                max_attempts,
+            } => {
                 region.validate(&format!("{field}.region"))?;
                 template(t)?;
                 if let PackTarget::VolumeFraction(f) = target
                     && !(*f > 0.0 && *f <= 0.6)
                 {
-                    return Err(SimError::config(format!("{field}.volume_fraction"), format!("must be in (0, 0.6], got {f}")));
+                    return Err(SimError::config(
+                        format!("{field}.volume_fraction"),
+                        format!("must be in (0, 0.6], got {f}"),
+                    ));
                 }
                 if *max_attempts == 0 {
-                    return Err(SimError::config(format!("{field}.max_attempts"), "must be >= 1"));
+                    return Err(SimError::config(
+                        format!("{field}.max_attempts"),
+                        "must be >= 1",
+                    ));
                 }
             }
-            Insert::Lattice { region, spacing, template: t } => {
+            Insert::Lattice {
+                region,
+                spacing,
+                template: t,
+            } => {
                 region.validate(&format!("{field}.region"))?;
                 template(t)?;
                 if !(spacing.is_finite() && *spacing >= 2.0 * t.radius.max()) {
                     return Err(SimError::config(
                         format!("{field}.spacing"),
-                        format!("must be at least the largest diameter {} m, got {spacing}", 2.0 * t.radius.max()),
+                        format!(
+                            "must be at least the largest diameter {} m, got {spacing}",
+                            2.0 * t.radius.max()
+                        ),
                     ));
                 }
             }
-            Insert::Pour { region, rate, until, template: t } => {
+            Insert::Pour {
+                region,
+                rate,
+                until,
+                template: t,
+            } => {
                 region.validate(&format!("{field}.region"))?;
                 template(t)?;
                 if !(rate.is_finite() && *rate > 0.0) {
-                    return Err(SimError::config(format!("{field}.rate"), format!("must be > 0 particles/s, got {rate}")));
+                    return Err(SimError::config(
+                        format!("{field}.rate"),
+                        format!("must be > 0 particles/s, got {rate}"),
+                    ));
                 }
                 if !(until.is_finite() && *until > 0.0) {
-                    return Err(SimError::config(format!("{field}.until"), format!("must be > 0 s, got {until}")));
+                    return Err(SimError::config(
+                        format!("{field}.until"),
+                        format!("must be > 0 s, got {until}"),
+                    ));
                 }
             }
             Insert::Particles(list) => {
@@ -180,10 +216,16 @@ impl Insert {
                         && p.radius.is_finite()
                         && p.radius > 0.0;
                     if !ok {
-                        return Err(SimError::config(format!("{field}.particles[{k}]"), "needs a finite state and radius > 0"));
+                        return Err(SimError::config(
+                            format!("{field}.particles[{k}]"),
+                            "needs a finite state and radius > 0",
+                        ));
                     }
                     if p.material.0 as usize >= materials.len() {
-                        return Err(SimError::config(format!("{field}.particles[{k}].material"), "unknown material"));
+                        return Err(SimError::config(
+                            format!("{field}.particles[{k}].material"),
+                            "unknown material",
+                        ));
                     }
                 }
             }
@@ -194,7 +236,9 @@ impl Insert {
     /// (material, smallest radius) of the particles this can create.
     pub fn smallest(&self) -> Vec<(MaterialId, f64)> {
         match self {
-            Insert::Pack { template, .. } | Insert::Lattice { template, .. } | Insert::Pour { template, .. } => {
+            Insert::Pack { template, .. }
+            | Insert::Lattice { template, .. }
+            | Insert::Pour { template, .. } => {
                 vec![(template.material, template.radius.min())]
             }
             Insert::Particles(list) => list.iter().map(|p| (p.material, p.radius)).collect(),
@@ -253,8 +297,10 @@ fn existing_index<'d>(world: &mut World, domain: &'d Domain, r_new: f64) -> Over
     index
 }
 
-/// Places up to `count` (or up to `volume` m³) particles from `template` in `region` with
-/// random sequential addition; returns how many were placed and their volume (m³).
+/// Places up to `count` (or up to `volume` m³) particles from `template` in `region` by random
+/// sequential addition: each particle draws random centres until one does not overlap; the
+/// whole insertion may use `max_attempts` draws per requested particle (as LIGGGHTS
+/// `insert/pack maxattempt`). Returns how many were placed and their volume (m³).
 fn place_random(
     world: &mut World,
     rng: &mut CounterRng,
@@ -266,15 +312,23 @@ fn place_random(
 ) -> (u64, f64) {
     let domain = world.resource::<Domain>().clone();
     let mut index = existing_index(world, &domain, template.radius.max());
+    let requested = count
+        .unwrap_or_else(|| (volume.unwrap_or(0.0) / template.radius.mean_volume()).ceil() as u64);
+    let mut budget = requested.saturating_mul(max_attempts as u64);
     let (mut placed, mut placed_volume) = (0u64, 0.0);
-    loop {
-        if count.is_some_and(|c| placed >= c) || volume.is_some_and(|v| placed_volume >= v) {
-            return (placed, placed_volume);
-        }
+    while budget > 0
+        && !(count.is_some_and(|c| placed >= c) || volume.is_some_and(|v| placed_volume >= v))
+    {
         let r = template.radius.sample(rng);
-        let spot = (0..max_attempts).find_map(|_| region.sample_ball(rng, r).filter(|&x| !index.overlaps(x, r)));
+        let mut spot = None;
+        while budget > 0 && spot.is_none() {
+            budget -= 1;
+            spot = region
+                .sample_ball(rng, r)
+                .filter(|&x| !index.overlaps(x, r));
+        }
         let Some(x) = spot else {
-            return (placed, placed_volume);
+            break;
         };
         index.add(x, r);
         let spec = ParticleSpec {
@@ -289,6 +343,7 @@ fn place_random(
         placed += 1;
         placed_volume += 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
     }
+    (placed, placed_volume)
 }
 
 /// Startup insertion: runs every non-pour command in order.
@@ -306,14 +361,26 @@ pub fn insert_initial(world: &mut World) {
             } => {
                 let (count, volume, wanted) = match *target {
                     PackTarget::Count(n) => (Some(n as u64), None, format!("{n} particles")),
-                    PackTarget::VolumeFraction(f) => (None, Some(f * region.volume()), format!("volume fraction {f}")),
+                    PackTarget::VolumeFraction(f) => (
+                        None,
+                        Some(f * region.volume()),
+                        format!("volume fraction {f}"),
+                    ),
                 };
-                let (placed, placed_volume) =
-                    place_random(world, &mut rng, region, template, count, volume, *max_attempts);
-                let short = count.is_some_and(|c| placed < c) || volume.is_some_and(|v| placed_volume < v);
+                let (placed, placed_volume) = place_random(
+                    world,
+                    &mut rng,
+                    region,
+                    template,
+                    count,
+                    volume,
+                    *max_attempts,
+                );
+                let short =
+                    count.is_some_and(|c| placed < c) || volume.is_some_and(|v| placed_volume < v);
                 if short {
                     world.resource_mut::<SimStatus>().warnings.push(format!(
-                        "insert[{k}]: placed {placed} particles, short of {wanted} after {max_attempts} attempts per particle"
+                        "insert[{k}]: placed {placed} particles, short of {wanted}, after {max_attempts} attempts per requested particle"
                     ));
                 }
             }
@@ -327,7 +394,8 @@ pub fn insert_initial(world: &mut World) {
                 for k3 in 0..n.z.max(0) {
                     for j in 0..n.y.max(0) {
                         for i in 0..n.x.max(0) {
-                            let x = lo + (DVec3::new(i as f64, j as f64, k3 as f64) + 0.5) * *spacing;
+                            let x =
+                                lo + (DVec3::new(i as f64, j as f64, k3 as f64) + 0.5) * *spacing;
                             let r = template.radius.sample(&mut rng);
                             if region.contains_ball(x, r) {
                                 let spec = ParticleSpec {
@@ -376,7 +444,15 @@ pub fn pour_particles(world: &mut World) {
             continue;
         }
         let mut rng = CounterRng::new(seed, k as u64, clock.step, RngStream::Pour);
-        let (placed, _) = place_random(world, &mut rng, region, template, Some(due - done), None, 50);
+        let (placed, _) = place_random(
+            world,
+            &mut rng,
+            region,
+            template,
+            Some(due - done),
+            None,
+            50,
+        );
         world.resource_mut::<Insertions>().poured[k] += placed;
     }
 }

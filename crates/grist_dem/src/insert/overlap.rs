@@ -45,7 +45,10 @@ impl<'d> OverlapIndex<'d> {
             self.cells.get(c).is_some_and(|members| {
                 members.iter().any(|&k| {
                     let rs = r + self.r[k as usize];
-                    self.domain.minimum_image(x - self.x[k as usize]).length_squared() < rs * rs
+                    self.domain
+                        .minimum_image(x - self.x[k as usize])
+                        .length_squared()
+                        < rs * rs
                 })
             })
         })

@@ -35,7 +35,8 @@ impl RadiusDistribution {
                 if *sd == 0.0 {
                     return mean.clamp(*lo, *hi);
                 }
-                let normal = Normal::new(*mean, *sd).unwrap_or_else(|_| Normal::new(*mean, 0.0).expect("sd 0"));
+                let normal = Normal::new(*mean, *sd)
+                    .unwrap_or_else(|_| Normal::new(*mean, 0.0).expect("sd 0"));
                 for _ in 0..1000 {
                     let r = normal.sample(rng);
                     if (*lo..=*hi).contains(&r) {
@@ -64,7 +65,9 @@ impl RadiusDistribution {
             RadiusDistribution::Constant(r) => *r,
             RadiusDistribution::Uniform(lo, _) => *lo,
             RadiusDistribution::Normal { lo, .. } => *lo,
-            RadiusDistribution::Discrete(list) => list.iter().map(|p| p.0).fold(f64::INFINITY, f64::min),
+            RadiusDistribution::Discrete(list) => {
+                list.iter().map(|p| p.0).fold(f64::INFINITY, f64::min)
+            }
         }
     }
 
@@ -78,22 +81,56 @@ impl RadiusDistribution {
         }
     }
 
+    /// Mean sphere volume `4/3·π·E[r³]`, m³ (the normal case ignores the clipping).
+    pub fn mean_volume(&self) -> f64 {
+        let r3 = match self {
+            RadiusDistribution::Constant(r) => r.powi(3),
+            RadiusDistribution::Uniform(lo, hi) if hi > lo => {
+                (hi.powi(4) - lo.powi(4)) / (4.0 * (hi - lo))
+            }
+            RadiusDistribution::Uniform(lo, _) => lo.powi(3),
+            RadiusDistribution::Normal { mean, sd, lo, hi } => {
+                (mean.powi(3) + 3.0 * mean * sd * sd).clamp(lo.powi(3), hi.powi(3))
+            }
+            RadiusDistribution::Discrete(list) => {
+                let total: f64 = list.iter().map(|p| p.1).sum();
+                list.iter().map(|&(r, w)| w * r.powi(3)).sum::<f64>() / total
+            }
+        };
+        4.0 / 3.0 * std::f64::consts::PI * r3
+    }
+
     /// Checks the parameters; errors name `field`.
     pub fn validate(&self, field: &str) -> Result<(), SimError> {
         let bad = |m: String| Err(SimError::config(field, m));
         match self {
-            RadiusDistribution::Constant(r) if !(r.is_finite() && *r > 0.0) => bad(format!("radius must be > 0 m, got {r}")),
-            RadiusDistribution::Uniform(lo, hi) if !(lo.is_finite() && hi.is_finite() && *lo > 0.0 && hi >= lo) => {
-                bad(format!("Uniform(lo, hi) needs 0 < lo <= hi, got ({lo}, {hi})"))
+            RadiusDistribution::Constant(r) if !(r.is_finite() && *r > 0.0) => {
+                bad(format!("radius must be > 0 m, got {r}"))
+            }
+            RadiusDistribution::Uniform(lo, hi)
+                if !(lo.is_finite() && hi.is_finite() && *lo > 0.0 && hi >= lo) =>
+            {
+                bad(format!(
+                    "Uniform(lo, hi) needs 0 < lo <= hi, got ({lo}, {hi})"
+                ))
             }
             RadiusDistribution::Normal { mean, sd, lo, hi }
-                if !(mean.is_finite() && sd.is_finite() && *sd >= 0.0 && *lo > 0.0 && hi >= lo && hi.is_finite()) =>
+                if !(mean.is_finite()
+                    && sd.is_finite()
+                    && *sd >= 0.0
+                    && *lo > 0.0
+                    && hi >= lo
+                    && hi.is_finite()) =>
             {
-                bad(format!("Normal needs sd >= 0 and 0 < lo <= hi, got mean {mean}, sd {sd}, lo {lo}, hi {hi}"))
+                bad(format!(
+                    "Normal needs sd >= 0 and 0 < lo <= hi, got mean {mean}, sd {sd}, lo {lo}, hi {hi}"
+                ))
             }
             RadiusDistribution::Discrete(list)
                 if list.is_empty()
-                    || list.iter().any(|&(r, w)| !(r.is_finite() && r > 0.0 && w.is_finite() && w >= 0.0))
+                    || list.iter().any(|&(r, w)| {
+                        !(r.is_finite() && r > 0.0 && w.is_finite() && w >= 0.0)
+                    })
                     || list.iter().map(|p| p.1).sum::<f64>() <= 0.0 =>
             {
                 bad("Discrete needs radii > 0 and weights >= 0 with a positive sum".into())

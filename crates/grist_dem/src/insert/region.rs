@@ -54,7 +54,9 @@ impl Region {
                 let l = (hi - lo).max(DVec3::ZERO);
                 l.x * l.y * l.z
             }
-            Region::Cylinder { radius, lo, hi, .. } => std::f64::consts::PI * radius * radius * (hi - lo).max(0.0),
+            Region::Cylinder { radius, lo, hi, .. } => {
+                std::f64::consts::PI * radius * radius * (hi - lo).max(0.0)
+            }
             Region::Sphere { radius, .. } => 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3),
         }
     }
@@ -105,7 +107,9 @@ impl Region {
                 h[axis.index()] = hi;
                 (l, h)
             }
-            Region::Sphere { center, radius } => (center - DVec3::splat(radius), center + DVec3::splat(radius)),
+            Region::Sphere { center, radius } => {
+                (center - DVec3::splat(radius), center + DVec3::splat(radius))
+            }
         }
     }
 
@@ -130,11 +134,25 @@ impl Region {
     /// Checks the geometry; errors name `field`.
     pub fn validate(&self, field: &str) -> Result<(), SimError> {
         let ok = match *self {
-            Region::Box { lo, hi } => lo.is_finite() && hi.is_finite() && (0..3).all(|a| hi[a] > lo[a]),
-            Region::Cylinder { radius, lo, hi, center, .. } => {
-                radius.is_finite() && radius > 0.0 && hi > lo && center.0.is_finite() && center.1.is_finite()
+            Region::Box { lo, hi } => {
+                lo.is_finite() && hi.is_finite() && (0..3).all(|a| hi[a] > lo[a])
             }
-            Region::Sphere { center, radius } => center.is_finite() && radius.is_finite() && radius > 0.0,
+            Region::Cylinder {
+                radius,
+                lo,
+                hi,
+                center,
+                ..
+            } => {
+                radius.is_finite()
+                    && radius > 0.0
+                    && hi > lo
+                    && center.0.is_finite()
+                    && center.1.is_finite()
+            }
+            Region::Sphere { center, radius } => {
+                center.is_finite() && radius.is_finite() && radius > 0.0
+            }
         };
         if ok {
             Ok(())

@@ -1,0 +1,38 @@
+//! Shared set-up for the physics tests.
+#![allow(dead_code)]
+
+use grist::prelude::*;
+
+/// The peer benchmark's grain: d = 1 mm glass-like beads, Y = 1e7 Pa, ν = 0.3.
+pub fn bead(restitution: f64, friction: f64) -> Material {
+    Material {
+        density: 2500.0,
+        youngs_modulus: 1e7,
+        poisson_ratio: 0.3,
+        restitution,
+        friction,
+        rolling_friction: 0.0,
+    }
+}
+
+/// A materials table with one material `bead`.
+pub fn materials(m: Material) -> (Materials, MaterialId) {
+    let mut t = Materials::default();
+    let id = t.add("bead", m);
+    (t, id)
+}
+
+/// Relative difference `|a - b| / |b|`.
+pub fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+/// The state of particle `id`: (position, velocity, angular velocity).
+pub fn particle(sim: &mut Simulation, id: u64) -> (DVec3, DVec3, DVec3) {
+    let world = sim.world_mut();
+    let mut q = world.query::<(&ParticleId, &Position, &Velocity, &Omega)>();
+    q.iter(world)
+        .find(|r| r.0.0 == id)
+        .map(|(_, x, v, w)| (x.0, v.0, w.0))
+        .expect("particle exists")
+}

@@ -1,0 +1,72 @@
+//! Same seed, same bits; one thread or two, same bits.
+
+mod common;
+
+use common::*;
+use grist::prelude::*;
+
+fn bed(seed: u64, threads: usize) -> u64 {
+    let (mats, bead_id) = materials(bead(0.5, 0.5));
+    let l = 8e-3;
+    let mut sim = Simulation::builder()
+        .dt(5e-6)
+        .seed(seed)
+        .threads(threads)
+        .domain(Domain::new(
+            DVec3::ZERO,
+            DVec3::new(l, l, 0.03),
+            [true, true, false],
+        ))
+        .plugin(DemPlugin {
+            materials: mats,
+            walls: vec![
+                Wall::plane("floor", DVec3::ZERO, DVec3::Z, bead_id),
+                Wall::cylinder(
+                    "post",
+                    Axis::Z,
+                    DVec3::new(4e-3, 4e-3, 0.0),
+                    1e-3,
+                    false,
+                    bead_id,
+                )
+                .rotating(DVec3::new(0.0, 0.0, 20.0)),
+            ],
+            insert: vec![Insert::Pack {
+                region: Region::Box {
+                    lo: DVec3::new(0.0, 0.0, 5e-4),
+                    hi: DVec3::new(l, l, 0.02),
+                },
+                target: PackTarget::VolumeFraction(0.3),
+                template: Template {
+                    radius: RadiusDistribution::Uniform(3e-4, 5e-4),
+                    material: bead_id,
+                    group: Group::default(),
+                    velocity: DVec3::new(0.0, 0.0, -0.5),
+                },
+                max_attempts: 1000,
+            }],
+        })
+        .plugin(ContactPlugin::default())
+        .plugin(GravityPlugin {
+            g: DVec3::new(0.0, 0.0, -9.81),
+        })
+        .build()
+        .unwrap();
+    let n = sim.particle_count();
+    assert!(n > 800, "{n} particles");
+    sim.run(3000).unwrap();
+    sim.state_hash()
+}
+
+/// The same scenario and seed give the same final state hash; a different seed does not.
+#[test]
+fn same_seed_same_hash() {
+    assert_eq!(bed(1, 1), bed(1, 1));
+    assert_ne!(bed(1, 1), bed(2, 1));
+}
+
+/// One and two threads give bit-identical states.
+#[test]
+fn one_and_two_threads_same_hash() {
+    assert_eq!(bed(4, 1), bed(4, 2));
+}
