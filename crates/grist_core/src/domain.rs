@@ -37,19 +37,18 @@ impl Domain {
 
     /// The minimum-image form of a separation vector `d` (periodic axes only).
     #[inline]
-    pub fn minimum_image(&self, mut d: DVec3) -> DVec3 {
+    pub fn minimum_image(&self, d: DVec3) -> DVec3 {
+        self.image().apply(d)
+    }
+
+    /// The minimum-image rule as a small value to copy into hot loops.
+    pub fn image(&self) -> MinimumImage {
         let l = self.length();
-        for a in 0..3 {
-            if self.periodic[a] {
-                let half = 0.5 * l[a];
-                if d[a] > half {
-                    d[a] -= l[a];
-                } else if d[a] < -half {
-                    d[a] += l[a];
-                }
-            }
+        MinimumImage {
+            length: l,
+            half: 0.5 * l,
+            periodic: self.periodic,
         }
-        d
     }
 
     /// Wraps a position into the box along the periodic axes.
@@ -74,9 +73,40 @@ impl Domain {
         x
     }
 
+    /// Whether `x` lies in `[lo, hi)` along every periodic axis (where `wrap` leaves it).
+    #[inline]
+    pub fn contains_half_open(&self, x: DVec3) -> bool {
+        (0..3).all(|a| !self.periodic[a] || (x[a] >= self.lo[a] && x[a] < self.hi[a]))
+    }
+
     /// Whether `x` lies inside the box (periodic axes always count as inside).
     pub fn contains(&self, x: DVec3) -> bool {
         (0..3).all(|a| self.periodic[a] || (x[a] >= self.lo[a] && x[a] <= self.hi[a]))
+    }
+}
+
+/// Box lengths and periodicity, precomputed for minimum-image separations in inner loops.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MinimumImage {
+    length: DVec3,
+    half: DVec3,
+    periodic: [bool; 3],
+}
+
+impl MinimumImage {
+    /// The minimum-image form of a separation vector `d`, valid for `|d| < 1.5·L` per axis.
+    #[inline(always)]
+    pub fn apply(&self, mut d: DVec3) -> DVec3 {
+        for a in 0..3 {
+            if self.periodic[a] {
+                if d[a] > self.half[a] {
+                    d[a] -= self.length[a];
+                } else if d[a] < -self.half[a] {
+                    d[a] += self.length[a];
+                }
+            }
+        }
+        d
     }
 }
 

@@ -10,7 +10,7 @@ pub mod schedule;
 pub mod simulation;
 
 pub use components::{Force, Group, Mass, Omega, ParticleId, Position, Radius, Torque, Velocity};
-pub use domain::Domain;
+pub use domain::{Domain, MinimumImage};
 pub use error::{SimError, SimStatus};
 pub use parallel::Threads;
 pub use rng::{CounterRng, RngStream};

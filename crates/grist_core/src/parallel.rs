@@ -3,8 +3,14 @@
 //! Results never depend on the thread count: every loop writes disjoint outputs and every
 //! reduction runs in a fixed order, so 1 and N threads give identical bits.
 
-use bevy_ecs::resource::Resource;
+use bevy_ecs::{batching::BatchingStrategy, resource::Resource};
 use bevy_tasks::{ComputeTaskPool, TaskPoolBuilder};
+
+/// The batching for `par_iter_mut` over particles: one batch per thread, since waking a worker
+/// costs tens of microseconds on a virtual machine and smaller batches only add wake-ups.
+pub fn one_batch_per_thread() -> BatchingStrategy {
+    BatchingStrategy::new().batches_per_thread(1)
+}
 
 /// Number of threads the inner loops of the systems use (1 = serial, no task pool).
 #[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]

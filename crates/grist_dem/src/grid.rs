@@ -100,33 +100,35 @@ impl CellGrid {
     }
 
     /// The distinct cells within one cell of `c` (itself included), written into `out`;
-    /// returns how many. Periodic axes wrap; non-periodic axes stop at the edge.
+    /// returns how many. Periodic axes wrap; non-periodic axes stop at the edge. Distinct
+    /// coordinates are found per axis (at most three each), so their product has no repeats.
+    #[inline]
     pub fn stencil(&self, c: [i64; 3], out: &mut [usize; 27]) -> usize {
+        let mut axis = [[0i64; 3]; 3];
+        let mut len = [0usize; 3];
+        for a in 0..3 {
+            for d in -1..=1 {
+                let v = c[a] + d;
+                let q = if self.periodic[a] {
+                    v.rem_euclid(self.n[a])
+                } else if (0..self.n[a]).contains(&v) {
+                    v
+                } else {
+                    continue;
+                };
+                if !axis[a][..len[a]].contains(&q) {
+                    axis[a][len[a]] = q;
+                    len[a] += 1;
+                }
+            }
+        }
         let mut count = 0;
-        for dz in -1..=1 {
-            for dy in -1..=1 {
-                for dx in -1..=1 {
-                    let mut q = [0i64; 3];
-                    let mut inside = true;
-                    for (a, d) in [dx, dy, dz].into_iter().enumerate() {
-                        let v = c[a] + d;
-                        q[a] = if self.periodic[a] {
-                            v.rem_euclid(self.n[a])
-                        } else if (0..self.n[a]).contains(&v) {
-                            v
-                        } else {
-                            inside = false;
-                            0
-                        };
-                    }
-                    if !inside {
-                        continue;
-                    }
-                    let idx = self.index(q);
-                    if !out[..count].contains(&idx) {
-                        out[count] = idx;
-                        count += 1;
-                    }
+        for &z in &axis[2][..len[2]] {
+            for &y in &axis[1][..len[1]] {
+                let row = self.n[0] * (y + self.n[1] * z);
+                for &x in &axis[0][..len[0]] {
+                    out[count] = (row + x) as usize;
+                    count += 1;
                 }
             }
         }

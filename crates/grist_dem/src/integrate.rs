@@ -1,7 +1,10 @@
 //! Velocity Verlet for translation and rotation of spheres (LAMMPS/LIGGGHTS `nve/sphere`),
 //! the periodic wrap, and the non-finite check.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use bevy_ecs::prelude::*;
+use grist_core::parallel::one_batch_per_thread;
 use grist_core::{
     Domain, Force, Mass, Omega, ParticleId, Position, Radius, SimClock, SimError, SimStatus,
     Threads, Torque, Velocity,
@@ -42,44 +45,72 @@ pub fn initial_integrate(
     if threads.is_serial() {
         particles.iter_mut().for_each(kick);
     } else {
-        particles.par_iter_mut().for_each(kick);
+        particles
+            .par_iter_mut()
+            .batching_strategy(one_batch_per_thread())
+            .for_each(kick);
     }
 }
 
-/// Second half kick: `v += ½·dt·f/m`, `ω += ½·dt·τ/I`.
+/// Second half kick `v += ½·dt·f/m`, `ω += ½·dt·τ/I`, then the non-finite check: when any
+/// position, velocity or angular velocity is NaN or infinite the run stops with an error naming
+/// the lowest such particle id and the step.
 pub fn final_integrate(
-    mut particles: Query<(&mut Velocity, &mut Omega, &Force, &Torque, &Mass, &Radius)>,
+    mut particles: ParamSet<(
+        Query<(
+            &mut Velocity,
+            &mut Omega,
+            &Force,
+            &Torque,
+            &Mass,
+            &Radius,
+            &Position,
+        )>,
+        Query<(&ParticleId, &Position, &Velocity, &Omega)>,
+    )>,
     clock: Res<SimClock>,
     threads: Res<Threads>,
+    mut status: ResMut<SimStatus>,
 ) {
     let half = 0.5 * clock.dt;
-    let kick = |(mut v, mut w, f, t, m, r): (
+    let broken = AtomicBool::new(false);
+    let kick = |(mut v, mut w, f, t, m, r, x): (
         Mut<Velocity>,
         Mut<Omega>,
         &Force,
         &Torque,
         &Mass,
         &Radius,
+        &Position,
     )| {
         v.0 += f.0 * (half / m.0);
         w.0 += t.0 * (half / m.sphere_inertia(r.0));
+        if !(x.0.is_finite() && v.0.is_finite() && w.0.is_finite()) {
+            broken.store(true, Ordering::Relaxed);
+        }
     };
     if threads.is_serial() {
-        particles.iter_mut().for_each(kick);
+        particles.p0().iter_mut().for_each(kick);
     } else {
-        particles.par_iter_mut().for_each(kick);
+        particles
+            .p0()
+            .par_iter_mut()
+            .batching_strategy(one_batch_per_thread())
+            .for_each(kick);
+    }
+    if broken.into_inner() {
+        report_non_finite(&particles.p1(), clock.step, &mut status);
     }
 }
 
-/// Stops the run when a position, velocity or angular velocity is NaN or infinite, naming the
-/// lowest such particle id and the step.
-pub fn check_finite(
-    particles: Query<(&ParticleId, &Position, &Velocity, &Omega)>,
-    clock: Res<SimClock>,
-    mut status: ResMut<SimStatus>,
+/// Finds the lowest id with a non-finite state and records the error.
+fn report_non_finite(
+    particles: &Query<(&ParticleId, &Position, &Velocity, &Omega)>,
+    step: u64,
+    status: &mut SimStatus,
 ) {
     let mut worst: Option<(u64, &'static str)> = None;
-    for (id, x, v, w) in &particles {
+    for (id, x, v, w) in particles {
         let quantity = if !x.0.is_finite() {
             "position"
         } else if !v.0.is_finite() {
@@ -94,23 +125,19 @@ pub fn check_finite(
         }
     }
     if let Some((id, quantity)) = worst {
-        status.fail(SimError::NonFinite {
-            id,
-            step: clock.step,
-            quantity,
-        });
+        status.fail(SimError::NonFinite { id, step, quantity });
     }
 }
 
-/// Wraps positions into the domain along its periodic axes.
+/// Wraps positions into the domain along its periodic axes. Serial: the pass is light and a
+/// parallel region costs tens of microseconds to wake the workers.
 pub fn wrap_periodic(mut particles: Query<&mut Position>, domain: Res<Domain>) {
     if !domain.periodic.iter().any(|&p| p) {
         return;
     }
     for mut x in &mut particles {
-        let w = domain.wrap(x.0);
-        if w != x.0 {
-            x.0 = w;
+        if !domain.contains_half_open(x.0) {
+            x.0 = domain.wrap(x.0);
         }
     }
 }

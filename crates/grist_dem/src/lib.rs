@@ -88,9 +88,7 @@ impl SimPlugin for DemPlugin {
                     .chain()
                     .in_set(StepSystems::PostIntegrate),
                 insert::pour_particles.in_set(NeighborSystems::Insert),
-                (integrate::final_integrate, integrate::check_finite)
-                    .chain()
-                    .in_set(StepSystems::FinalIntegrate),
+                integrate::final_integrate.in_set(StepSystems::FinalIntegrate),
             ),
         );
         sim.add_systems(

@@ -94,6 +94,10 @@ pub struct PairCoefficients {
     pub g_star: f64,
     /// `β = ln e / sqrt(ln²e + π²)` (≤ 0) of the pair restitution `e = min(e₁, e₂)`.
     pub beta: f64,
+    /// `sqrt(2·Y*)`, for the normal damping, √Pa.
+    pub sqrt_2y_star: f64,
+    /// `sqrt(8·G*)`, for the tangential damping, √Pa.
+    pub sqrt_8g_star: f64,
     /// Sliding friction `μ = min(μ₁, μ₂)`.
     pub friction: f64,
     /// Rolling friction `μ_r = min(μ_r1, μ_r2)`.
@@ -109,11 +113,16 @@ impl PairCoefficients {
         let e = a.restitution.min(b.restitution);
         let ln_e = e.ln();
         let (na, nb) = (a.poisson_ratio, b.poisson_ratio);
+        let y_star =
+            1.0 / ((1.0 - na * na) / a.youngs_modulus + (1.0 - nb * nb) / b.youngs_modulus);
+        let g_star = 1.0
+            / (2.0 * (2.0 - na) * (1.0 + na) / a.youngs_modulus
+                + 2.0 * (2.0 - nb) * (1.0 + nb) / b.youngs_modulus);
         Self {
-            y_star: 1.0 / ((1.0 - na * na) / a.youngs_modulus + (1.0 - nb * nb) / b.youngs_modulus),
-            g_star: 1.0
-                / (2.0 * (2.0 - na) * (1.0 + na) / a.youngs_modulus
-                    + 2.0 * (2.0 - nb) * (1.0 + nb) / b.youngs_modulus),
+            y_star,
+            g_star,
+            sqrt_2y_star: (2.0 * y_star).sqrt(),
+            sqrt_8g_star: (8.0 * g_star).sqrt(),
             beta: ln_e / (ln_e * ln_e + std::f64::consts::PI.powi(2)).sqrt(),
             friction: a.friction.min(b.friction),
             rolling_friction: a.rolling_friction.min(b.rolling_friction),

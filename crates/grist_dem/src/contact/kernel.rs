@@ -1,55 +1,331 @@
-//! The contact loops over the dense buffers, split into chunks of slots that run in parallel.
+//! The contact loop over the dense buffers, split into contiguous chunks of slots that run in
+//! parallel without changing a single bit of the result.
 //!
-//! Pass 1 walks each slot's half list: the force on the first particle is summed in list order,
-//! the reaction on the second is stored per pair. Pass 2 adds, per slot, the stored reactions in
-//! pair order and the wall contacts. Every sum runs in a fixed order, so the result does not
-//! depend on the number of threads or on the chunk boundaries.
+//! Serially, slots are visited in order; each pair `(i, j > i)` of the half list is computed
+//! once, its force added to `i` in a register and its reaction added to `j` directly. So every
+//! particle's force is: reactions from lower slots in increasing order, then its own pairs in
+//! list order, then walls. In parallel each chunk does exactly this for the pairs inside it;
+//! the few pairs that cross into a later chunk are computed first (phase 1) and stored, then
+//! folded in at the same positions of the same order (phase 2). Any number of chunks gives the
+//! serial bits.
 
 use glam::DVec3;
-use grist_core::{Domain, Threads};
+use grist_core::{Domain, MinimumImage, Threads};
 
 use super::{
-    law::{ContactInput, ContactModel},
-    state::ContactState,
+    law::{ContactInput, ContactModel, Roots},
+    state::{Body, ContactState},
 };
 use crate::{material::Materials, wall::Wall};
 
-/// Chunks per thread, so that uneven chunks still balance.
-const CHUNKS_PER_THREAD: usize = 4;
+/// Chunks per thread (more balance the load, but add crossing pairs).
+const CHUNKS_PER_THREAD: usize = 1;
 
-struct PairChunk<'a> {
-    start: usize,
-    f: &'a mut [DVec3],
-    t: &'a mut [DVec3],
+/// The chunking of the slots and the pairs that cross chunk boundaries.
+#[derive(Debug, Default)]
+pub(crate) struct ChunkPlan {
+    /// Thread count and neighbour build this plan was made for.
+    made_for: Option<(usize, u64)>,
+    /// Slot ranges `[a, b)`.
+    ranges: Vec<(usize, usize)>,
+    /// Crossing pairs (pair index), grouped by chunk, increasing.
+    cross_k: Vec<u32>,
+    /// The first slot of each crossing pair.
+    cross_i: Vec<u32>,
+    /// `cross_k[cross_start[c]..cross_start[c+1]]` are owned by chunk `c`.
+    cross_start: Vec<u32>,
+    /// `xrev[xrev_first[j]..xrev_first[j+1]]`: positions in `cross_k` whose second slot is `j`,
+    /// increasing.
+    xrev_first: Vec<u32>,
+    xrev: Vec<u32>,
+    /// Results of the crossing pairs.
+    cross_out: Vec<PairResult>,
+}
+
+/// Force and torque on both particles of one pair.
+#[derive(Clone, Copy, Debug, Default)]
+struct PairResult {
+    fi: DVec3,
+    ti: DVec3,
+    fj: DVec3,
+    tj: DVec3,
+}
+
+impl ChunkPlan {
+    fn make(&mut self, first: &[u32], nbr: &[u32], threads: Threads, build: u64) {
+        if self.made_for == Some((threads.0, build)) {
+            return;
+        }
+        let n = first.len() - 1;
+        self.ranges = threads.balanced_ranges(first, CHUNKS_PER_THREAD);
+        self.cross_k.clear();
+        self.cross_i.clear();
+        self.cross_start.clear();
+        self.cross_start.push(0);
+        for &(a, b) in &self.ranges {
+            for i in a..b {
+                for k in first[i]..first[i + 1] {
+                    if nbr[k as usize] as usize >= b {
+                        self.cross_k.push(k);
+                        self.cross_i.push(i as u32);
+                    }
+                }
+            }
+            self.cross_start.push(self.cross_k.len() as u32);
+        }
+        self.xrev_first.clear();
+        self.xrev_first.resize(n + 1, 0);
+        for &k in &self.cross_k {
+            self.xrev_first[nbr[k as usize] as usize + 1] += 1;
+        }
+        for j in 0..n {
+            self.xrev_first[j + 1] += self.xrev_first[j];
+        }
+        let mut fill = self.xrev_first.clone();
+        self.xrev.clear();
+        self.xrev.resize(self.cross_k.len(), 0);
+        for (p, &k) in self.cross_k.iter().enumerate() {
+            let j = nbr[k as usize] as usize;
+            self.xrev[fill[j] as usize] = p as u32;
+            fill[j] += 1;
+        }
+        self.cross_out.clear();
+        self.cross_out
+            .resize(self.cross_k.len(), PairResult::default());
+        self.made_for = Some((threads.0, build));
+    }
+}
+
+/// Everything the loops read.
+struct Shared<'a> {
+    b: &'a [Body],
+    first: &'a [u32],
+    nbr: &'a [u32],
+    image: MinimumImage,
+    materials: &'a Materials,
+    walls: &'a [Wall],
+    model: ContactModel,
+    dt: f64,
+}
+
+/// The part of a pair's contact that needs no square root or division.
+#[derive(Clone, Copy, Debug, Default)]
+struct Near {
+    d: DVec3,
+    dsq: f64,
+    ri: f64,
+    rj: f64,
+    mi: f64,
+    mj: f64,
+}
+
+/// What a pair's contact needs from square roots and divisions, computed in bulk.
+#[derive(Clone, Copy, Debug, Default)]
+struct Derived {
+    inv_dist: f64,
+    overlap: f64,
+    r_star: f64,
+    m_star: f64,
+    roots: Roots,
+}
+
+impl Derived {
+    /// The same arithmetic, one pair at a time (crossing pairs) or in a batch loop.
+    #[inline(always)]
+    fn of(dsq: f64, ri: f64, rj: f64, mi: f64, mj: f64) -> Self {
+        let dist = dsq.sqrt();
+        let rsum = ri + rj;
+        let overlap = rsum - dist;
+        let r_star = ri * rj / rsum;
+        let m_star = mi * mj / (mi + mj);
+        Self {
+            inv_dist: 1.0 / dist,
+            overlap,
+            r_star,
+            m_star,
+            roots: Roots::of(r_star, overlap, m_star),
+        }
+    }
+}
+
+impl Near {
+    /// A harmless entry for batch slots whose result is computed elsewhere.
+    const PLACEHOLDER: Self = Self {
+        d: DVec3::X,
+        dsq: 1.0,
+        ri: 1.0,
+        rj: 1.0,
+        mi: 1.0,
+        mj: 1.0,
+    };
+}
+
+impl Shared<'_> {
+    /// Separation of pair `(i, j)` and its effective radius and mass, or `None` when they do
+    /// not touch.
+    #[inline(always)]
+    fn near(&self, i: usize, j: usize) -> Option<Near> {
+        let (bi, bj) = (&self.b[i], &self.b[j]);
+        let d = self.image.apply(bi.x - bj.x);
+        let rsum = bi.r + bj.r;
+        let dsq = d.length_squared();
+        if dsq >= rsum * rsum {
+            return None;
+        }
+        Some(Near {
+            d,
+            dsq,
+            ri: bi.r,
+            rj: bj.r,
+            mi: bi.m,
+            mj: bj.m,
+        })
+    }
+
+    /// Finishes the contact of pair `(i, j)` from its separation, distance and roots, updating
+    /// its history.
+    #[inline(always)]
+    fn finish(&self, i: usize, j: usize, d: DVec3, q: &Derived, shear: &mut DVec3) -> PairResult {
+        let (bi, bj) = (&self.b[i], &self.b[j]);
+        let normal = d * q.inv_dist;
+        let input = ContactInput {
+            overlap: q.overlap,
+            normal,
+            r_star: q.r_star,
+            m_star: q.m_star,
+            v_rel: bi.v - bj.v,
+            spin: bi.r * bi.w + bj.r * bj.w,
+            omega_rel: bi.w - bj.w,
+        };
+        let coeff = self.materials.pair(bi.mat, bj.mat);
+        let out = self
+            .model
+            .force_with_roots(coeff, &input, q.roots, shear, self.dt);
+        let nxt = normal.cross(out.tangential);
+        PairResult {
+            fi: out.force,
+            ti: -bi.r * nxt + out.rolling_torque,
+            fj: -out.force,
+            tj: -bj.r * nxt - out.rolling_torque,
+        }
+    }
+
+    /// Result of pair `(i, j)` for both particles, one pair at a time (the crossing pairs; the
+    /// same arithmetic as the batched loop, so the bits agree).
+    #[inline(always)]
+    fn pair_result(&self, i: usize, j: usize, shear: &mut DVec3) -> PairResult {
+        match self.near(i, j) {
+            None => {
+                *shear = DVec3::ZERO;
+                PairResult::default()
+            }
+            Some(n) => {
+                let q = Derived::of(n.dsq, n.ri, n.rj, n.mi, n.mj);
+                self.finish(i, j, n.d, &q, shear)
+            }
+        }
+    }
+
+    /// Adds the wall contacts of slot `i` to `f`, `t`; `shear` is its row of wall histories.
+    #[inline]
+    fn walls(&self, i: usize, f: &mut DVec3, t: &mut DVec3, shear: &mut [DVec3]) {
+        let Body { x, v, w, r, m, mat } = self.b[i];
+        for (wall, sh) in self.walls.iter().zip(shear.iter_mut()) {
+            let Some(touch) = wall.touch(x, r) else {
+                *sh = DVec3::ZERO;
+                continue;
+            };
+            let input = ContactInput {
+                overlap: touch.overlap,
+                normal: touch.normal,
+                r_star: r,
+                m_star: m,
+                v_rel: v - touch.surface_velocity,
+                spin: r * w,
+                omega_rel: w,
+            };
+            let coeff = self.materials.pair(mat, wall.material.0);
+            let out = self.model.force(coeff, &input, sh, self.dt);
+            *f += out.force;
+            *t += -r * touch.normal.cross(out.tangential) + out.rolling_torque;
+        }
+    }
+}
+
+/// Pairs per batch of the contact loop.
+const BATCH: usize = 16;
+
+/// Where a batch entry's result comes from.
+#[derive(Clone, Copy, Debug, Default)]
+enum Entry {
+    /// Computed in phase 1, at this position of the crossing results.
+    Cross(usize),
+    /// Pair index and partner slot, computed here.
+    Pair(usize, usize),
+    /// Unused.
+    #[default]
+    Empty,
+}
+
+/// Up to [`BATCH`] touching pairs of one particle, stored by column so that the square roots
+/// and divisions vectorise.
+#[derive(Default)]
+struct Batch {
+    len: usize,
+    kind: [Entry; BATCH],
+    d: [DVec3; BATCH],
+    dsq: [f64; BATCH],
+    ri: [f64; BATCH],
+    rj: [f64; BATCH],
+    mi: [f64; BATCH],
+    mj: [f64; BATCH],
+    derived: [Derived; BATCH],
+}
+
+impl Batch {
+    #[inline(always)]
+    fn push(&mut self, kind: Entry, n: Near) {
+        let e = self.len;
+        self.kind[e] = kind;
+        self.d[e] = n.d;
+        self.dsq[e] = n.dsq;
+        self.ri[e] = n.ri;
+        self.rj[e] = n.rj;
+        self.mi[e] = n.mi;
+        self.mj[e] = n.mj;
+        self.len += 1;
+    }
+
+    /// Square roots and divisions of every entry, in one straight loop.
+    #[inline(always)]
+    fn derive(&mut self) {
+        // An even count keeps the loop in two-wide vectors; entries past `len` are unused.
+        let n = ((self.len + 1) & !1).min(BATCH);
+        for e in 0..n {
+            self.derived[e] =
+                Derived::of(self.dsq[e], self.ri[e], self.rj[e], self.mi[e], self.mj[e]);
+        }
+    }
+}
+
+struct CrossChunk<'a> {
+    k: &'a [u32],
+    i: &'a [u32],
+    out: &'a mut [PairResult],
+    /// The chunk's part of the pair histories, starting at pair `shear_base`.
     shear: &'a mut [DVec3],
-    rf: &'a mut [DVec3],
-    rt: &'a mut [DVec3],
+    shear_base: usize,
 }
 
 struct SlotChunk<'a> {
     start: usize,
     f: &'a mut [DVec3],
     t: &'a mut [DVec3],
+    shear: &'a mut [DVec3],
     wall_shear: &'a mut [DVec3],
-}
-
-/// Everything the loops read.
-struct Shared<'a> {
-    x: &'a [DVec3],
-    v: &'a [DVec3],
-    w: &'a [DVec3],
-    r: &'a [f64],
-    m: &'a [f64],
-    mat: &'a [u16],
-    first: &'a [u32],
-    nbr: &'a [u32],
-    rev_first: &'a [u32],
-    rev_pair: &'a [u32],
-    domain: &'a Domain,
-    materials: &'a Materials,
-    walls: &'a [Wall],
-    model: ContactModel,
-    dt: f64,
+    /// Crossing pairs owned by this chunk (pair indices and results).
+    cross_k: &'a [u32],
+    cross_base: usize,
 }
 
 /// Computes every contact force and torque into `state.f` and `state.t`.
@@ -66,159 +342,152 @@ pub(crate) fn compute_forces(
     if n == 0 {
         return;
     }
-    let ranges = threads.balanced_ranges(&state.first, CHUNKS_PER_THREAD);
+    state
+        .plan
+        .make(&state.first, &state.nbr, threads, state.builds);
+    let plan = &mut state.plan;
     let shared = Shared {
-        x: &state.x,
-        v: &state.v,
-        w: &state.w,
-        r: &state.r,
-        m: &state.m,
-        mat: &state.mat,
+        b: &state.bodies,
         first: &state.first,
         nbr: &state.nbr,
-        rev_first: &state.rev_first,
-        rev_pair: &state.rev_pair,
-        domain,
+        image: domain.image(),
         materials,
         walls,
         model,
         dt,
     };
 
-    // Pass 1: pairs.
-    let mut chunks = Vec::with_capacity(ranges.len());
+    // Phase 1: crossing pairs.
+    if !plan.cross_k.is_empty() {
+        let mut chunks = Vec::with_capacity(plan.ranges.len());
+        let (mut out, mut shear) = (&mut plan.cross_out[..], &mut state.shear[..]);
+        let mut shear_at = 0usize;
+        for (c, &(a, b)) in plan.ranges.iter().enumerate() {
+            let (p0, p1) = (
+                plan.cross_start[c] as usize,
+                plan.cross_start[c + 1] as usize,
+            );
+            let (o0, o1) = out.split_at_mut(p1 - p0);
+            let (k0, k1) = (shared.first[a] as usize, shared.first[b] as usize);
+            debug_assert_eq!(k0, shear_at);
+            let (s0, s1) = shear.split_at_mut(k1 - k0);
+            chunks.push(CrossChunk {
+                k: &plan.cross_k[p0..p1],
+                i: &plan.cross_i[p0..p1],
+                out: o0,
+                shear: s0,
+                shear_base: k0,
+            });
+            (out, shear, shear_at) = (o1, s1, k1);
+        }
+        threads.run_chunks(chunks, |c| {
+            for ((&k, &i), o) in c.k.iter().zip(c.i).zip(c.out.iter_mut()) {
+                let j = shared.nbr[k as usize] as usize;
+                *o = shared.pair_result(i as usize, j, &mut c.shear[k as usize - c.shear_base]);
+            }
+        });
+    }
+
+    // Phase 2: every chunk in slot order.
+    let nw = walls.len();
+    let mut chunks = Vec::with_capacity(plan.ranges.len());
     {
         let (mut f, mut t) = (&mut state.f[..], &mut state.t[..]);
-        let (mut sh, mut rf, mut rt) = (
-            &mut state.shear[..],
-            &mut state.reaction_f[..],
-            &mut state.reaction_t[..],
-        );
-        for &(a, b) in &ranges {
+        let (mut sh, mut ws) = (&mut state.shear[..], &mut state.wall_shear[..]);
+        for (c, &(a, b)) in plan.ranges.iter().enumerate() {
+            let (f0, f1) = f.split_at_mut(b - a);
+            let (t0, t1) = t.split_at_mut(b - a);
             let np = (shared.first[b] - shared.first[a]) as usize;
-            let (f0, f1) = f.split_at_mut(b - a);
-            let (t0, t1) = t.split_at_mut(b - a);
             let (s0, s1) = sh.split_at_mut(np);
-            let (rf0, rf1) = rf.split_at_mut(np);
-            let (rt0, rt1) = rt.split_at_mut(np);
-            chunks.push(PairChunk {
-                start: a,
-                f: f0,
-                t: t0,
-                shear: s0,
-                rf: rf0,
-                rt: rt0,
-            });
-            (f, t, sh, rf, rt) = (f1, t1, s1, rf1, rt1);
-        }
-    }
-    threads.run_chunks(chunks, |c| pair_pass(&shared, c));
-
-    // Pass 2: reactions and walls.
-    let nw = walls.len();
-    let ranges = threads.balanced_ranges(shared.rev_first, CHUNKS_PER_THREAD);
-    let mut chunks = Vec::with_capacity(ranges.len());
-    {
-        let (mut f, mut t, mut ws) = (
-            &mut state.f[..],
-            &mut state.t[..],
-            &mut state.wall_shear[..],
-        );
-        for &(a, b) in &ranges {
-            let (f0, f1) = f.split_at_mut(b - a);
-            let (t0, t1) = t.split_at_mut(b - a);
             let (w0, w1) = ws.split_at_mut((b - a) * nw);
+            let (p0, p1) = (
+                plan.cross_start[c] as usize,
+                plan.cross_start[c + 1] as usize,
+            );
             chunks.push(SlotChunk {
                 start: a,
                 f: f0,
                 t: t0,
+                shear: s0,
                 wall_shear: w0,
+                cross_k: &plan.cross_k[p0..p1],
+                cross_base: p0,
             });
-            (f, t, ws) = (f1, t1, w1);
+            (f, t, sh, ws) = (f1, t1, s1, w1);
         }
     }
-    let (rf, rt) = (&state.reaction_f[..], &state.reaction_t[..]);
-    threads.run_chunks(chunks, |c| slot_pass(&shared, rf, rt, c));
-}
-
-fn pair_pass(s: &Shared, c: PairChunk) {
-    let base = s.first[c.start] as usize;
-    for (li, (fi_out, ti_out)) in c.f.iter_mut().zip(c.t.iter_mut()).enumerate() {
-        let i = c.start + li;
-        let (xi, vi, wi, ri, mi, mati) = (s.x[i], s.v[i], s.w[i], s.r[i], s.m[i], s.mat[i]);
-        let mut fi = DVec3::ZERO;
-        let mut ti = DVec3::ZERO;
-        for k in s.first[i] as usize..s.first[i + 1] as usize {
-            let j = s.nbr[k] as usize;
-            let lk = k - base;
-            let d = s.domain.minimum_image(xi - s.x[j]);
-            let rsum = ri + s.r[j];
-            let dsq = d.length_squared();
-            if dsq >= rsum * rsum {
-                c.shear[lk] = DVec3::ZERO;
-                c.rf[lk] = DVec3::ZERO;
-                c.rt[lk] = DVec3::ZERO;
-                continue;
+    let (cross_out, xrev_first, xrev) = (&plan.cross_out[..], &plan.xrev_first[..], &plan.xrev[..]);
+    threads.run_chunks(chunks, |c| {
+        let a = c.start;
+        let pair_base = shared.first[a] as usize;
+        // Reactions from crossing pairs of earlier chunks come first (lowest slots).
+        for (lj, (f, t)) in c.f.iter_mut().zip(c.t.iter_mut()).enumerate() {
+            let (mut fj, mut tj) = (DVec3::ZERO, DVec3::ZERO);
+            for &p in &xrev[xrev_first[a + lj] as usize..xrev_first[a + lj + 1] as usize] {
+                let o = &cross_out[p as usize];
+                fj += o.fj;
+                tj += o.tj;
             }
-            let dist = dsq.sqrt();
-            let normal = d / dist;
-            let (rj, mj) = (s.r[j], s.m[j]);
-            let input = ContactInput {
-                overlap: rsum - dist,
-                normal,
-                r_star: ri * rj / rsum,
-                m_star: mi * mj / (mi + mj),
-                v_rel: vi - s.v[j],
-                spin: ri * wi + rj * s.w[j],
-                omega_rel: wi - s.w[j],
-            };
-            let coeff = s.materials.pair(mati, s.mat[j]);
-            let out = s.model.force(coeff, &input, &mut c.shear[lk], s.dt);
-            let nxt = normal.cross(out.tangential);
-            fi += out.force;
-            ti += -ri * nxt + out.rolling_torque;
-            c.rf[lk] = -out.force;
-            c.rt[lk] = -rj * nxt - out.rolling_torque;
+            *f = fj;
+            *t = tj;
         }
-        *fi_out = fi;
-        *ti_out = ti;
-    }
-}
-
-fn slot_pass(s: &Shared, rf: &[DVec3], rt: &[DVec3], c: SlotChunk) {
-    let nw = s.walls.len();
-    for (lj, (fj, tj)) in c.f.iter_mut().zip(c.t.iter_mut()).enumerate() {
-        let j = c.start + lj;
-        let mut f = *fj;
-        let mut t = *tj;
-        for &k in &s.rev_pair[s.rev_first[j] as usize..s.rev_first[j + 1] as usize] {
-            f += rf[k as usize];
-            t += rt[k as usize];
-        }
-        if nw > 0 {
-            let (x, v, w, r, m) = (s.x[j], s.v[j], s.w[j], s.r[j], s.m[j]);
-            for (iw, wall) in s.walls.iter().enumerate() {
-                let shear = &mut c.wall_shear[lj * nw + iw];
-                let Some(touch) = wall.touch(x, r) else {
-                    *shear = DVec3::ZERO;
-                    continue;
-                };
-                let input = ContactInput {
-                    overlap: touch.overlap,
-                    normal: touch.normal,
-                    r_star: r,
-                    m_star: m,
-                    v_rel: v - touch.surface_velocity,
-                    spin: r * w,
-                    omega_rel: w,
-                };
-                let coeff = s.materials.pair(s.mat[j], wall.material.0);
-                let out = s.model.force(coeff, &input, shear, s.dt);
-                f += out.force;
-                t += -r * touch.normal.cross(out.tangential) + out.rolling_torque;
+        let mut cursor = 0usize;
+        let mut batch = Batch::default();
+        for li in 0..c.f.len() {
+            let i = a + li;
+            let (mut fi, mut ti) = (c.f[li], c.t[li]);
+            let (k0, k1) = (shared.first[i] as usize, shared.first[i + 1] as usize);
+            let mut k = k0;
+            while k < k1 {
+                // Stage 1: separations, in list order, up to a batch.
+                batch.len = 0;
+                while k < k1 && batch.len < BATCH {
+                    if c.cross_k.get(cursor) == Some(&(k as u32)) {
+                        batch.push(Entry::Cross(c.cross_base + cursor), Near::PLACEHOLDER);
+                        cursor += 1;
+                    } else {
+                        let j = shared.nbr[k] as usize;
+                        match shared.near(i, j) {
+                            None => c.shear[k - pair_base] = DVec3::ZERO,
+                            Some(near) => batch.push(Entry::Pair(k, j), near),
+                        }
+                    }
+                    k += 1;
+                }
+                // Stage 2: the square roots and divisions, in bulk (they vectorise).
+                batch.derive();
+                // Stage 3: forces, in list order.
+                for e in 0..batch.len {
+                    let o = match batch.kind[e] {
+                        Entry::Empty => continue,
+                        Entry::Cross(p) => cross_out[p],
+                        Entry::Pair(kk, j) => {
+                            let o = shared.finish(
+                                i,
+                                j,
+                                batch.d[e],
+                                &batch.derived[e],
+                                &mut c.shear[kk - pair_base],
+                            );
+                            c.f[j - a] += o.fj;
+                            c.t[j - a] += o.tj;
+                            o
+                        }
+                    };
+                    fi += o.fi;
+                    ti += o.ti;
+                }
             }
+            if nw > 0 {
+                shared.walls(
+                    i,
+                    &mut fi,
+                    &mut ti,
+                    &mut c.wall_shear[li * nw..(li + 1) * nw],
+                );
+            }
+            c.f[li] = fi;
+            c.t[li] = ti;
         }
-        *fj = f;
-        *tj = t;
-    }
+    });
 }

@@ -42,6 +42,27 @@ pub struct ContactInput {
     pub omega_rel: DVec3,
 }
 
+/// The square roots of a Hertz contact: `s = sqrt(R*·δ)` (m) and `q = sqrt(s·m*)`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Roots {
+    /// `sqrt(R*·δ)`, m.
+    pub s: f64,
+    /// `sqrt(s·m*)`, sqrt(kg·m).
+    pub q: f64,
+}
+
+impl Roots {
+    /// The roots for effective radius `r_star` (m), overlap (m) and effective mass (kg).
+    #[inline(always)]
+    pub fn of(r_star: f64, overlap: f64, m_star: f64) -> Self {
+        let s = (r_star * overlap).sqrt();
+        Self {
+            s,
+            q: (s * m_star).sqrt(),
+        }
+    }
+}
+
 /// Forces of one contact on particle `i` (the partner receives the opposite force).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ContactOutput {
@@ -81,7 +102,7 @@ impl ContactModel {
     /// the sliding velocity over `dt` (s), as LIGGGHTS `tangential history` does: project the
     /// history onto the tangent plane, `F_t = -k_t·ξ - γ_t·v_t` limited to `μ·|F_n|` (at the
     /// limit the history is rescaled and damping is dropped).
-    #[inline]
+    #[inline(always)]
     pub fn force(
         &self,
         c: &PairCoefficients,
@@ -89,15 +110,30 @@ impl ContactModel {
         shear: &mut DVec3,
         dt: f64,
     ) -> ContactOutput {
+        self.force_with_roots(c, k, Roots::of(k.r_star, k.overlap, k.m_star), shear, dt)
+    }
+
+    /// [`Self::force`] with the square roots of the Hertz law already taken (the contact loop
+    /// takes them in bulk, where they vectorise).
+    #[inline(always)]
+    pub fn force_with_roots(
+        &self,
+        c: &PairCoefficients,
+        k: &ContactInput,
+        roots: Roots,
+        shear: &mut DVec3,
+        dt: f64,
+    ) -> ContactOutput {
         let n = k.normal;
         let (kn, kt, gn, gt) = match *self {
             ContactModel::HertzMindlin => {
-                let s = (k.r_star * k.overlap).sqrt();
-                let sn = 2.0 * c.y_star * s;
-                let st = 8.0 * c.g_star * s;
-                let gn = -TWO_SQRT_5_6 * c.beta * (sn * k.m_star).sqrt();
-                let gt = -TWO_SQRT_5_6 * c.beta * (st * k.m_star).sqrt();
-                (4.0 / 3.0 * c.y_star * s, st, gn, gt)
+                // S_n = 2·Y*·s, S_t = 8·G*·s with s = sqrt(R*·δ);
+                // γ = -2·sqrt(5/6)·β·sqrt(S·m*) = -2·sqrt(5/6)·β·sqrt(2Y* or 8G*)·sqrt(s·m*).
+                let Roots { s, q: root } = roots;
+                let damp = -TWO_SQRT_5_6 * c.beta * root;
+                let gn = damp * c.sqrt_2y_star;
+                let gt = damp * c.sqrt_8g_star;
+                (4.0 / 3.0 * c.y_star * s, 8.0 * c.g_star * s, gn, gt)
             }
             ContactModel::Hooke {
                 characteristic_velocity: v,
@@ -115,14 +151,12 @@ impl ContactModel {
         *shear -= shear.dot(n) * n;
         let mut ft = -kt * *shear;
         let ft_limit = c.friction * fn_mag.abs();
-        let ft_shear = kt * shear.length();
-        if ft_shear > ft_limit {
-            if ft_shear > 0.0 {
-                ft *= ft_limit / ft_shear;
-                *shear = -ft / kt;
-            } else {
-                ft = DVec3::ZERO;
-            }
+        // Compare squares: the square root is only needed when sliding.
+        let ft_shear_sq = kt * kt * shear.length_squared();
+        if ft_shear_sq > ft_limit * ft_limit {
+            let ft_shear = ft_shear_sq.sqrt();
+            ft *= ft_limit / ft_shear;
+            *shear = -ft / kt;
         } else {
             ft -= gt * vt;
         }

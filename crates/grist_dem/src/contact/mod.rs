@@ -1,13 +1,14 @@
 //! Particle-particle and particle-wall contacts: linked-cell neighbour lists with a skin and the
 //! Hertz-Mindlin or Hooke contact law with tangential history.
 
-mod kernel;
+pub(crate) mod kernel;
 pub mod law;
 mod neighbor;
 pub mod state;
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
+use grist_core::parallel::one_batch_per_thread;
 use grist_core::{
     Domain, Force, Mass, Omega, ParticleId, Position, Radius, SimClock, SimError, SimPlugin,
     SimStartup, SimStatus, SimStep, Simulation, StartupSystems, StepSystems, Threads, Torque,
@@ -94,54 +95,48 @@ impl SimPlugin for ContactPlugin {
     }
 }
 
-/// Gathers positions and velocities into the dense buffers; rebuilds the neighbour list when
-/// particles were added or removed or any particle moved more than half the skin.
+/// Gathers positions and velocities into the dense buffers;
+/// rebuilds the neighbour list when particles were added or removed or any particle moved more
+/// than half the skin since the last build.
 pub fn update_neighbors(
     mut state: ResMut<ContactState>,
-    mut particles: Query<(
-        &ParticleId,
-        &Position,
-        &Velocity,
-        &Omega,
-        &Radius,
-        &Mass,
-        &MaterialId,
-        &mut ContactSlot,
+    mut particles: ParamSet<(
+        Query<(&ContactSlot, &Position, &Velocity, &Omega)>,
+        Query<(
+            Entity,
+            &ParticleId,
+            &Position,
+            &Velocity,
+            &Omega,
+            &Radius,
+            &Mass,
+            &MaterialId,
+            &mut ContactSlot,
+        )>,
+        Query<(), Added<ContactSlot>>,
     )>,
     config: Res<ContactConfig>,
     domain: Res<Domain>,
     walls: Res<Walls>,
+    threads: Res<Threads>,
     mut status: ResMut<SimStatus>,
 ) {
     let state = &mut *state;
-    let n = state.len();
-    let half_skin_sq = 0.25 * config.skin * config.skin;
-    let mut count = 0;
-    let mut rebuild = walls.0.len() != state.n_walls || state.grid.is_none();
-    for (_, x, v, w, _, _, _, slot) in &particles {
-        count += 1;
-        let s = slot.0 as usize;
-        if s >= n {
-            rebuild = true;
-            continue;
-        }
-        state.x[s] = x.0;
-        state.v[s] = v.0;
-        state.w[s] = w.0;
-        if domain
-            .minimum_image(x.0 - state.x_build[s])
-            .length_squared()
-            > half_skin_sq
-        {
-            rebuild = true;
-        }
+    let mut rebuild = walls.0.len() != state.n_walls
+        || state.grid.is_none()
+        || !particles.p2().is_empty()
+        || particles.p0().iter().len() != state.len();
+    if !rebuild {
+        rebuild = gather(state, &particles.p0(), &domain, config.skin);
     }
-    if !(rebuild || count != n) {
+    if !rebuild {
         return;
     }
-    let rows: Vec<neighbor::Gathered> = particles
+    let mut all = particles.p1();
+    let rows: Vec<neighbor::Gathered> = all
         .iter()
-        .map(|(id, x, v, w, r, m, mat, slot)| neighbor::Gathered {
+        .map(|(e, id, x, v, w, r, m, mat, slot)| neighbor::Gathered {
+            entity: e,
             id: id.0,
             x: x.0,
             v: v.0,
@@ -152,14 +147,42 @@ pub fn update_neighbors(
             old_slot: slot.0,
         })
         .collect();
-    match neighbor::rebuild(state, &rows, &domain, config.skin, walls.0.len()) {
+    match neighbor::rebuild(state, &rows, &domain, config.skin, walls.0.len(), *threads) {
         Ok(slots) => {
-            for ((.., mut slot), s) in particles.iter_mut().zip(slots) {
+            for ((.., mut slot), s) in all.iter_mut().zip(slots) {
                 slot.0 = s;
             }
         }
         Err(e) => status.fail(e),
     }
+}
+
+/// Copies position, velocity and angular velocity of every particle from its entity into its
+/// slot; returns whether any particle moved more than half the skin since the last build (or
+/// has no valid slot). Serial, in entity order: random-access `Query::get` by slot costs more
+/// than the scattered writes.
+fn gather(
+    state: &mut ContactState,
+    particles: &Query<(&ContactSlot, &Position, &Velocity, &Omega)>,
+    domain: &Domain,
+    skin: f64,
+) -> bool {
+    let n = state.len();
+    let half_skin_sq = 0.25 * skin * skin;
+    let image = domain.image();
+    let mut moved = false;
+    for (slot, x, v, w) in particles {
+        let s = slot.0 as usize;
+        if s >= n {
+            return true;
+        }
+        let b = &mut state.bodies[s];
+        b.x = x.0;
+        b.v = v.0;
+        b.w = w.0;
+        moved |= image.apply(x.0 - state.x_build[s]).length_squared() > half_skin_sq;
+    }
+    moved
 }
 
 /// Computes contact forces and torques and adds them to the particles' `Force` and `Torque`.
@@ -192,7 +215,10 @@ pub fn compute_contacts(
     if threads.is_serial() {
         particles.iter_mut().for_each(apply);
     } else {
-        particles.par_iter_mut().for_each(apply);
+        particles
+            .par_iter_mut()
+            .batching_strategy(one_batch_per_thread())
+            .for_each(apply);
     }
 }
 
@@ -206,9 +232,9 @@ pub fn pairs_in_contact(world: &World) -> Vec<(u64, u64)> {
     let mut out: Vec<(u64, u64)> = state
         .pairs()
         .filter(|&(i, j, _)| {
-            let rs = state.r[i] + state.r[j];
+            let rs = state.bodies[i].r + state.bodies[j].r;
             domain
-                .minimum_image(state.x[i] - state.x[j])
+                .minimum_image(state.bodies[i].x - state.bodies[j].x)
                 .length_squared()
                 < rs * rs
         })
@@ -235,12 +261,15 @@ pub fn contact_elastic_energy(world: &World) -> f64 {
     let walls = world.resource::<Walls>();
     let mut e = 0.0;
     for (i, j, k) in state.pairs() {
-        let rs = state.r[i] + state.r[j];
-        let dist = domain.minimum_image(state.x[i] - state.x[j]).length();
+        let rs = state.bodies[i].r + state.bodies[j].r;
+        let dist = domain
+            .minimum_image(state.bodies[i].x - state.bodies[j].x)
+            .length();
         if dist < rs {
-            let c = materials.pair(state.mat[i], state.mat[j]);
-            let r_star = state.r[i] * state.r[j] / rs;
-            let m_star = state.m[i] * state.m[j] / (state.m[i] + state.m[j]);
+            let c = materials.pair(state.bodies[i].mat, state.bodies[j].mat);
+            let r_star = state.bodies[i].r * state.bodies[j].r / rs;
+            let m_star =
+                state.bodies[i].m * state.bodies[j].m / (state.bodies[i].m + state.bodies[j].m);
             e += config
                 .model
                 .elastic_energy(c, rs - dist, r_star, m_star, state.shear[k]);
@@ -249,16 +278,20 @@ pub fn contact_elastic_energy(world: &World) -> f64 {
     let nw = state.n_walls;
     for s in 0..state.len() {
         for (iw, wall) in walls.0.iter().enumerate() {
-            if let Some(t) = wall.touch(state.x[s], state.r[s]) {
-                let c = materials.pair(state.mat[s], wall.material.0);
+            if let Some(t) = wall.touch(state.bodies[s].x, state.bodies[s].r) {
+                let c = materials.pair(state.bodies[s].mat, wall.material.0);
                 let shear = state
                     .wall_shear
                     .get(s * nw + iw)
                     .copied()
                     .unwrap_or(DVec3::ZERO);
-                e += config
-                    .model
-                    .elastic_energy(c, t.overlap, state.r[s], state.m[s], shear);
+                e += config.model.elastic_energy(
+                    c,
+                    t.overlap,
+                    state.bodies[s].r,
+                    state.bodies[s].m,
+                    shear,
+                );
             }
         }
     }

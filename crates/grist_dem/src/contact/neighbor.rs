@@ -2,14 +2,15 @@
 //! `r_i + r_j + skin`, and carry tangential history over from the previous list.
 
 use glam::DVec3;
-use grist_core::{Domain, SimError};
+use grist_core::{Domain, MinimumImage, SimError, Threads};
 
-use super::state::ContactState;
+use super::state::{Body, ContactState};
 use crate::grid::CellGrid;
 
 /// One particle as gathered from its entity for a rebuild.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Gathered {
+    pub entity: bevy_ecs::entity::Entity,
     pub id: u64,
     pub x: DVec3,
     pub v: DVec3,
@@ -28,6 +29,7 @@ pub(crate) fn rebuild(
     domain: &Domain,
     skin: f64,
     n_walls: usize,
+    threads: Threads,
 ) -> Result<Vec<u32>, SimError> {
     let n = rows.len();
     let r_max = rows.iter().map(|g| g.r).fold(0.0, f64::max);
@@ -56,8 +58,28 @@ pub(crate) fn rebuild(
     };
     let grid = CellGrid::covering(domain, lo, hi, cell, (4 * n).max(64));
     let coords: Vec<[i64; 3]> = rows.iter().map(|g| grid.coords(g.x)).collect();
-    let mut order: Vec<u32> = (0..n as u32).collect();
-    order.sort_unstable_by_key(|&k| (grid.index(coords[k as usize]), rows[k as usize].id));
+    // Slot order: by cell, then by id (a counting sort by cell, stable over rows in id order),
+    // so that it does not depend on the order entities are stored in.
+    let mut by_id: Vec<u32> = (0..n as u32).collect();
+    if !rows.windows(2).all(|w| w[0].id < w[1].id) {
+        by_id.sort_unstable_by_key(|&k| rows[k as usize].id);
+    }
+    let mut cell_start = vec![0u32; grid.len() + 1];
+    for c in &coords {
+        cell_start[grid.index(*c) + 1] += 1;
+    }
+    for c in 0..grid.len() {
+        cell_start[c + 1] += cell_start[c];
+    }
+    let mut order = vec![0u32; n];
+    {
+        let mut fill = cell_start.clone();
+        for &k in &by_id {
+            let c = grid.index(coords[k as usize]);
+            order[fill[c] as usize] = k;
+            fill[c] += 1;
+        }
+    }
 
     let old_first = std::mem::take(&mut state.first);
     let old_nbr = std::mem::take(&mut state.nbr);
@@ -69,13 +91,8 @@ pub(crate) fn rebuild(
     let mut slot_of_row = vec![0u32; n];
     let mut old_slot = vec![u32::MAX; n];
     state.ids.clear();
-    state.x.clear();
-    state.v.clear();
-    state.w.clear();
-    state.r.clear();
-    state.m.clear();
-    state.mat.clear();
-    let mut cells = Vec::with_capacity(n);
+    state.entities.clear();
+    state.bodies.clear();
     for (s, &k) in order.iter().enumerate() {
         let g = &rows[k as usize];
         slot_of_row[k as usize] = s as u32;
@@ -85,70 +102,52 @@ pub(crate) fn rebuild(
             u32::MAX
         };
         state.ids.push(g.id);
-        state.x.push(g.x);
-        state.v.push(g.v);
-        state.w.push(g.w);
-        state.r.push(g.r);
-        state.m.push(g.m);
-        state.mat.push(g.mat);
-        cells.push(grid.index(coords[k as usize]));
+        state.entities.push(g.entity);
+        state.bodies.push(Body {
+            x: g.x,
+            r: g.r,
+            v: g.v,
+            m: g.m,
+            w: g.w,
+            mat: g.mat,
+        });
     }
-    let mut cell_start = vec![0u32; grid.len() + 1];
-    for &c in &cells {
-        cell_start[c + 1] += 1;
-    }
-    for c in 0..grid.len() {
-        cell_start[c + 1] += cell_start[c];
-    }
-
+    // Pair search, in parallel over contiguous slot ranges, concatenated in slot order.
+    let search = Search {
+        b: &state.bodies,
+        coords: &coords,
+        order: &order,
+        old_slot: &old_slot,
+        cell_start: &cell_start,
+        grid: &grid,
+        image: domain.image(),
+        skin,
+        old_first: &old_first,
+        old_nbr: &old_nbr,
+        old_shear: &old_shear,
+    };
+    let chunks = if threads.is_serial() {
+        1
+    } else {
+        threads.0 * 4
+    };
+    let mut outs: Vec<SearchOut> = (0..chunks)
+        .map(|c| SearchOut {
+            range: (n * c / chunks, n * (c + 1) / chunks),
+            ..SearchOut::default()
+        })
+        .collect();
+    threads.run_chunks(outs.iter_mut().collect(), |out| search.run(out));
     let mut first = Vec::with_capacity(n + 1);
-    let mut nbr = Vec::with_capacity(n * 8);
-    let mut shear = Vec::with_capacity(n * 8);
     first.push(0u32);
-    let mut stencil = [0usize; 27];
-    for s in 0..n {
-        let xs = state.x[s];
-        let rs = state.r[s] + skin;
-        let count = grid.stencil(coords[order[s] as usize], &mut stencil);
-        let start = nbr.len();
-        for &q in &stencil[..count] {
-            for t in cell_start[q] as usize..cell_start[q + 1] as usize {
-                if t <= s {
-                    continue;
-                }
-                let d = domain.minimum_image(xs - state.x[t]);
-                let cut = rs + state.r[t];
-                if d.length_squared() < cut * cut {
-                    nbr.push(t as u32);
-                }
-            }
-        }
-        // Deterministic order within a particle's list.
-        nbr[start..].sort_unstable();
-        for &t in &nbr[start..] {
-            shear.push(carried_shear(
-                (old_slot[s], old_slot[t as usize]),
-                &old_first,
-                &old_nbr,
-                &old_shear,
-            ));
-        }
-        first.push(nbr.len() as u32);
-    }
-
-    // Reverse lists.
-    let mut rev_first = vec![0u32; n + 1];
-    for &j in &nbr {
-        rev_first[j as usize + 1] += 1;
-    }
-    for j in 0..n {
-        rev_first[j + 1] += rev_first[j];
-    }
-    let mut fill = rev_first.clone();
-    let mut rev_pair = vec![0u32; nbr.len()];
-    for (k, &j) in nbr.iter().enumerate() {
-        rev_pair[fill[j as usize] as usize] = k as u32;
-        fill[j as usize] += 1;
+    let total: usize = outs.iter().map(|o| o.nbr.len()).sum();
+    let mut nbr = Vec::with_capacity(total);
+    let mut shear = Vec::with_capacity(total);
+    for o in &outs {
+        let base = nbr.len() as u32;
+        first.extend(o.ends.iter().map(|e| base + e));
+        nbr.extend_from_slice(&o.nbr);
+        shear.extend_from_slice(&o.shear);
     }
 
     // Wall history follows its particle.
@@ -164,15 +163,9 @@ pub(crate) fn rebuild(
         }
     }
 
-    state.reaction_f.clear();
-    state.reaction_f.resize(nbr.len(), DVec3::ZERO);
-    state.reaction_t.clear();
-    state.reaction_t.resize(nbr.len(), DVec3::ZERO);
     state.first = first;
     state.nbr = nbr;
     state.shear = shear;
-    state.rev_first = rev_first;
-    state.rev_pair = rev_pair;
     state.wall_shear = wall_shear;
     state.n_walls = n_walls;
     state.f.clear();
@@ -180,10 +173,70 @@ pub(crate) fn rebuild(
     state.t.clear();
     state.t.resize(n, DVec3::ZERO);
     state.x_build.clear();
-    state.x_build.extend_from_slice(&state.x);
+    state.x_build.extend(state.bodies.iter().map(|b| b.x));
     state.grid = Some(grid);
     state.builds += 1;
     Ok(slot_of_row)
+}
+
+/// What the pair search reads.
+struct Search<'a> {
+    b: &'a [Body],
+    coords: &'a [[i64; 3]],
+    order: &'a [u32],
+    old_slot: &'a [u32],
+    cell_start: &'a [u32],
+    grid: &'a CellGrid,
+    image: MinimumImage,
+    skin: f64,
+    old_first: &'a [u32],
+    old_nbr: &'a [u32],
+    old_shear: &'a [DVec3],
+}
+
+/// The pairs found for a range of slots.
+#[derive(Default)]
+struct SearchOut {
+    range: (usize, usize),
+    nbr: Vec<u32>,
+    shear: Vec<DVec3>,
+    /// End of each slot's list within `nbr`.
+    ends: Vec<u32>,
+}
+
+impl Search<'_> {
+    fn run(&self, out: &mut SearchOut) {
+        let mut stencil = [0usize; 27];
+        for s in out.range.0..out.range.1 {
+            let xs = self.b[s].x;
+            let rs = self.b[s].r + self.skin;
+            let count = self
+                .grid
+                .stencil(self.coords[self.order[s] as usize], &mut stencil);
+            let start = out.nbr.len();
+            for &q in &stencil[..count] {
+                let (c0, c1) = (self.cell_start[q] as usize, self.cell_start[q + 1] as usize);
+                for t in c0.max(s + 1)..c1 {
+                    let d = self.image.apply(xs - self.b[t].x);
+                    let cut = rs + self.b[t].r;
+                    if d.length_squared() < cut * cut {
+                        out.nbr.push(t as u32);
+                    }
+                }
+            }
+            // Deterministic order within a particle's list.
+            out.nbr[start..].sort_unstable();
+            for &t in &out.nbr[start..] {
+                out.shear.push(carried_shear(
+                    (self.old_slot[s], self.old_slot[t as usize]),
+                    self.old_first,
+                    self.old_nbr,
+                    self.old_shear,
+                ));
+            }
+            out.ends.push(out.nbr.len() as u32);
+        }
+    }
 }
 
 /// The history of the pair of old slots `(a, b)` from `a`'s side, or zero when the pair was not

@@ -22,18 +22,27 @@ impl Default for ContactSlot {
     }
 }
 
+/// One particle as the contact loop reads it (positions and radius first: most listed pairs
+/// only need those).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct Body {
+    pub x: DVec3,
+    pub r: f64,
+    pub v: DVec3,
+    pub m: f64,
+    pub w: DVec3,
+    pub mat: u16,
+}
+
 /// The contact working set: particle copies in slot order (sorted by neighbour cell, then id),
 /// the half neighbour list in CSR form (`nbr[first[i]..first[i+1]]` holds the partners `j > i`
 /// of slot `i`), one tangential history per listed pair and per (particle, wall).
 #[derive(Resource, Debug, Default)]
 pub struct ContactState {
     pub(crate) ids: Vec<u64>,
-    pub(crate) x: Vec<DVec3>,
-    pub(crate) v: Vec<DVec3>,
-    pub(crate) w: Vec<DVec3>,
-    pub(crate) r: Vec<f64>,
-    pub(crate) m: Vec<f64>,
-    pub(crate) mat: Vec<u16>,
+    pub(crate) entities: Vec<bevy_ecs::entity::Entity>,
+    /// Particle copies, one cache-friendly record per slot.
+    pub(crate) bodies: Vec<Body>,
     pub(crate) f: Vec<DVec3>,
     pub(crate) t: Vec<DVec3>,
     /// Positions at the last build, for the half-skin displacement test.
@@ -42,12 +51,8 @@ pub struct ContactState {
     pub(crate) nbr: Vec<u32>,
     /// Tangential history of each listed pair, from the first particle's side, m.
     pub(crate) shear: Vec<DVec3>,
-    /// `rev_pair[rev_first[j]..rev_first[j+1]]`: the pairs in which slot `j` is the second.
-    pub(crate) rev_first: Vec<u32>,
-    pub(crate) rev_pair: Vec<u32>,
-    /// Force and torque on the second particle of each pair, written by the pair pass.
-    pub(crate) reaction_f: Vec<DVec3>,
-    pub(crate) reaction_t: Vec<DVec3>,
+    /// How the slots are split into parallel chunks.
+    pub(crate) plan: super::kernel::ChunkPlan,
     /// Tangential history per (slot, wall), row-major with `n_walls` columns, m.
     pub(crate) wall_shear: Vec<DVec3>,
     pub(crate) n_walls: usize,
