@@ -12,6 +12,9 @@ use std::time::Instant;
 
 use grist::prelude::*;
 
+#[path = "common/bench_bed.rs"]
+mod bench_bed;
+
 fn arg(name: &str, default: u64) -> u64 {
     let args: Vec<String> = std::env::args().collect();
     args.iter()
@@ -24,55 +27,8 @@ fn arg(name: &str, default: u64) -> u64 {
 fn main() -> anyhow::Result<()> {
     let settle = arg("--settle", 15_000);
     let steps = arg("--steps", 4_000);
-    let mut materials = Materials::default();
-    let bead = materials.add(
-        "bead",
-        Material {
-            density: 2500.0,
-            youngs_modulus: 1e7,
-            poisson_ratio: 0.3,
-            restitution: 0.5,
-            friction: 0.5,
-            rolling_friction: 0.0,
-        },
-    );
-    let l = 0.025;
     let build = Instant::now();
-    let mut sim = Simulation::builder()
-        .dt(5e-6)
-        .seed(32_452_867)
-        .threads(2)
-        .domain(Domain::new(
-            DVec3::ZERO,
-            DVec3::new(l, l, 0.08),
-            [true, true, false],
-        ))
-        .plugin(DemPlugin {
-            materials,
-            walls: vec![Wall::plane("floor", DVec3::ZERO, DVec3::Z, bead)],
-            insert: vec![Insert::Pack {
-                region: Region::Box {
-                    lo: DVec3::new(0.0, 0.0, 0.0015),
-                    hi: DVec3::new(l, l, 0.078),
-                },
-                target: PackTarget::VolumeFraction(0.35),
-                template: Template {
-                    radius: RadiusDistribution::Constant(5e-4),
-                    material: bead,
-                    group: Group::default(),
-                    velocity: DVec3::ZERO,
-                },
-                max_attempts: 200,
-            }],
-        })
-        .plugin(ContactPlugin(ContactConfig {
-            model: ContactModel::HertzMindlin,
-            skin: 2e-4,
-        }))
-        .plugin(GravityPlugin {
-            g: DVec3::new(0.0, 0.0, -9.81),
-        })
-        .build()?;
+    let mut sim = bench_bed::build(2)?;
     let n = sim.particle_count();
     eprintln!(
         "{n} particles inserted in {:.1} s",

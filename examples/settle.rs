@@ -41,12 +41,7 @@ fn main() -> anyhow::Result<()> {
                     hi: DVec3::new(side, side, 0.045),
                 },
                 target: PackTarget::Count(4000),
-                template: Template {
-                    radius: RadiusDistribution::Constant(5e-4),
-                    material: glass,
-                    group: Group::default(),
-                    velocity: DVec3::ZERO,
-                },
+                template: Template::new(RadiusDistribution::Constant(5e-4), glass),
                 max_attempts: 200,
             }],
         })

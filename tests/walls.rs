@@ -158,3 +158,50 @@ fn rolling_friction_decelerates_at_five_sevenths_mu_r_g() {
     eprintln!("rolling friction: deceleration {decel:.5} m/s², expected {expected:.5}");
     assert!(rel(decel, expected) < 0.03, "{decel} vs {expected}");
 }
+
+/// A sphere bouncing elastically (e = 1, μ = 0) inside a box wall stays inside and keeps its
+/// speed to 1e-6 (relative) after many wall impacts on all six faces.
+#[test]
+fn elastic_sphere_stays_in_box() {
+    let id = MaterialId(0);
+    let (mats, _) = materials(bead(1.0, 0.0));
+    let lo = DVec3::splat(-2e-3);
+    let hi = DVec3::splat(2e-3);
+    let v0 = DVec3::new(0.7, -0.5, 0.4);
+    let mut sim = Simulation::builder()
+        .dt(1e-7)
+        .domain(Domain::new(
+            DVec3::splat(-0.01),
+            DVec3::splat(0.01),
+            [false; 3],
+        ))
+        .plugin(DemPlugin {
+            materials: mats,
+            walls: Wall::cuboid("box", lo, hi, id),
+            insert: vec![Insert::Particles(vec![
+                ParticleSpec::new(DVec3::ZERO, R, id).with_velocity(v0),
+            ])],
+        })
+        .plugin(ContactPlugin::default())
+        .build()
+        .unwrap();
+    let mut inside = true;
+    for _ in 0..200 {
+        sim.run(1000).unwrap();
+        let (x, _, _) = particle(&mut sim, 0);
+        inside &= (0..3).all(|a| x[a] > lo[a] && x[a] < hi[a]);
+    }
+    let (_, v, _) = particle(&mut sim, 0);
+    // 0.02 s at ~0.5 m/s per axis over 3.0 mm of free path: a dozen impacts per axis.
+    assert!(inside, "left the box");
+    assert!(
+        rel(v.length(), v0.length()) < 1e-6,
+        "speed {} vs {}",
+        v.length(),
+        v0.length()
+    );
+    assert!(
+        v.x.signum() != 0.0 && (v.x.abs() - 0.7).abs() < 1e-6,
+        "v = {v}"
+    );
+}

@@ -12,6 +12,9 @@ pub fn one_batch_per_thread() -> BatchingStrategy {
     BatchingStrategy::new().batches_per_thread(1)
 }
 
+/// Items per thread below which light passes stay serial (see [`Threads::parallel_pass`]).
+pub const LIGHT_PASS_ITEMS_PER_THREAD: usize = 200_000;
+
 /// Number of threads the inner loops of the systems use (1 = serial, no task pool).
 #[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Threads(pub usize);
@@ -26,6 +29,14 @@ impl Threads {
     /// Whether loops run serially.
     pub fn is_serial(self) -> bool {
         self.0 <= 1
+    }
+
+    /// Whether a light per-particle pass over `items` entities (a few flops and a few
+    /// components each, such as a Verlet kick) is worth a parallel query: waking the workers
+    /// costs tens of microseconds on a virtual machine, and a pass over 30,000 particles was
+    /// measured twice as slow on two threads as on one (`examples/profile_step.rs`).
+    pub fn parallel_pass(self, items: usize) -> bool {
+        !self.is_serial() && items >= LIGHT_PASS_ITEMS_PER_THREAD * self.0
     }
 
     /// Makes sure the process-global compute pool exists with at least `self.0` threads

@@ -32,7 +32,8 @@ impl SimPlugin for GravityPlugin {
     }
 }
 
-/// Adds `m·g` to every particle's force.
+/// Adds `m·g` to every particle's force (in parallel only for very large systems, see
+/// [`Threads::parallel_pass`]).
 pub fn apply_gravity(
     mut particles: Query<(&mut Force, &Mass)>,
     g: Res<Gravity>,
@@ -40,7 +41,7 @@ pub fn apply_gravity(
 ) {
     let g = g.0;
     let add = |(mut f, m): (Mut<Force>, &Mass)| f.0 += m.0 * g;
-    if threads.is_serial() {
+    if !threads.parallel_pass(particles.iter().len()) {
         particles.iter_mut().for_each(add);
     } else {
         particles.par_iter_mut().for_each(add);

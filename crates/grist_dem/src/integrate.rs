@@ -42,7 +42,7 @@ pub fn initial_integrate(
         f.0 = Default::default();
         t.0 = Default::default();
     };
-    if threads.is_serial() {
+    if !threads.parallel_pass(particles.iter().len()) {
         particles.iter_mut().for_each(kick);
     } else {
         particles
@@ -89,7 +89,7 @@ pub fn final_integrate(
             broken.store(true, Ordering::Relaxed);
         }
     };
-    if threads.is_serial() {
+    if !threads.parallel_pass(particles.p0().iter().len()) {
         particles.p0().iter_mut().for_each(kick);
     } else {
         particles

@@ -212,7 +212,7 @@ pub fn compute_contacts(
             t.0 += *dt;
         }
     };
-    if threads.is_serial() {
+    if !threads.parallel_pass(state.len()) {
         particles.iter_mut().for_each(apply);
     } else {
         particles

@@ -85,6 +85,30 @@ pub struct Template {
     pub velocity: DVec3,
 }
 
+impl Template {
+    /// Particles of `radius` (m) from `material`, in the default group, at rest.
+    pub fn new(radius: RadiusDistribution, material: MaterialId) -> Self {
+        Self {
+            radius,
+            material,
+            group: Group::default(),
+            velocity: DVec3::ZERO,
+        }
+    }
+
+    /// The particle this template makes at `position` (m) with radius `radius` (m).
+    pub fn particle(&self, position: DVec3, radius: f64) -> ParticleSpec {
+        ParticleSpec {
+            position,
+            velocity: self.velocity,
+            omega: DVec3::ZERO,
+            radius,
+            material: self.material,
+            group: self.group,
+        }
+    }
+}
+
 /// One insertion command.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Insert {
@@ -331,15 +355,7 @@ fn place_random(
             break;
         };
         index.add(x, r);
-        let spec = ParticleSpec {
-            position: x,
-            velocity: template.velocity,
-            omega: DVec3::ZERO,
-            radius: r,
-            material: template.material,
-            group: template.group,
-        };
-        spawn_particle(world, &spec);
+        spawn_particle(world, &template.particle(x, r));
         placed += 1;
         placed_volume += 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
     }
@@ -398,15 +414,7 @@ pub fn insert_initial(world: &mut World) {
                                 lo + (DVec3::new(i as f64, j as f64, k3 as f64) + 0.5) * *spacing;
                             let r = template.radius.sample(&mut rng);
                             if region.contains_ball(x, r) {
-                                let spec = ParticleSpec {
-                                    position: x,
-                                    velocity: template.velocity,
-                                    omega: DVec3::ZERO,
-                                    radius: r,
-                                    material: template.material,
-                                    group: template.group,
-                                };
-                                spawn_particle(world, &spec);
+                                spawn_particle(world, &template.particle(x, r));
                             }
                         }
                     }

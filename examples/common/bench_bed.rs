@@ -1,0 +1,53 @@
+//! The settle-bed benchmark of `../shared/peers/liggghts/in.bench_settle`, shared by the
+//! benchmark and the profiler: ~30,000 beads (d = 1 mm, ρ = 2500 kg/m³, Y = 1e7 Pa, ν = 0.3,
+//! e = 0.5, μ = 0.5) packed at solid fraction 0.35 in a 25 mm × 25 mm box periodic in x and y,
+//! above a floor at z = 0; Hertz-Mindlin, dt = 5e-6 s, skin 0.2 mm, gravity −z.
+
+use grist::prelude::*;
+
+/// Builds the benchmark bed (inserted, not settled), running on `threads` threads.
+pub fn build(threads: usize) -> Result<Simulation, SimError> {
+    let mut materials = Materials::default();
+    let bead = materials.add(
+        "bead",
+        Material {
+            density: 2500.0,
+            youngs_modulus: 1e7,
+            poisson_ratio: 0.3,
+            restitution: 0.5,
+            friction: 0.5,
+            rolling_friction: 0.0,
+        },
+    );
+    let l = 0.025;
+    Simulation::builder()
+        .dt(5e-6)
+        .seed(32_452_867)
+        .threads(threads)
+        .domain(Domain::new(
+            DVec3::ZERO,
+            DVec3::new(l, l, 0.08),
+            [true, true, false],
+        ))
+        .plugin(DemPlugin {
+            materials,
+            walls: vec![Wall::plane("floor", DVec3::ZERO, DVec3::Z, bead)],
+            insert: vec![Insert::Pack {
+                region: Region::Box {
+                    lo: DVec3::new(0.0, 0.0, 0.0015),
+                    hi: DVec3::new(l, l, 0.078),
+                },
+                target: PackTarget::VolumeFraction(0.35),
+                template: Template::new(RadiusDistribution::Constant(5e-4), bead),
+                max_attempts: 200,
+            }],
+        })
+        .plugin(ContactPlugin(ContactConfig {
+            model: ContactModel::HertzMindlin,
+            skin: 2e-4,
+        }))
+        .plugin(GravityPlugin {
+            g: DVec3::new(0.0, 0.0, -9.81),
+        })
+        .build()
+}

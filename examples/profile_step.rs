@@ -1,0 +1,85 @@
+//! Times each system of the timestep on the settled bed of the benchmark, so that optimisation
+//! starts from a measured breakdown.
+//!
+//! `cargo run --release --example profile_step -- [SETTLE_STEPS] [THREADS] [TIMED_STEPS]`
+//! (defaults 15000, 1, 600). Prints nanoseconds per particle-step for each system.
+
+use std::time::Instant;
+
+use grist::dem::{contact, gravity, integrate, wall};
+use grist::prelude::*;
+
+#[path = "common/bench_bed.rs"]
+mod bench_bed;
+
+fn arg(k: usize, default: u64) -> u64 {
+    std::env::args()
+        .nth(k)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
+}
+
+fn main() -> anyhow::Result<()> {
+    let (settle, threads, steps) = (arg(1, 15_000), arg(2, 1) as usize, arg(3, 600));
+    let mut sim = bench_bed::build(2)?;
+    sim.run(settle)?;
+
+    // The same systems as `SimStep`, in its order, run one by one and timed.
+    let world = sim.world_mut();
+    world.insert_resource(Threads(threads));
+    let systems = [
+        (
+            "initial_integrate",
+            world.register_system(integrate::initial_integrate),
+        ),
+        (
+            "wrap_periodic",
+            world.register_system(integrate::wrap_periodic),
+        ),
+        ("move_walls", world.register_system(wall::move_walls)),
+        (
+            "update_neighbors",
+            world.register_system(contact::update_neighbors),
+        ),
+        (
+            "compute_contacts",
+            world.register_system(contact::compute_contacts),
+        ),
+        (
+            "apply_gravity",
+            world.register_system(gravity::apply_gravity),
+        ),
+        (
+            "final_integrate",
+            world.register_system(integrate::final_integrate),
+        ),
+    ];
+    let builds0 = world.resource::<ContactState>().builds();
+    let mut seconds = vec![0.0f64; systems.len()];
+    for _ in 0..steps {
+        world.resource_mut::<SimClock>().step += 1;
+        for (k, (_, id)) in systems.iter().enumerate() {
+            let t = Instant::now();
+            world.run_system(*id)?;
+            seconds[k] += t.elapsed().as_secs_f64();
+        }
+    }
+    let n = world.query::<&ParticleId>().iter(world).count() as f64;
+    let per = |s: f64| s / (steps as f64 * n) * 1e9;
+    let total: f64 = seconds.iter().sum();
+    println!("{n} particles, {steps} steps, {threads} thread(s)");
+    for ((name, _), s) in systems.iter().zip(&seconds) {
+        println!(
+            "{name:>18}: {:7.1} ns/particle-step ({:4.1} %)",
+            per(*s),
+            100.0 * s / total
+        );
+    }
+    println!(
+        "{:>18}: {:7.1} ns/particle-step; {} neighbour builds",
+        "total",
+        per(total),
+        world.resource::<ContactState>().builds() - builds0
+    );
+    Ok(())
+}
