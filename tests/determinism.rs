@@ -47,9 +47,7 @@ fn bed(seed: u64, threads: usize) -> u64 {
             }],
         })
         .plugin(ContactPlugin::default())
-        .plugin(GravityPlugin {
-            g: DVec3::new(0.0, 0.0, -9.81),
-        })
+        .plugin(earth_gravity())
         .build()
         .unwrap();
     let n = sim.particle_count();

@@ -46,19 +46,12 @@ fn drum(omega: f64) -> f64 {
                     hi: depth,
                 },
                 target: PackTarget::Count(400),
-                template: Template {
-                    radius: RadiusDistribution::Constant(5e-4),
-                    material: bead_id,
-                    group: Group::default(),
-                    velocity: DVec3::ZERO,
-                },
+                template: Template::new(RadiusDistribution::Constant(5e-4), bead_id),
                 max_attempts: 1000,
             }],
         })
         .plugin(ContactPlugin::default())
-        .plugin(GravityPlugin {
-            g: DVec3::new(0.0, 0.0, -9.81),
-        })
+        .plugin(earth_gravity())
         .build()
         .unwrap();
     // Spin up for 0.1 s, then average over 0.4 s: a thin bed slumps (rises with the drum,

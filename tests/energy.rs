@@ -24,12 +24,7 @@ fn elastic_gas_conserves_energy() {
                     hi: DVec3::splat(l),
                 },
                 target: PackTarget::VolumeFraction(0.25),
-                template: Template {
-                    radius: RadiusDistribution::Uniform(3e-4, 5e-4),
-                    material: bead_id,
-                    group: Group::default(),
-                    velocity: DVec3::ZERO,
-                },
+                template: Template::new(RadiusDistribution::Uniform(3e-4, 5e-4), bead_id),
                 max_attempts: 1000,
             }],
         })

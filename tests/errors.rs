@@ -133,12 +133,7 @@ fn bad_insertion_names_field() {
                     radius: 0.1,
                 },
                 target: PackTarget::VolumeFraction(0.9),
-                template: Template {
-                    radius: RadiusDistribution::Constant(1e-3),
-                    material: id,
-                    group: Group::default(),
-                    velocity: DVec3::ZERO,
-                },
+                template: Template::new(RadiusDistribution::Constant(1e-3), id),
                 max_attempts: 10,
             }],
         })

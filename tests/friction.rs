@@ -28,9 +28,7 @@ fn sliding_sphere_ends_rolling_at_five_sevenths() {
             )])],
         })
         .plugin(ContactPlugin::default())
-        .plugin(GravityPlugin {
-            g: DVec3::new(0.0, 0.0, -9.81),
-        })
+        .plugin(earth_gravity())
         .build()
         .unwrap();
     // Let it come to rest on the plane, then launch it.

@@ -77,19 +77,12 @@ fn poured_bed_settles_to_random_packing() {
                     hi: DVec3::new(l, l, 0.0315),
                 },
                 target: PackTarget::Count(5000),
-                template: Template {
-                    radius: RadiusDistribution::Constant(5e-4),
-                    material: bead_id,
-                    group: Group::default(),
-                    velocity: DVec3::ZERO,
-                },
+                template: Template::new(RadiusDistribution::Constant(5e-4), bead_id),
                 max_attempts: 1000,
             }],
         })
         .plugin(ContactPlugin::default())
-        .plugin(GravityPlugin {
-            g: DVec3::new(0.0, 0.0, -9.81),
-        })
+        .plugin(earth_gravity())
         .build()
         .unwrap();
     assert_eq!(sim.particle_count(), 5000);

@@ -36,3 +36,10 @@ pub fn particle(sim: &mut Simulation, id: u64) -> (DVec3, DVec3, DVec3) {
         .map(|(_, x, v, w)| (x.0, v.0, w.0))
         .expect("particle exists")
 }
+
+/// Earth gravity along −z.
+pub fn earth_gravity() -> GravityPlugin {
+    GravityPlugin {
+        g: DVec3::new(0.0, 0.0, -9.81),
+    }
+}
