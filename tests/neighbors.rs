@@ -25,7 +25,11 @@ fn brute_force(sim: &mut Simulation) -> Vec<(u64, u64)> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(24))]
+    // A fixed seed keeps CI reproducible; raise the case count to explore more.
+    #![proptest_config(ProptestConfig {
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20261212),
+        ..ProptestConfig::with_cases(24)
+    })]
 
     /// On random polydisperse configurations with random periodic axes, the contacts in the
     /// neighbour list equal the brute-force all-pairs contacts, at every step of a short run
