@@ -224,8 +224,11 @@ impl Search<'_> {
                     }
                 }
             }
-            // Deterministic order within a particle's list.
-            out.nbr[start..].sort_unstable();
+            // Deterministic order within a particle's list (already sorted unless a periodic
+            // wrap put a high cell first).
+            if !out.nbr[start..].is_sorted() {
+                out.nbr[start..].sort_unstable();
+            }
             for &t in &out.nbr[start..] {
                 out.shear.push(carried_shear(
                     (self.old_slot[s], self.old_slot[t as usize]),
