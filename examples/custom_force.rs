@@ -38,7 +38,8 @@ fn apply_drag(mut particles: Query<(&Velocity, &mut Force)>, drag: Res<LinearDra
 }
 // ANCHOR_END: plugin
 
-fn main() -> anyhow::Result<()> {
+/// Runs the example (also called by `tests/examples.rs`).
+pub fn main() -> anyhow::Result<()> {
     let mut materials = Materials::default();
     let glass = materials.add(
         "glass",

@@ -5,7 +5,8 @@ use std::time::Instant;
 
 use grist::prelude::*;
 
-fn main() -> anyhow::Result<()> {
+/// Runs the example (also called by `tests/examples.rs`).
+pub fn main() -> anyhow::Result<()> {
     // ANCHOR: materials
     let mut materials = Materials::default();
     let glass = materials.add(
