@@ -207,12 +207,16 @@ struct SearchOut {
 impl Search<'_> {
     fn run(&self, out: &mut SearchOut) {
         let mut stencil = [0usize; 27];
+        let (mut count, mut cell) = (0, None);
         for s in out.range.0..out.range.1 {
             let xs = self.b[s].x;
             let rs = self.b[s].r + self.skin;
-            let count = self
-                .grid
-                .stencil(self.coords[self.order[s] as usize], &mut stencil);
+            // Slots are grouped by cell: the stencil changes only with the cell.
+            let c = self.coords[self.order[s] as usize];
+            if cell != Some(c) {
+                count = self.grid.stencil(c, &mut stencil);
+                cell = Some(c);
+            }
             let start = out.nbr.len();
             for &q in &stencil[..count] {
                 let (c0, c1) = (self.cell_start[q] as usize, self.cell_start[q + 1] as usize);
