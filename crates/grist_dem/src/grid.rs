@@ -135,39 +135,3 @@ impl CellGrid {
         count
     }
 }
-
-/// Particles binned into a [`CellGrid`] as a compact cell → members table (counting sort).
-#[derive(Clone, Debug, Default)]
-pub struct CellBins {
-    /// `start[c]..start[c+1]` indexes `members` for cell `c`.
-    pub start: Vec<u32>,
-    /// Item indices grouped by cell, in increasing item order within a cell.
-    pub members: Vec<u32>,
-}
-
-impl CellBins {
-    /// Bins items whose cells are `cells[i]` into `grid.len()` cells.
-    pub fn build(&mut self, n_cells: usize, cells: &[u32]) {
-        self.start.clear();
-        self.start.resize(n_cells + 1, 0);
-        for &c in cells {
-            self.start[c as usize + 1] += 1;
-        }
-        for c in 0..n_cells {
-            self.start[c + 1] += self.start[c];
-        }
-        self.members.clear();
-        self.members.resize(cells.len(), 0);
-        let mut fill = self.start.clone();
-        for (i, &c) in cells.iter().enumerate() {
-            self.members[fill[c as usize] as usize] = i as u32;
-            fill[c as usize] += 1;
-        }
-    }
-
-    /// Items in cell `c`.
-    #[inline]
-    pub fn cell(&self, c: usize) -> &[u32] {
-        &self.members[self.start[c] as usize..self.start[c + 1] as usize]
-    }
-}

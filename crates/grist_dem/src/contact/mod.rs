@@ -40,15 +40,6 @@ impl Default for ContactConfig {
     }
 }
 
-/// System sets of the contact plugin, in order within their phase.
-#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum ContactSystems {
-    /// Gather positions and velocities, rebuild the neighbour list when needed.
-    UpdateNeighbors,
-    /// Contact forces.
-    Forces,
-}
-
 /// Adds particle and wall contacts to a simulation.
 #[derive(Clone, Debug, Default)]
 pub struct ContactPlugin(pub ContactConfig);
