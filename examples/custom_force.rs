@@ -1,7 +1,7 @@
 //! Extends Grist with a plugin of your own: a linear drag force `f = -c·v` that runs in the
 //! post-force phase, then checks it against the analytic terminal velocity `m·g/c`.
 
-use bevy_ecs::prelude::{IntoScheduleConfigs, Query, Res, Resource};
+use bevy_ecs::prelude::{Query, Res, Resource};
 use grist::prelude::*;
 
 // ANCHOR: plugin
@@ -11,7 +11,8 @@ struct LinearDrag {
     c: f64,
 }
 
-/// Adds [`LinearDrag`] to the post-force phase, after gravity.
+/// Adds [`LinearDrag`] to the post-force phase, after the post-force systems of every plugin
+/// added before it (gravity here).
 struct LinearDragPlugin(LinearDrag);
 
 impl SimPlugin for LinearDragPlugin {
@@ -20,12 +21,7 @@ impl SimPlugin for LinearDragPlugin {
             return Err(SimError::config("drag.c", "must be >= 0 kg/s"));
         }
         sim.world_mut().insert_resource(self.0);
-        sim.add_systems(
-            SimStep,
-            apply_drag
-                .in_set(StepSystems::PostForce)
-                .after(grist::dem::gravity::apply_gravity),
-        );
+        sim.add_systems_in(SimStep, StepSystems::PostForce, apply_drag);
         Ok(())
     }
 }

@@ -1,6 +1,9 @@
 //! The [`Simulation`] driver: owns the `World` and its schedules.
 
+use std::collections::HashMap;
+
 use bevy_ecs::{
+    intern::Interned,
     prelude::*,
     schedule::{ScheduleConfigs, ScheduleLabel},
     system::ScheduleSystem,
@@ -23,8 +26,9 @@ pub struct SimSeed(pub u64);
 
 /// A unit of behaviour: registers resources and systems on a simulation being built.
 ///
-/// The phase each system runs in is chosen by the plugin with `in_set(StepSystems::...)`;
-/// plugins added later run later within a phase when they chain after earlier ones.
+/// A plugin puts its systems into a phase with [`Simulation::add_systems_in`]; within one
+/// phase (one set), systems of plugins added later run later: the order of the plugin list is
+/// the run order, as the order of `fix` commands is in a LAMMPS input script.
 pub trait SimPlugin {
     /// Adds this plugin's resources and systems; a configuration error names its field.
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError>;
@@ -98,11 +102,17 @@ impl SimulationBuilder {
         world.init_resource::<SimStatus>();
         world.add_schedule(new_step_schedule());
         world.add_schedule(new_startup_schedule());
-        let mut sim = Simulation { world };
-        sim.add_systems(SimStep, advance_clock.in_set(StepSystems::First));
-        for plugin in &self.plugins {
+        let mut sim = Simulation {
+            world,
+            plugin: 0,
+            last_slot: HashMap::new(),
+        };
+        sim.add_systems_in(SimStep, StepSystems::First, advance_clock);
+        for (k, plugin) in self.plugins.iter().enumerate() {
+            sim.plugin = k + 1;
             plugin.build(&mut sim)?;
         }
+        sim.plugin = self.plugins.len() + 1;
         for label in [SimStartup.intern(), SimStep.intern()] {
             sim.world.schedule_scope(label, |world, schedule| {
                 schedule
@@ -121,9 +131,21 @@ fn advance_clock(mut clock: ResMut<SimClock>) {
     clock.step += 1;
 }
 
+/// The systems one plugin put into one set: ordered after the same set's systems of every
+/// plugin added before it.
+#[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
+struct PluginSlot {
+    set: Interned<dyn SystemSet>,
+    plugin: usize,
+}
+
 /// A running simulation: the `World` (particles, resources) plus its schedules.
 pub struct Simulation {
     world: World,
+    /// Index of the plugin being built (0: the core's own systems).
+    plugin: usize,
+    /// Per (schedule, set): the last plugin that added systems to it.
+    last_slot: HashMap<(Interned<dyn ScheduleLabel>, Interned<dyn SystemSet>), usize>,
 }
 
 impl Simulation {
@@ -138,7 +160,41 @@ impl Simulation {
         }
     }
 
-    /// Adds systems to the schedule `label` (used by plugins while building).
+    /// Adds `systems` to `set` of schedule `label`, after the systems that plugins built
+    /// earlier put into the same set: the plugin order is the run order within a phase.
+    pub fn add_systems_in<M>(
+        &mut self,
+        label: impl ScheduleLabel,
+        set: impl SystemSet,
+        systems: impl IntoScheduleConfigs<ScheduleSystem, M>,
+    ) -> &mut Self {
+        let (label, set) = (label.intern(), set.intern());
+        let slot = PluginSlot {
+            set,
+            plugin: self.plugin,
+        };
+        let previous = self.last_slot.insert((label, set), self.plugin);
+        let configs: ScheduleConfigs<ScheduleSystem> = systems.in_set(slot.clone()).into_configs();
+        self.world.schedule_scope(label, |_, schedule| {
+            match previous {
+                Some(p) if p != slot.plugin => {
+                    schedule.configure_sets(
+                        slot.clone()
+                            .in_set(set)
+                            .after(PluginSlot { set, plugin: p }),
+                    );
+                }
+                _ => {
+                    schedule.configure_sets(slot.clone().in_set(set));
+                }
+            }
+            schedule.add_systems(configs);
+        });
+        self
+    }
+
+    /// Adds systems to the schedule `label` with no implied order; prefer
+    /// [`Simulation::add_systems_in`], which orders plugins within a phase.
     pub fn add_systems<M>(
         &mut self,
         label: impl ScheduleLabel,
@@ -224,5 +280,44 @@ impl Simulation {
             }
         }
         h
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Resource, Default)]
+    struct Trace(Vec<u32>);
+
+    struct Push(u32);
+
+    impl SimPlugin for Push {
+        fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
+            let tag = self.0;
+            sim.world_mut().init_resource::<Trace>();
+            sim.add_systems_in(
+                SimStep,
+                StepSystems::PostForce,
+                move |mut t: ResMut<Trace>| t.0.push(tag),
+            );
+            Ok(())
+        }
+    }
+
+    fn trace(order: &[u32]) -> Vec<u32> {
+        let mut b = Simulation::builder();
+        for &k in order {
+            b = b.plugin(Push(k));
+        }
+        let mut sim = b.build().unwrap();
+        sim.step().unwrap();
+        sim.world().resource::<Trace>().0.clone()
+    }
+
+    #[test]
+    fn plugin_order_is_run_order_within_a_phase() {
+        assert_eq!(trace(&[1, 2, 3]), vec![1, 2, 3]);
+        assert_eq!(trace(&[3, 1, 2]), vec![3, 1, 2]);
     }
 }

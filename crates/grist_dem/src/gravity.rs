@@ -23,11 +23,12 @@ impl SimPlugin for GravityPlugin {
             return Err(SimError::config("gravity.g", "must be finite"));
         }
         sim.world_mut().insert_resource(Gravity(self.g));
-        sim.add_systems(SimStep, apply_gravity.in_set(StepSystems::PostForce));
-        sim.add_systems(
-            grist_core::SimStartup,
-            apply_gravity.in_set(StartupSystems::PostForce),
-        );
+        sim.add_systems_in(SimStep, StepSystems::PostForce, apply_gravity)
+            .add_systems_in(
+                grist_core::SimStartup,
+                StartupSystems::PostForce,
+                apply_gravity,
+            );
         Ok(())
     }
 }

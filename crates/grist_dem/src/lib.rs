@@ -80,24 +80,24 @@ impl SimPlugin for DemPlugin {
                     .in_set(StepSystems::Neighbor),
             );
         });
-        sim.add_systems(
+        sim.add_systems_in(
             SimStep,
-            (
-                integrate::initial_integrate.in_set(StepSystems::InitialIntegrate),
-                (integrate::wrap_periodic, wall::move_walls)
-                    .chain()
-                    .in_set(StepSystems::PostIntegrate),
-                insert::pour_particles.in_set(NeighborSystems::Insert),
-                integrate::final_integrate.in_set(StepSystems::FinalIntegrate),
-            ),
-        );
-        sim.add_systems(
-            SimStartup,
-            (
-                insert::insert_initial.in_set(StartupSystems::Insert),
-                timestep::check_timestep.in_set(StartupSystems::Finish),
-            ),
-        );
+            StepSystems::InitialIntegrate,
+            integrate::initial_integrate,
+        )
+        .add_systems_in(
+            SimStep,
+            StepSystems::PostIntegrate,
+            (integrate::wrap_periodic, wall::move_walls).chain(),
+        )
+        .add_systems_in(SimStep, NeighborSystems::Insert, insert::pour_particles)
+        .add_systems_in(
+            SimStep,
+            StepSystems::FinalIntegrate,
+            integrate::final_integrate,
+        )
+        .add_systems_in(SimStartup, StartupSystems::Insert, insert::insert_initial)
+        .add_systems_in(SimStartup, StartupSystems::Finish, timestep::check_timestep);
         Ok(())
     }
 }

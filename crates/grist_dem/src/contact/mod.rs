@@ -68,20 +68,10 @@ impl SimPlugin for ContactPlugin {
         world.init_resource::<ContactState>();
         world.init_resource::<Walls>();
         world.init_resource::<Materials>();
-        sim.add_systems(
-            SimStep,
-            (
-                update_neighbors.in_set(crate::NeighborSystems::Lists),
-                compute_contacts.in_set(StepSystems::Force),
-            ),
-        );
-        sim.add_systems(
-            SimStartup,
-            (
-                update_neighbors.in_set(StartupSystems::Neighbor),
-                compute_contacts.in_set(StartupSystems::Force),
-            ),
-        );
+        sim.add_systems_in(SimStep, crate::NeighborSystems::Lists, update_neighbors)
+            .add_systems_in(SimStep, StepSystems::Force, compute_contacts)
+            .add_systems_in(SimStartup, StartupSystems::Neighbor, update_neighbors)
+            .add_systems_in(SimStartup, StartupSystems::Force, compute_contacts);
         Ok(())
     }
 }
