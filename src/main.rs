@@ -1,5 +1,190 @@
-//! The `grist` command. For now it prints its version; scenario runs come with the RON layer.
+//! The `grist` command: `grist run SCENARIO.ron`, `grist check SCENARIO.ron`.
 
-fn main() {
-    println!("grist {}", env!("CARGO_PKG_VERSION"));
+use std::{
+    io::IsTerminal,
+    path::PathBuf,
+    process::ExitCode,
+    time::{Duration, Instant},
+};
+
+use clap::{Parser, Subcommand};
+use grist_scenario::{Progress, RunError, Runner};
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// Granular-flow simulation: DEM, Euler-cell steady states, steady-state extrapolation.
+#[derive(Parser)]
+#[command(name = "grist", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Runs every stage of a scenario.
+    Run {
+        /// The scenario file (RON).
+        scenario: PathBuf,
+        /// Output folder. Default `out/<scenario name>`.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Threads of the inner loops (results do not depend on it). Default: all cores.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Plain log lines instead of a progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Parses and validates a scenario, prints its ordered schedule, runs nothing.
+    Check {
+        /// The scenario file (RON).
+        scenario: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Check { scenario } => check(&scenario),
+        Command::Run {
+            scenario,
+            out,
+            threads,
+            quiet,
+        } => run(&scenario, out, threads, quiet),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{e}");
+            ExitCode::from(e.exit_code() as u8)
+        }
+    }
+}
+
+fn check(file: &std::path::Path) -> Result<(), RunError> {
+    let loaded = grist_scenario::load(file, None)?;
+    let sim = loaded.build(1)?;
+    for w in sim.warnings() {
+        eprintln!("warning: {w}");
+    }
+    println!("{:<18} {:<16} kind", "phase", "id");
+    for e in &loaded.plan.schedule {
+        println!("{:<18} {:<16} {}", format!("{:?}", e.phase), e.id, e.kind);
+    }
+    let stages = &loaded.plan.scenario.stages;
+    println!("{} stage(s), {} particle(s) at step 0", stages.len(), {
+        let mut sim = sim;
+        sim.particle_count()
+    });
+    Ok(())
+}
+
+fn run(
+    file: &std::path::Path,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+    quiet: bool,
+) -> Result<(), RunError> {
+    let threads = threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1);
+    let loaded = grist_scenario::load(file, out.as_deref())?;
+    let mut runner = Runner::new(loaded, threads)?;
+    for w in runner.sim.warnings() {
+        eprintln!("warning: {w}");
+    }
+    let terminal = std::io::stderr().is_terminal() && !quiet;
+    let mut progress: Box<dyn Progress> = if terminal {
+        Box::new(Bar::default())
+    } else {
+        Box::new(Log::default())
+    };
+    let report = runner.run(progress.as_mut())?;
+    let s = &report.summary;
+    eprintln!(
+        "done: {} steps, {:.4} s simulated, {} particles, {:.3e} particle-steps/s, {:.1} s wall",
+        s.steps, s.simulated_time, s.particles, s.particle_steps_per_second, s.wall_seconds
+    );
+    eprintln!("output in {}/", report.out_dir.display());
+    for f in s.files.iter().filter(|f| f.ends_with(".pvd")) {
+        eprintln!("  open in ParaView: {}", report.out_dir.join(f).display());
+    }
+    Ok(())
+}
+
+/// The progress bar on a terminal.
+#[derive(Default)]
+struct Bar {
+    bar: Option<ProgressBar>,
+    started: Option<Instant>,
+}
+
+impl Progress for Bar {
+    fn start(&mut self, total: u64, _particles: usize) {
+        let bar = ProgressBar::new(total);
+        bar.set_style(
+            ProgressStyle::with_template("{bar:30} {pos}/{len} steps  {msg}  ETA {eta}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        self.bar = Some(bar);
+        self.started = Some(Instant::now());
+    }
+
+    fn step(&mut self, done: u64, time: f64, particles: usize, particle_steps: f64) {
+        if let Some(bar) = &self.bar {
+            bar.set_position(done);
+            if done.is_multiple_of(64) {
+                let wall = self.started.map_or(1.0, |s| s.elapsed().as_secs_f64());
+                bar.set_message(format!(
+                    "t = {time:.4} s  {particles} particles  {:.2e} p-steps/s",
+                    particle_steps / wall.max(1e-9)
+                ));
+            }
+        }
+    }
+
+    fn finish(&mut self) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish();
+        }
+    }
+}
+
+/// Plain log lines, at most one every five seconds.
+#[derive(Default)]
+struct Log {
+    total: u64,
+    started: Option<Instant>,
+    last: Option<Instant>,
+}
+
+impl Progress for Log {
+    fn start(&mut self, total: u64, particles: usize) {
+        self.total = total;
+        self.started = Some(Instant::now());
+        self.last = self.started;
+        eprintln!("start: {total} steps, {particles} particles");
+    }
+
+    fn step(&mut self, done: u64, time: f64, particles: usize, particle_steps: f64) {
+        let now = Instant::now();
+        if done != self.total && self.last.is_some_and(|l| now - l < Duration::from_secs(5)) {
+            return;
+        }
+        self.last = Some(now);
+        let wall = self.started.map_or(1e-9, |s| (now - s).as_secs_f64());
+        let rate = particle_steps / wall.max(1e-9);
+        let eta = if done > 0 {
+            wall * (self.total - done) as f64 / done as f64
+        } else {
+            0.0
+        };
+        eprintln!(
+            "step {done}/{}  t = {time:.4} s  {particles} particles  {rate:.3e} particle-steps/s  ETA {eta:.0} s",
+            self.total
+        );
+    }
+
+    fn finish(&mut self) {}
 }

@@ -42,7 +42,7 @@ fn spheres(sim: &mut Simulation) -> Vec<(DVec3, f64)> {
 }
 
 fn max_overlap(sim: &mut Simulation) -> f64 {
-    let domain = sim.world().resource::<Domain>().clone();
+    let domain = *sim.world().resource::<Domain>();
     let s = spheres(sim);
     let mut worst = 0.0f64;
     for a in 0..s.len() {

@@ -7,7 +7,7 @@ use grist::prelude::*;
 use proptest::prelude::*;
 
 fn brute_force(sim: &mut Simulation) -> Vec<(u64, u64)> {
-    let domain = sim.world().resource::<Domain>().clone();
+    let domain = *sim.world().resource::<Domain>();
     let world = sim.world_mut();
     let mut q = world.query::<(&ParticleId, &Position, &Radius)>();
     let p: Vec<(u64, DVec3, f64)> = q.iter(world).map(|(i, x, r)| (i.0, x.0, r.0)).collect();

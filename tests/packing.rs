@@ -10,7 +10,7 @@ use grist::prelude::*;
 /// Solid fraction of the box `[lo, hi]` by sampling a regular lattice of points (spacing `h`)
 /// and counting those inside a sphere (minimum image on periodic axes).
 fn solid_fraction(sim: &mut Simulation, lo: DVec3, hi: DVec3, h: f64) -> f64 {
-    let domain = sim.world().resource::<Domain>().clone();
+    let domain = *sim.world().resource::<Domain>();
     let world = sim.world_mut();
     let mut q = world.query::<(&Position, &Radius)>();
     let spheres: Vec<(DVec3, f64)> = q.iter(world).map(|(x, r)| (x.0, r.0)).collect();

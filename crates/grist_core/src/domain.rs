@@ -8,7 +8,7 @@ use glam::DVec3;
 /// Along a periodic axis positions are wrapped into `[lo, hi)` and distances use the minimum
 /// image; along a non-periodic axis the box only bounds the neighbour cells (particles outside
 /// are still simulated and binned into the edge cells).
-#[derive(Resource, Clone, Debug, PartialEq)]
+#[derive(Resource, Clone, Copy, Debug, PartialEq)]
 pub struct Domain {
     /// Lower corner, m.
     pub lo: DVec3,

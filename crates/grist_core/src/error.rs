@@ -39,6 +39,14 @@ pub enum SimError {
         /// What is wrong and what is allowed.
         message: String,
     },
+    /// Writing an output file failed; files written earlier are intact.
+    #[error("cannot write `{path}`: {message}")]
+    Output {
+        /// The file or folder that could not be written.
+        path: String,
+        /// The operating system's reason.
+        message: String,
+    },
     /// The schedule could not be built (for example an ambiguous system order).
     #[error("schedule: {0}")]
     Schedule(String),

@@ -6,6 +6,7 @@ pub mod domain;
 pub mod error;
 pub mod parallel;
 pub mod rng;
+pub mod scalars;
 pub mod schedule;
 pub mod simulation;
 
@@ -14,6 +15,7 @@ pub use domain::{Domain, MinimumImage};
 pub use error::{SimError, SimStatus};
 pub use parallel::Threads;
 pub use rng::{CounterRng, RngStream};
+pub use scalars::GlobalScalars;
 pub use schedule::{SimClock, SimStartup, SimStep, StartupSystems, StepSystems};
 pub use simulation::{SimPlugin, SimSeed, Simulation, SimulationBuilder};
 
@@ -24,6 +26,7 @@ pub mod prelude {
     pub use crate::error::{SimError, SimStatus};
     pub use crate::parallel::Threads;
     pub use crate::rng::{CounterRng, RngStream};
+    pub use crate::scalars::GlobalScalars;
     pub use crate::schedule::{SimClock, SimStartup, SimStep, StartupSystems, StepSystems};
     pub use crate::simulation::{SimPlugin, SimSeed, Simulation, SimulationBuilder};
 }

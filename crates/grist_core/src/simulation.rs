@@ -15,6 +15,7 @@ use crate::{
     domain::Domain,
     error::{SimError, SimStatus},
     parallel::Threads,
+    scalars::GlobalScalars,
     schedule::{
         SimClock, SimStartup, SimStep, StepSystems, new_startup_schedule, new_step_schedule,
     },
@@ -32,6 +33,12 @@ pub struct SimSeed(pub u64);
 pub trait SimPlugin {
     /// Adds this plugin's resources and systems; a configuration error names its field.
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError>;
+}
+
+impl<P: SimPlugin + ?Sized> SimPlugin for std::sync::Arc<P> {
+    fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
+        (**self).build(sim)
+    }
 }
 
 /// Builds a [`Simulation`] from code: timestep, domain, seed, threads and plugins.
@@ -100,6 +107,7 @@ impl SimulationBuilder {
         world.insert_resource(SimSeed(self.seed));
         world.insert_resource(threads);
         world.init_resource::<SimStatus>();
+        world.init_resource::<GlobalScalars>();
         world.add_schedule(new_step_schedule());
         world.add_schedule(new_startup_schedule());
         let mut sim = Simulation {

@@ -17,11 +17,20 @@ pub struct GravityPlugin {
     pub g: DVec3,
 }
 
+impl GravityPlugin {
+    /// Checks that `g` is finite; the error names `<at>.g`.
+    pub fn validate(&self, at: &str) -> Result<(), SimError> {
+        if self.g.is_finite() {
+            Ok(())
+        } else {
+            Err(SimError::config(format!("{at}.g"), "must be finite m/s²"))
+        }
+    }
+}
+
 impl SimPlugin for GravityPlugin {
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
-        if !self.g.is_finite() {
-            return Err(SimError::config("gravity.g", "must be finite"));
-        }
+        self.validate("gravity")?;
         sim.world_mut().insert_resource(Gravity(self.g));
         sim.add_systems_in(SimStep, StepSystems::PostForce, apply_gravity)
             .add_systems_in(

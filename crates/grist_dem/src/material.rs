@@ -3,8 +3,10 @@
 use bevy_ecs::{component::Component, resource::Resource};
 use grist_core::SimError;
 
-/// Mechanical properties of a particle or wall material (SI).
-#[derive(Clone, Debug, PartialEq)]
+/// Mechanical properties of a particle or wall material (SI). In a scenario:
+/// `(density, youngs_modulus, poisson_ratio, restitution, friction, rolling_friction [0])`.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
 pub struct Material {
     /// Density ρ, kg/m³.
     pub density: f64,
@@ -17,6 +19,8 @@ pub struct Material {
     /// Coulomb sliding friction coefficient μ, ≥ 0.
     pub friction: f64,
     /// Rolling friction coefficient `μ_r` (constant directional torque model), ≥ 0.
+    /// Default 0.
+    #[serde(default)]
     pub rolling_friction: f64,
 }
 

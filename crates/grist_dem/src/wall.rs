@@ -6,8 +6,8 @@ use grist_core::{SimClock, SimError};
 
 use crate::material::MaterialId;
 
-/// A coordinate axis.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// A coordinate axis (`X`, `Y` or `Z` in a scenario).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 pub enum Axis {
     /// x.
     X,

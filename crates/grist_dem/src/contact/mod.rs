@@ -40,6 +40,29 @@ impl Default for ContactConfig {
     }
 }
 
+impl ContactConfig {
+    /// Checks the ranges; errors name `<at>.skin` or `<at>.model.characteristic_velocity`.
+    pub fn validate(&self, at: &str) -> Result<(), SimError> {
+        if !(self.skin.is_finite() && self.skin > 0.0) {
+            return Err(SimError::config(
+                format!("{at}.skin"),
+                format!("must be > 0 m, got {}", self.skin),
+            ));
+        }
+        if let ContactModel::Hooke {
+            characteristic_velocity: v,
+        } = self.model
+            && !(v.is_finite() && v > 0.0)
+        {
+            return Err(SimError::config(
+                format!("{at}.model.characteristic_velocity"),
+                format!("must be > 0 m/s, got {v}"),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Adds particle and wall contacts to a simulation.
 #[derive(Clone, Debug, Default)]
 pub struct ContactPlugin(pub ContactConfig);
@@ -47,22 +70,7 @@ pub struct ContactPlugin(pub ContactConfig);
 impl SimPlugin for ContactPlugin {
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         let c = &self.0;
-        if !(c.skin.is_finite() && c.skin > 0.0) {
-            return Err(SimError::config(
-                "contacts.skin",
-                format!("must be > 0 m, got {}", c.skin),
-            ));
-        }
-        if let ContactModel::Hooke {
-            characteristic_velocity: v,
-        } = c.model
-            && !(v.is_finite() && v > 0.0)
-        {
-            return Err(SimError::config(
-                "contacts.characteristic_velocity",
-                format!("must be > 0 m/s, got {v}"),
-            ));
-        }
+        c.validate("contacts")?;
         let world = sim.world_mut();
         world.insert_resource(c.clone());
         world.init_resource::<ContactState>();

@@ -23,6 +23,8 @@ pub use region::Region;
 /// One particle to create.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParticleSpec {
+    /// Explicit `ParticleId` (unique); `None` takes the next free id.
+    pub id: Option<u64>,
     /// Centre, m.
     pub position: DVec3,
     /// Velocity, m/s.
@@ -41,6 +43,7 @@ impl ParticleSpec {
     /// A particle at rest.
     pub fn new(position: DVec3, radius: f64, material: MaterialId) -> Self {
         Self {
+            id: None,
             position,
             velocity: DVec3::ZERO,
             omega: DVec3::ZERO,
@@ -99,6 +102,7 @@ impl Template {
     /// The particle this template makes at `position` (m) with radius `radius` (m).
     pub fn particle(&self, position: DVec3, radius: f64) -> ParticleSpec {
         ParticleSpec {
+            id: None,
             position,
             velocity: self.velocity,
             omega: DVec3::ZERO,
@@ -121,8 +125,9 @@ pub enum Insert {
         target: PackTarget,
         /// What.
         template: Template,
-        /// Random draws per requested particle (LIGGGHTS `maxattempt`); a warning says how many
-        /// were placed when the budget runs out first.
+        /// Random draws per requested particle (LIGGGHTS `maxattempt`). Running out before a
+        /// `Count` is placed is an error; a `VolumeFraction` is filled as far as it goes, with
+        /// a warning (as LIGGGHTS).
         max_attempts: usize,
     },
     /// A simple cubic lattice of spacing `spacing` (m) filling `region`, at startup.
@@ -252,6 +257,18 @@ impl Insert {
                         ));
                     }
                 }
+                let mut ids: Vec<(u64, usize)> = list
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(k, p)| p.id.map(|i| (i, k)))
+                    .collect();
+                ids.sort_unstable();
+                if let Some(w) = ids.windows(2).find(|w| w[0].0 == w[1].0) {
+                    return Err(SimError::config(
+                        format!("{field}.particles[{}].id", w[1].1),
+                        format!("duplicate id {}", w[0].0),
+                    ));
+                }
             }
         }
         Ok(())
@@ -288,8 +305,8 @@ pub fn spawn_particle(world: &mut World, p: &ParticleSpec) -> Entity {
     let density = world.resource::<Materials>().get(p.material).density;
     let id = {
         let mut next = world.get_resource_or_init::<NextParticleId>();
-        let id = next.0;
-        next.0 += 1;
+        let id = p.id.unwrap_or(next.0);
+        next.0 = next.0.max(id + 1);
         id
     };
     let x = world.resource::<Domain>().wrap(p.position);
@@ -334,7 +351,7 @@ fn place_random(
     volume: Option<f64>,
     max_attempts: usize,
 ) -> (u64, f64) {
-    let domain = world.resource::<Domain>().clone();
+    let domain = *world.resource::<Domain>();
     let mut index = existing_index(world, &domain, template.radius.max());
     let requested = count
         .unwrap_or_else(|| (volume.unwrap_or(0.0) / template.radius.mean_volume()).ceil() as u64);
@@ -394,7 +411,17 @@ pub fn insert_initial(world: &mut World) {
                 );
                 let short =
                     count.is_some_and(|c| placed < c) || volume.is_some_and(|v| placed_volume < v);
+                if short && count.is_some() {
+                    world.resource_mut::<SimStatus>().fail(SimError::config(
+                        format!("insert[{k}].count"),
+                        format!(
+                            "cannot fit {wanted} in the region: placed {placed} after {max_attempts} attempts per requested particle (random sequential packing jams near volume fraction 0.35); enlarge the region, lower the count or raise max_attempts"
+                        ),
+                    ));
+                    return;
+                }
                 if short {
+                    // As LIGGGHTS: a volume fraction is filled as far as random packing goes.
                     world.resource_mut::<SimStatus>().warnings.push(format!(
                         "insert[{k}]: placed {placed} particles, short of {wanted}, after {max_attempts} attempts per requested particle"
                     ));
@@ -421,6 +448,25 @@ pub fn insert_initial(world: &mut World) {
                 }
             }
             Insert::Particles(list) => {
+                let taken: std::collections::HashSet<u64> = world
+                    .query::<&ParticleId>()
+                    .iter(world)
+                    .map(|i| i.0)
+                    .collect();
+                if let Some((j, p)) = list
+                    .iter()
+                    .enumerate()
+                    .find(|(_, p)| p.id.is_some_and(|i| taken.contains(&i)))
+                {
+                    world.resource_mut::<SimStatus>().fail(SimError::config(
+                        format!("insert[{k}].particles[{j}].id"),
+                        format!(
+                            "id {} is already used by another particle",
+                            p.id.unwrap_or(0)
+                        ),
+                    ));
+                    return;
+                }
                 for p in list {
                     spawn_particle(world, p);
                 }

@@ -1,0 +1,123 @@
+//! The `DumpParticles` output system and the bookkeeping shared by every output system.
+
+use std::{
+    path::PathBuf,
+    sync::{Arc, Mutex},
+};
+
+use bevy_ecs::{prelude::*, schedule::ScheduleLabel};
+use grist_core::{SimClock, SimError, SimPlugin, SimStatus, SimStep, Simulation, StepSystems};
+
+use crate::{pvd::Collection, vtu::ParticleSnapshot};
+
+/// Runs the output systems once on the initial state (step 0), after the simulation is built
+/// and before the first step; `grist check` never runs it, so it writes nothing.
+#[derive(ScheduleLabel, Clone, Debug, PartialEq, Eq, Hash)]
+pub struct InitialOutput;
+
+/// Every file the output systems have written, relative to the output folder (for
+/// `summary.json`).
+#[derive(Resource, Clone, Debug, Default, PartialEq)]
+pub struct OutputFiles {
+    /// The output folder.
+    pub root: PathBuf,
+    /// Paths relative to `root`, in first-write order, without repetitions.
+    pub files: Vec<PathBuf>,
+}
+
+impl OutputFiles {
+    /// Records that `path` (absolute or relative to the root) was written.
+    pub fn record(&mut self, path: &std::path::Path) {
+        let rel = path.strip_prefix(&self.root).unwrap_or(path).to_path_buf();
+        if !self.files.contains(&rel) {
+            self.files.push(rel);
+        }
+    }
+}
+
+/// Adds `systems` to the [`StepSystems::Output`] phase of both [`SimStep`] and
+/// [`InitialOutput`] (creating the latter on first use, with the single-threaded executor).
+pub fn add_output_system<M>(
+    sim: &mut Simulation,
+    system: impl IntoScheduleConfigs<bevy_ecs::system::ScheduleSystem, M> + Clone,
+) {
+    let world = sim.world_mut();
+    world.init_resource::<OutputFiles>();
+    if !world
+        .resource::<Schedules>()
+        .contains(InitialOutput.intern())
+    {
+        let mut s = Schedule::new(InitialOutput);
+        s.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
+        world.add_schedule(s);
+    }
+    sim.add_systems_in(SimStep, StepSystems::Output, system.clone())
+        .add_systems_in(InitialOutput, StepSystems::Output, system);
+}
+
+/// Writes every particle to `<dir>/<name>/<name>_<step>.vtu` every `every` steps (and at step
+/// 0), indexed by the collection `<dir>/<name>.pvd`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DumpParticlesPlugin {
+    /// Interval, steps (≥ 1).
+    pub every: u64,
+    /// The output folder the files go below.
+    pub dir: PathBuf,
+    /// Base name of the files and of the collection. Default `particles`.
+    pub name: String,
+}
+
+impl DumpParticlesPlugin {
+    /// Checks the interval and the name; errors name `<at>.every` or `<at>.path`.
+    pub fn validate(&self, at: &str) -> Result<(), SimError> {
+        if self.every == 0 {
+            return Err(SimError::config(format!("{at}.every"), "must be >= 1 step"));
+        }
+        if self.name.is_empty() || self.name.contains(['/', '\\']) || self.name == ".." {
+            return Err(SimError::config(
+                format!("{at}.path"),
+                format!("must be a plain folder name, got `{}`", self.name),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl SimPlugin for DumpParticlesPlugin {
+    fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
+        self.validate("dump_particles")?;
+        let every = self.every;
+        let folder = self.dir.join(&self.name);
+        let name = self.name.clone();
+        let collection = Arc::new(Mutex::new(Collection::new(
+            self.dir.join(format!("{}.pvd", self.name)),
+        )));
+        let dump = move |world: &mut World| {
+            let clock = *world.resource::<SimClock>();
+            if !clock.step.is_multiple_of(every) || world.resource::<SimStatus>().error.is_some() {
+                return;
+            }
+            let file = folder.join(format!("{name}_{}.vtu", clock.step));
+            let snapshot = ParticleSnapshot::gather(world);
+            let title = format!(
+                "grist particles step {} time {:e} s",
+                clock.step,
+                clock.time()
+            );
+            let mut pvd = collection.lock().unwrap_or_else(|p| p.into_inner());
+            let result = snapshot
+                .write_vtu(&file, &title)
+                .and_then(|()| pvd.push(clock.time(), &file));
+            match result {
+                Ok(()) => {
+                    let mut files = world.resource_mut::<OutputFiles>();
+                    files.record(&file);
+                    files.record(&pvd.path);
+                }
+                Err(e) => world.resource_mut::<SimStatus>().fail(e),
+            }
+        };
+        add_output_system(sim, dump);
+        Ok(())
+    }
+}

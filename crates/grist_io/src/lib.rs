@@ -1,0 +1,17 @@
+//! Grist output: particle dumps as VTK XML (`.vtu`) indexed by ParaView collections (`.pvd`),
+//! the `thermo.csv` time series and the `summary.json` of a run. Every file is written to a
+//! temporary name and renamed, so a killed run never leaves a half-written file.
+
+pub mod atomic;
+pub mod dump;
+pub mod pvd;
+pub mod summary;
+pub mod thermo;
+pub mod vtu;
+
+pub use atomic::write_atomic;
+pub use dump::{DumpParticlesPlugin, InitialOutput, OutputFiles};
+pub use pvd::Collection;
+pub use summary::Summary;
+pub use thermo::{ThermoPlugin, ThermoTable};
+pub use vtu::ParticleSnapshot;

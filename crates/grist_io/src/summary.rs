@@ -1,0 +1,44 @@
+//! `summary.json`: what a run did, for scripts.
+
+use std::{collections::BTreeMap, path::Path};
+
+use grist_core::SimError;
+use serde::Serialize;
+
+use crate::atomic::{output_error, write_atomic};
+
+/// The summary of a run.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Summary {
+    /// Scenario name.
+    pub name: String,
+    /// Scenario seed.
+    pub seed: u64,
+    /// `completed`, or `failed: <reason>`.
+    pub status: String,
+    /// Steps taken.
+    pub steps: u64,
+    /// Simulated time, s.
+    pub simulated_time: f64,
+    /// Wall-clock duration of the run, s.
+    pub wall_seconds: f64,
+    /// Particles at the end.
+    pub particles: usize,
+    /// Particle-steps per wall second.
+    pub particle_steps_per_second: f64,
+    /// Hash of every particle's id, position, velocity and angular velocity (hex): equal
+    /// hashes mean bit-identical final states.
+    pub state_hash: String,
+    /// Final value of every global scalar (`null` when never computed).
+    pub global_scalars: BTreeMap<String, Option<f64>>,
+    /// Every file written, relative to the output folder.
+    pub files: Vec<String>,
+}
+
+impl Summary {
+    /// Writes the summary as pretty-printed JSON, atomically.
+    pub fn write(&self, path: &Path) -> Result<(), SimError> {
+        let text = serde_json::to_string_pretty(self).map_err(|e| output_error(path, e))?;
+        write_atomic(path, text.as_bytes())
+    }
+}

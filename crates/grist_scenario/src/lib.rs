@@ -1,0 +1,120 @@
+//! Grist scenarios: the RON schema of SCENARIO.md, its validation with `line:column` positions,
+//! building a [`Simulation`] from it, and running its stages.
+//!
+//! ```no_run
+//! let scenario = grist_scenario::load("assets/scenarios/settle.ron".as_ref(), None)?;
+//! let mut run = grist_scenario::Runner::new(scenario, 1)?;
+//! run.run(&mut grist_scenario::Silent)?;
+//! # Ok::<(), grist_scenario::RunError>(())
+//! ```
+
+pub mod compile;
+pub mod error;
+pub mod from_file;
+pub mod locate;
+pub mod run;
+pub mod schema;
+pub mod stage;
+pub mod systems;
+
+use std::path::{Path, PathBuf};
+
+use grist_core::{SimError, Simulation};
+
+pub use compile::{Plan, Problem, ScheduleEntry};
+pub use error::{Diagnostic, ScenarioError};
+pub use locate::Locator;
+pub use run::{Progress, RunError, RunReport, Runner, Silent};
+pub use schema::Scenario;
+pub use systems::{SYSTEM_KINDS, SystemDef, SystemKind};
+
+/// Largest scenario file read, bytes.
+const MAX_SCENARIO_BYTES: u64 = 16 << 20;
+
+/// A parsed and checked scenario, with what is needed to point at its lines.
+pub struct Loaded {
+    /// The scenario file.
+    pub file: PathBuf,
+    /// The checked plan.
+    pub plan: Plan,
+    /// Positions of the file's values.
+    pub locator: Locator,
+}
+
+/// The RON options scenarios are read with: `Some(..)` may be omitted around optional values,
+/// and a variant wrapping a keyword struct is written `Kind(key: value, ...)`.
+pub fn ron_options() -> ron::Options {
+    ron::Options::default()
+        .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
+        .with_default_extension(ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES)
+}
+
+/// Parses the scenario text `text` of `file`.
+pub fn parse(file: &Path, text: &str) -> Result<Scenario, ScenarioError> {
+    ron_options().from_str::<Scenario>(text).map_err(|e| {
+        let p = e.span.start;
+        ScenarioError::single(file, Some((p.line, p.col)), e.code.to_string())
+    })
+}
+
+/// Reads, parses and checks the scenario `file`. The output folder is `out_dir`, or
+/// `out/<name>` when `None`. Nothing is written.
+pub fn load(file: &Path, out_dir: Option<&Path>) -> Result<Loaded, ScenarioError> {
+    let too_big = std::fs::metadata(file).is_ok_and(|m| m.len() > MAX_SCENARIO_BYTES);
+    if too_big {
+        return Err(ScenarioError::single(
+            file,
+            None,
+            format!("larger than {MAX_SCENARIO_BYTES} bytes"),
+        ));
+    }
+    let text = std::fs::read_to_string(file)
+        .map_err(|e| ScenarioError::single(file, None, format!("cannot read: {e}")))?;
+    load_str(file, &text, out_dir)
+}
+
+/// As [`load`], for a scenario text already read (`file` names it in messages and sets the
+/// folder relative reads start from).
+pub fn load_str(file: &Path, text: &str, out_dir: Option<&Path>) -> Result<Loaded, ScenarioError> {
+    let scenario = parse(file, text)?;
+    let locator = Locator::new(text);
+    let base = file.parent().unwrap_or(Path::new("")).to_path_buf();
+    let out = out_dir
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| Path::new("out").join(&scenario.name));
+    let plan = compile::compile(scenario, &base, &out)
+        .map_err(|p| ScenarioError::located(file, &locator, p))?;
+    Ok(Loaded {
+        file: file.to_path_buf(),
+        plan,
+        locator,
+    })
+}
+
+impl Loaded {
+    /// Builds the simulation (inserting the initial particles) on `threads` threads. A failure
+    /// (a packing that does not fit, a timestep above the Rayleigh time) is located in the
+    /// scenario. Nothing is written.
+    pub fn build(&self, threads: usize) -> Result<Simulation, ScenarioError> {
+        let s = &self.plan.scenario;
+        let mut b = Simulation::builder()
+            .dt(s.dt)
+            .seed(s.seed)
+            .threads(threads)
+            .domain(self.plan.domain);
+        for p in &self.plan.plugins {
+            b = b.plugin(p.clone());
+        }
+        b.build().map_err(|e| self.locate(e))
+    }
+
+    /// The scenario error for a library error `e` (a configuration error names a scenario
+    /// path).
+    pub fn locate(&self, e: SimError) -> ScenarioError {
+        let e = match e {
+            SimError::TimestepTooLarge { .. } => SimError::config("dt", e.to_string()),
+            e => e,
+        };
+        ScenarioError::located(&self.file, &self.locator, vec![compile::problem_of(e)])
+    }
+}

@@ -1,0 +1,340 @@
+//! Finds where a value sits in a RON text, so that a validation error found after parsing
+//! (a range, a dangling name) still points at `line:column`.
+//!
+//! The text has already been parsed by `ron`, so this scanner only needs to follow nesting:
+//! it records the position of every value under its path (`insert[0].region.lo`,
+//! `materials.glass.restitution`), enum variant names and `Some(..)` being transparent.
+
+use std::collections::HashMap;
+
+/// A position in the text: 1-based line and column (in characters).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Position {
+    /// Line, from 1.
+    pub line: usize,
+    /// Column, from 1.
+    pub col: usize,
+}
+
+/// Positions of every value of a RON document, by path.
+#[derive(Clone, Debug, Default)]
+pub struct Locator {
+    positions: HashMap<String, Position>,
+}
+
+impl Locator {
+    /// Indexes `text` (a document `ron` accepted; on anything else the index is partial).
+    pub fn new(text: &str) -> Self {
+        let mut s = Scanner {
+            chars: text.chars().collect(),
+            at: 0,
+            line: 1,
+            col: 1,
+            out: HashMap::new(),
+        };
+        s.value(String::new());
+        Self { positions: s.out }
+    }
+
+    /// Where the value at `path` starts; for a path that is not in the document, the nearest
+    /// enclosing value that is.
+    pub fn find(&self, path: &str) -> Option<Position> {
+        let mut p = path;
+        loop {
+            if let Some(pos) = self.positions.get(p) {
+                return Some(*pos);
+            }
+            let cut = p.rfind(['.', '['])?;
+            p = &p[..cut];
+        }
+    }
+}
+
+struct Scanner {
+    chars: Vec<char>,
+    at: usize,
+    line: usize,
+    col: usize,
+    out: HashMap<String, Position>,
+}
+
+fn join(path: &str, field: &str) -> String {
+    if path.is_empty() {
+        field.to_owned()
+    } else {
+        format!("{path}.{field}")
+    }
+}
+
+impl Scanner {
+    fn peek(&self) -> Option<char> {
+        self.chars.get(self.at).copied()
+    }
+
+    fn peek_at(&self, k: usize) -> Option<char> {
+        self.chars.get(self.at + k).copied()
+    }
+
+    fn bump(&mut self) -> Option<char> {
+        let c = self.peek()?;
+        self.at += 1;
+        if c == '\n' {
+            self.line += 1;
+            self.col = 1;
+        } else {
+            self.col += 1;
+        }
+        Some(c)
+    }
+
+    fn pos(&self) -> Position {
+        Position {
+            line: self.line,
+            col: self.col,
+        }
+    }
+
+    fn skip_space(&mut self) {
+        loop {
+            match (self.peek(), self.peek_at(1)) {
+                (Some(c), _) if c.is_whitespace() => {
+                    self.bump();
+                }
+                (Some('/'), Some('/')) => {
+                    while self.peek().is_some_and(|c| c != '\n') {
+                        self.bump();
+                    }
+                }
+                (Some('/'), Some('*')) => {
+                    let mut depth = 0usize;
+                    while let Some(c) = self.peek() {
+                        if c == '/' && self.peek_at(1) == Some('*') {
+                            depth += 1;
+                            self.bump();
+                        } else if c == '*' && self.peek_at(1) == Some('/') {
+                            depth -= 1;
+                            self.bump();
+                            if depth == 0 {
+                                self.bump();
+                                break;
+                            }
+                        }
+                        self.bump();
+                    }
+                }
+                _ => return,
+            }
+        }
+    }
+
+    fn ident(&mut self) -> String {
+        let mut s = String::new();
+        while let Some(c) = self.peek().filter(|c| c.is_alphanumeric() || *c == '_') {
+            s.push(c);
+            self.bump();
+        }
+        s
+    }
+
+    fn string(&mut self) -> String {
+        let mut s = String::new();
+        if self.peek() == Some('r') {
+            self.bump();
+            let mut hashes = 0;
+            while self.peek() == Some('#') {
+                hashes += 1;
+                self.bump();
+            }
+            self.bump(); // opening quote
+            while let Some(c) = self.bump() {
+                if c == '"' && (0..hashes).all(|k| self.peek_at(k) == Some('#')) {
+                    for _ in 0..hashes {
+                        self.bump();
+                    }
+                    break;
+                }
+                s.push(c);
+            }
+            return s;
+        }
+        self.bump(); // opening quote
+        while let Some(c) = self.bump() {
+            match c {
+                '\\' => {
+                    if let Some(e) = self.bump() {
+                        s.push(e);
+                    }
+                }
+                '"' => break,
+                _ => s.push(c),
+            }
+        }
+        s
+    }
+
+    /// One value at `path`.
+    fn value(&mut self, path: String) {
+        self.skip_space();
+        let start = self.pos();
+        self.out.entry(path.clone()).or_insert(start);
+        match self.peek() {
+            Some('(') => self.parens(&path),
+            Some('[') => {
+                self.bump();
+                let mut k = 0;
+                loop {
+                    self.skip_space();
+                    match self.peek() {
+                        Some(']') | None => {
+                            self.bump();
+                            break;
+                        }
+                        Some(',') => {
+                            self.bump();
+                        }
+                        _ => {
+                            self.value(format!("{path}[{k}]"));
+                            k += 1;
+                        }
+                    }
+                }
+            }
+            Some('{') => {
+                self.bump();
+                loop {
+                    self.skip_space();
+                    match self.peek() {
+                        Some('}') | None => {
+                            self.bump();
+                            break;
+                        }
+                        Some(',') => {
+                            self.bump();
+                        }
+                        Some('"') => {
+                            let key = self.string();
+                            self.skip_space();
+                            if self.peek() == Some(':') {
+                                self.bump();
+                            }
+                            self.value(join(&path, &key));
+                        }
+                        _ => {
+                            // A non-string key: index it by its text.
+                            let key = self.ident();
+                            if key.is_empty() {
+                                self.bump();
+                                continue;
+                            }
+                            self.skip_space();
+                            if self.peek() == Some(':') {
+                                self.bump();
+                            }
+                            self.value(join(&path, &key));
+                        }
+                    }
+                }
+            }
+            Some('"') => {
+                self.string();
+            }
+            Some('r') if matches!(self.peek_at(1), Some('"') | Some('#')) => {
+                self.string();
+            }
+            Some('\'') => {
+                self.bump();
+                while let Some(c) = self.bump() {
+                    if c == '\\' {
+                        self.bump();
+                    } else if c == '\'' {
+                        break;
+                    }
+                }
+            }
+            Some(c) if c.is_alphabetic() || c == '_' => {
+                self.ident();
+                self.skip_space();
+                if self.peek() == Some('(') {
+                    // A struct name, an enum variant or `Some`: transparent.
+                    self.parens(&path);
+                }
+            }
+            Some(_) => {
+                // A number or another scalar: up to the next delimiter.
+                while let Some(c) = self.peek() {
+                    if matches!(c, ',' | ')' | ']' | '}') || c.is_whitespace() {
+                        break;
+                    }
+                    self.bump();
+                }
+            }
+            None => {}
+        }
+    }
+
+    /// `( ... )`: named fields (`name: value`) or positional elements (`path[k]`; a single
+    /// element also answers for the path itself, so `Some(x)` is transparent).
+    fn parens(&mut self, path: &str) {
+        self.bump();
+        let mut k = 0;
+        loop {
+            self.skip_space();
+            match self.peek() {
+                Some(')') | None => {
+                    self.bump();
+                    return;
+                }
+                Some(',') => {
+                    self.bump();
+                }
+                Some(c) if c.is_alphabetic() || c == '_' => {
+                    // `name: value`, or a positional value that starts with an identifier.
+                    let save = (self.at, self.line, self.col);
+                    let name = self.ident();
+                    self.skip_space();
+                    if self.peek() == Some(':') {
+                        self.bump();
+                        self.value(join(path, &name));
+                    } else {
+                        (self.at, self.line, self.col) = save;
+                        self.value(format!("{path}[{k}]"));
+                        k += 1;
+                    }
+                }
+                _ => {
+                    self.value(format!("{path}[{k}]"));
+                    k += 1;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TEXT: &str = r#"Scenario(
+    name: "a", // comment
+    materials: { "glass": (density: 2500.0, restitution: 1.5) },
+    /* block */ walls: [
+        Plane(id: "floor", point: (0, 0, 0)),
+        Cylinder(id: "drum", radius: -1.0),
+    ],
+    insert: [Pack(region: Box(lo: (0, 0, 0), hi: (1, 1, 1)), count: Some(10))],
+)"#;
+
+    #[test]
+    fn finds_nested_values() {
+        let l = Locator::new(TEXT);
+        let at = |p: &str| l.find(p).map(|p| (p.line, p.col));
+        assert_eq!(at("name"), Some((2, 11)));
+        assert_eq!(at("materials.glass.restitution"), Some((3, 58)));
+        assert_eq!(at("walls[1].radius"), Some((6, 38)));
+        assert_eq!(at("walls[0].point[2]"), Some((5, 42)));
+        assert_eq!(at("insert[0].region.hi"), Some((8, 50)));
+        assert_eq!(at("insert[0].count"), Some((8, 69)));
+        // Missing keys fall back to the enclosing value.
+        assert_eq!(at("walls[1].inside"), Some((6, 9)));
+    }
+}

@@ -1,0 +1,181 @@
+//! Running a scenario's stages, with progress reporting and the run summary.
+
+use std::{path::PathBuf, time::Instant};
+
+use grist_core::{GlobalScalars, SimError, Simulation};
+use grist_io::{InitialOutput, OutputFiles, Summary, ThermoTable};
+
+use crate::{Loaded, ScenarioError, stage::Resolved};
+
+/// Why a run stopped early.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The scenario is invalid; nothing was written (exit code 2).
+    #[error("{0}")]
+    Invalid(#[from] ScenarioError),
+    /// The run failed; what was written before stays valid (exit code 1).
+    #[error("error: {0}")]
+    Failed(#[from] SimError),
+}
+
+impl RunError {
+    /// The process exit code SCENARIO.md assigns: 2 for invalid input, 1 for a failed run.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            RunError::Invalid(_) => 2,
+            RunError::Failed(_) => 1,
+        }
+    }
+}
+
+/// Receives the progress of a run.
+pub trait Progress {
+    /// The run starts: `total` steps in all stages, `particles` at step 0.
+    fn start(&mut self, total: u64, particles: usize);
+    /// A step was taken: `done` of `total` steps, simulated time `time` (s), the particle
+    /// count, and particle-steps so far.
+    fn step(&mut self, done: u64, time: f64, particles: usize, particle_steps: f64);
+    /// The run ended (successfully or not).
+    fn finish(&mut self);
+}
+
+/// A [`Progress`] that reports nothing.
+pub struct Silent;
+
+impl Progress for Silent {
+    fn start(&mut self, _: u64, _: usize) {}
+    fn step(&mut self, _: u64, _: f64, _: usize, _: f64) {}
+    fn finish(&mut self) {}
+}
+
+/// What a completed run did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunReport {
+    /// The summary written to `summary.json`.
+    pub summary: Summary,
+    /// The output folder.
+    pub out_dir: PathBuf,
+}
+
+/// A built scenario and its simulation, ready to run its stages.
+pub struct Runner {
+    /// The scenario.
+    pub loaded: Loaded,
+    /// The simulation.
+    pub sim: Simulation,
+}
+
+impl Runner {
+    /// Builds the simulation of `loaded` on `threads` threads; nothing is written yet.
+    pub fn new(loaded: Loaded, threads: usize) -> Result<Self, RunError> {
+        let sim = loaded.build(threads)?;
+        Ok(Self { loaded, sim })
+    }
+
+    /// Creates the output folder, writes the step-0 output, runs every stage in order and
+    /// writes `summary.json` (also after a failure, with the reason).
+    pub fn run(&mut self, progress: &mut dyn Progress) -> Result<RunReport, RunError> {
+        let out = self.loaded.plan.out_dir.clone();
+        std::fs::create_dir_all(&out).map_err(|e| grist_io::atomic::output_error(&out, e))?;
+        let started = Instant::now();
+        self.sim.world_mut().resource_mut::<OutputFiles>().root = out.clone();
+        if let Some(mut t) = self.sim.world_mut().get_resource_mut::<ThermoTable>() {
+            t.started = started;
+        }
+        let total: u64 = self
+            .loaded
+            .plan
+            .stages
+            .iter()
+            .map(|s| match s {
+                Resolved::Run(n) => *n,
+            })
+            .sum();
+        let steps_before = self.sim.clock().step;
+        progress.start(total, self.sim.particle_count());
+        let result = self.stages(progress);
+        progress.finish();
+        let wall = started.elapsed().as_secs_f64();
+        let status = match &result {
+            Ok(()) => "completed".to_owned(),
+            Err(e) => format!("failed: {e}"),
+        };
+        let summary = self.summary(status, wall, steps_before, result.as_ref().err().cloned());
+        let written = summary.write(&out.join("summary.json"));
+        result?;
+        written?;
+        Ok(RunReport {
+            summary,
+            out_dir: out,
+        })
+    }
+
+    fn stages(&mut self, progress: &mut dyn Progress) -> Result<(), SimError> {
+        let world = self.sim.world_mut();
+        if world
+            .resource::<bevy_ecs::schedule::Schedules>()
+            .contains(InitialOutput)
+        {
+            world.run_schedule(InitialOutput);
+        }
+        if let Some(e) = &world.resource::<grist_core::SimStatus>().error {
+            return Err(e.clone());
+        }
+        let stages = self.loaded.plan.stages.clone();
+        let mut done = 0u64;
+        let mut particle_steps = 0.0;
+        for stage in &stages {
+            match *stage {
+                Resolved::Run(n) => {
+                    for _ in 0..n {
+                        self.sim.step()?;
+                        done += 1;
+                        let particles = self.sim.particle_count();
+                        particle_steps += particles as f64;
+                        progress.step(done, self.sim.clock().time(), particles, particle_steps);
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn summary(
+        &mut self,
+        status: String,
+        wall: f64,
+        steps_before: u64,
+        _error: Option<SimError>,
+    ) -> Summary {
+        let s = &self.loaded.plan.scenario;
+        let clock = self.sim.clock();
+        let particles = self.sim.particle_count();
+        let steps = clock.step - steps_before;
+        let world = self.sim.world_mut();
+        let mut files: Vec<String> = world
+            .resource::<OutputFiles>()
+            .files
+            .iter()
+            .map(|p| p.to_string_lossy().replace('\\', "/"))
+            .collect();
+        files.push("summary.json".into());
+        let global_scalars = world
+            .resource::<GlobalScalars>()
+            .iter()
+            .map(|(n, v)| (n.to_owned(), v.is_finite().then_some(v)))
+            .collect();
+        Summary {
+            name: s.name.clone(),
+            seed: s.seed,
+            status,
+            steps,
+            simulated_time: clock.time(),
+            wall_seconds: wall,
+            particles,
+            particle_steps_per_second: particles as f64 * steps as f64 / wall.max(1e-9),
+            state_hash: format!("{:016x}", self.sim.state_hash()),
+            global_scalars,
+            files,
+        }
+    }
+}

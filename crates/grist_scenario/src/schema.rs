@@ -1,0 +1,283 @@
+//! The scenario file's schema (SCENARIO.md): what RON deserialises into. Unknown fields are
+//! refused, defaults are explicit, and ranges are checked by [`crate::compile`].
+
+use std::fmt;
+
+use glam::DVec3;
+use grist_dem::{Axis, Material};
+use serde::{Deserialize, Deserializer, de};
+
+use crate::{stage::Stage, systems::SystemDef};
+
+/// A whole scenario: `Scenario(name: ..., dt: ..., ...)`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name; the default output folder is `out/<name>`.
+    pub name: String,
+    /// Seed of every random draw. Default 0.
+    #[serde(default)]
+    pub seed: u64,
+    /// Timestep, s (> 0).
+    pub dt: f64,
+    /// Simulation box.
+    pub domain: DomainDef,
+    /// Interval of the `thermo.csv` rows, steps (≥ 1). Default 1000.
+    #[serde(default = "default_thermo_every")]
+    pub thermo_every: u64,
+    /// Materials by name, in file order.
+    pub materials: Named<Material>,
+    /// Wall primitives. Default none.
+    #[serde(default)]
+    pub walls: Vec<WallDef>,
+    /// Insertion commands, in order. Default none.
+    #[serde(default)]
+    pub insert: Vec<InsertDef>,
+    /// The systems, in run order within each phase.
+    #[serde(default)]
+    pub systems: Vec<SystemDef>,
+    /// The stages of the run, executed in order.
+    pub stages: Vec<Stage>,
+}
+
+fn default_thermo_every() -> u64 {
+    1000
+}
+
+/// `domain: (lo: (x, y, z), hi: (x, y, z), periodic: (bool, bool, bool))`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DomainDef {
+    /// Lower corner, m.
+    pub lo: DVec3,
+    /// Upper corner, m.
+    pub hi: DVec3,
+    /// Periodicity per axis. Default none.
+    #[serde(default)]
+    pub periodic: (bool, bool, bool),
+}
+
+/// A wall primitive.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+pub enum WallDef {
+    /// `Plane(id, material, point, normal, velocity, angular_velocity)`: particles live on the
+    /// side the normal points to.
+    Plane {
+        /// Identifier (unique among walls).
+        id: String,
+        /// Material name.
+        material: String,
+        /// A point of the plane, m.
+        point: DVec3,
+        /// Normal towards the particles (normalised on load; non-zero).
+        normal: DVec3,
+        /// Translational velocity, m/s. Default zero.
+        #[serde(default)]
+        velocity: DVec3,
+        /// Angular velocity of the surface about `point`, rad/s. Default zero.
+        #[serde(default)]
+        angular_velocity: DVec3,
+    },
+    /// `Box(id, material, lo, hi, velocity, angular_velocity)`: six inward-facing planes.
+    Box {
+        /// Identifier.
+        id: String,
+        /// Material name.
+        material: String,
+        /// Lower corner, m.
+        lo: DVec3,
+        /// Upper corner, m.
+        hi: DVec3,
+        /// Translational velocity, m/s. Default zero.
+        #[serde(default)]
+        velocity: DVec3,
+        /// Angular velocity of each face about its corner point, rad/s. Default zero.
+        #[serde(default)]
+        angular_velocity: DVec3,
+    },
+    /// `Cylinder(id, material, axis, center: (a, b), radius, inside [true], velocity,
+    /// angular_velocity)`: `center` holds the two coordinates normal to the axis, in x-y-z order.
+    Cylinder {
+        /// Identifier.
+        id: String,
+        /// Material name.
+        material: String,
+        /// Axis direction.
+        axis: Axis,
+        /// Axis position in the plane normal to it, m.
+        center: (f64, f64),
+        /// Radius, m (> 0).
+        radius: f64,
+        /// Whether particles are inside. Default true.
+        #[serde(default = "yes")]
+        inside: bool,
+        /// Translational velocity, m/s. Default zero.
+        #[serde(default)]
+        velocity: DVec3,
+        /// Angular velocity of the surface about the axis, rad/s (a rotating drum). Default
+        /// zero.
+        #[serde(default)]
+        angular_velocity: DVec3,
+    },
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// A region: `Box(lo, hi)`, `Cylinder(axis, center: (a, b), radius, lo, hi)` or
+/// `Sphere(center, radius)`; m.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub enum RegionDef {
+    /// Axis-aligned box.
+    Box {
+        /// Lower corner, m.
+        lo: DVec3,
+        /// Upper corner, m.
+        hi: DVec3,
+    },
+    /// Cylinder along `axis`.
+    Cylinder {
+        /// Axis direction.
+        axis: Axis,
+        /// Axis position in the plane normal to it, m.
+        center: (f64, f64),
+        /// Radius, m.
+        radius: f64,
+        /// Start along the axis, m.
+        lo: f64,
+        /// End along the axis, m.
+        hi: f64,
+    },
+    /// Ball.
+    Sphere {
+        /// Centre, m.
+        center: DVec3,
+        /// Radius, m.
+        radius: f64,
+    },
+}
+
+/// A radius distribution, m: `Constant(r)`, `Uniform(lo, hi)`, `Normal(mean, sd, lo, hi)`
+/// (redrawn until inside `[lo, hi]`) or `Discrete([(r, weight), ...])`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+pub enum RadiusDef {
+    /// Every particle has this radius.
+    Constant(f64),
+    /// Uniform in `[lo, hi]`.
+    Uniform(f64, f64),
+    /// Normal `(mean, sd, lo, hi)`.
+    Normal(f64, f64, f64, f64),
+    /// `(radius, weight)` pairs.
+    Discrete(Vec<(f64, f64)>),
+}
+
+/// An insertion command.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+pub enum InsertDef {
+    /// Random non-overlapping packing at startup, to a `count` or a `volume_fraction`
+    /// (exactly one of the two).
+    Pack {
+        /// Where.
+        region: RegionDef,
+        /// Number of particles.
+        #[serde(default)]
+        count: Option<usize>,
+        /// Solid volume over region volume, in (0, 0.6].
+        #[serde(default)]
+        volume_fraction: Option<f64>,
+        /// Radius distribution.
+        radius: RadiusDef,
+        /// Material name.
+        material: String,
+        /// Group name. Default none (the group "all").
+        #[serde(default)]
+        group: Option<String>,
+        /// Initial velocity, m/s. Default zero.
+        #[serde(default)]
+        velocity: DVec3,
+        /// Random draws per requested particle (LIGGGHTS `maxattempt`). Default 200.
+        #[serde(default = "default_attempts")]
+        max_attempts: usize,
+    },
+    /// A simple cubic lattice filling `region`, at startup.
+    Lattice {
+        /// Where.
+        region: RegionDef,
+        /// Lattice spacing, m (at least the largest diameter).
+        spacing: f64,
+        /// Radius distribution.
+        radius: RadiusDef,
+        /// Material name.
+        material: String,
+        /// Group name. Default none.
+        #[serde(default)]
+        group: Option<String>,
+        /// Initial velocity, m/s. Default zero.
+        #[serde(default)]
+        velocity: DVec3,
+    },
+    /// Pours `rate` particles per second into `region` until time `until`.
+    Pour {
+        /// Where.
+        region: RegionDef,
+        /// Particles per second (> 0).
+        rate: f64,
+        /// End time, s (> 0).
+        until: f64,
+        /// Radius distribution.
+        radius: RadiusDef,
+        /// Material name.
+        material: String,
+        /// Group name. Default none.
+        #[serde(default)]
+        group: Option<String>,
+        /// Initial velocity, m/s. Default zero.
+        #[serde(default)]
+        velocity: DVec3,
+    },
+    /// Particles from a CSV file with header `x,y,z,vx,vy,vz,radius` and optional columns
+    /// `id,omega_x,omega_y,omega_z,group` (a group column holds group names).
+    FromFile {
+        /// The CSV file, relative to the scenario's folder.
+        path: String,
+        /// Material name.
+        material: String,
+        /// Group name for rows without a `group` column. Default none.
+        #[serde(default)]
+        group: Option<String>,
+    },
+}
+
+fn default_attempts() -> usize {
+    200
+}
+
+/// A map from names to values that keeps file order and refuses a repeated name.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Named<V>(pub Vec<(String, V)>);
+
+impl<'de, V: Deserialize<'de>> Deserialize<'de> for Named<V> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visit<V>(std::marker::PhantomData<V>);
+        impl<'de, V: Deserialize<'de>> de::Visitor<'de> for Visit<V> {
+            type Value = Named<V>;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a map { \"name\": value, ... }")
+            }
+            fn visit_map<A: de::MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+                let mut out: Vec<(String, V)> = Vec::new();
+                while let Some(name) = map.next_key::<String>()? {
+                    if out.iter().any(|(n, _)| *n == name) {
+                        return Err(de::Error::custom(format!("duplicate name `{name}`")));
+                    }
+                    let value = map.next_value()?;
+                    out.push((name, value));
+                }
+                Ok(Named(out))
+            }
+        }
+        d.deserialize_map(Visit(std::marker::PhantomData))
+    }
+}
