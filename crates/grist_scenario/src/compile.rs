@@ -46,6 +46,8 @@ pub struct Context {
     pub materials: Materials,
     /// Group names; `Group(k)` is `groups[k - 1]`, `Group(0)` is "all".
     pub groups: Vec<String>,
+    /// Whether the domain itself is valid (checks against it are skipped otherwise).
+    pub domain_ok: bool,
     outputs: Vec<String>,
     ids: Vec<String>,
     problems: Vec<Problem>,
@@ -58,7 +60,7 @@ impl Context {
         let message = message.into();
         self.problems.push(Problem {
             file: None,
-            message: format!("`{path}`: {message}"),
+            message: format!("invalid `{path}`: {message}"),
             path: Some(path),
             position: None,
         });
@@ -221,6 +223,7 @@ pub fn compile(scenario: Scenario, base_dir: &Path, out_dir: &Path) -> Result<Pl
         domain,
         materials: Materials::default(),
         groups: Vec::new(),
+        domain_ok: true,
         outputs: Vec::new(),
         ids: Vec::new(),
         problems: Vec::new(),
@@ -235,16 +238,17 @@ pub fn compile(scenario: Scenario, base_dir: &Path, out_dir: &Path) -> Result<Pl
         cx.problem("dt", format!("must be > 0 s, got {}", s.dt));
     }
     let l = domain.length();
-    if !(domain.lo.is_finite() && domain.hi.is_finite() && l.min_element() > 0.0) {
+    cx.domain_ok = domain.lo.is_finite() && domain.hi.is_finite() && l.min_element() > 0.0;
+    if !cx.domain_ok {
         cx.problem("domain.hi", "must exceed `domain.lo` on every axis (m)");
     }
     if s.thermo_every == 0 {
         cx.problem("thermo_every", "must be >= 1 step");
     }
     for (name, m) in &s.materials.0 {
-        if cx.check(m.validate(name)).is_some() {
-            cx.materials.add(name, m.clone());
-        }
+        // Registered even when invalid, so that references to it do not cascade into errors.
+        cx.check(m.validate(name));
+        cx.materials.add(name, m.clone());
     }
     let walls = compile_walls(&s.walls, &mut cx);
     let insert: Vec<Insert> = s
@@ -440,6 +444,9 @@ fn radius(def: &RadiusDef) -> RadiusDistribution {
 
 /// Checks that `region` lies inside the domain (to a relative 1e-9 of its size).
 fn check_inside(at: &str, region: &Region, cx: &mut Context) -> bool {
+    if !cx.domain_ok {
+        return true;
+    }
     let (lo, hi) = region.bounds();
     let d = cx.domain;
     let tol = 1e-9 * d.length().max_element();

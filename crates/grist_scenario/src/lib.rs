@@ -53,7 +53,18 @@ pub fn ron_options() -> ron::Options {
 pub fn parse(file: &Path, text: &str) -> Result<Scenario, ScenarioError> {
     ron_options().from_str::<Scenario>(text).map_err(|e| {
         let p = e.span.start;
-        ScenarioError::single(file, Some((p.line, p.col)), e.code.to_string())
+        let mut message = e.code.to_string();
+        // Type errors do not say which keyword they are about: name it.
+        if message.starts_with("Expected") || message.starts_with("Invalid") {
+            let pos = locate::Position {
+                line: p.line,
+                col: p.col,
+            };
+            if let Some(path) = Locator::new(text).path_at(pos) {
+                message = format!("invalid `{path}`: {message}");
+            }
+        }
+        ScenarioError::single(file, Some((p.line, p.col)), message)
     })
 }
 

@@ -50,6 +50,18 @@ impl Locator {
     }
 }
 
+impl Locator {
+    /// The path of the first value that starts at or after `pos` (the deepest of those that
+    /// start there): what a parser error at `pos` is about.
+    pub fn path_at(&self, pos: Position) -> Option<&str> {
+        self.positions
+            .iter()
+            .filter(|(_, p)| (p.line, p.col) >= (pos.line, pos.col))
+            .min_by_key(|(path, p)| (p.line, p.col, usize::MAX - path.len()))
+            .map(|(path, _)| path.as_str())
+    }
+}
+
 struct Scanner {
     chars: Vec<char>,
     at: usize,
