@@ -47,7 +47,11 @@ fn bundled_and_good_scenarios_pass_check() {
         );
         assert!(stdout.starts_with("phase"), "{stdout}");
         for phase in ["InitialIntegrate", "Force", "FinalIntegrate", "Output"] {
-            assert!(stdout.contains(phase), "{}: no {phase} in\n{stdout}", f.display());
+            assert!(
+                stdout.contains(phase),
+                "{}: no {phase} in\n{stdout}",
+                f.display()
+            );
         }
     }
 }
