@@ -138,3 +138,42 @@ fn from_file_reads_every_column() {
     assert_eq!(rows[0].3, grist::core::Group(3));
     assert_eq!(rows[2].3, grist::core::Group(2));
 }
+
+#[test]
+fn a_write_failure_stops_the_run_with_exit_code_1_naming_the_path() {
+    let tmp = temp_dir("wf");
+    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenarios/good/every_kind.ron");
+    // A regular file where the dump folder must be.
+    let out = tmp.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("beads"), b"in the way").unwrap();
+    let o = grist()
+        .arg("run")
+        .arg(&scenario)
+        .arg("--out")
+        .arg(&out)
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("cannot write") && stderr.contains("beads"), "{stderr}");
+    // The summary says why, and the thermo file written before is a complete CSV.
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(summary.contains("\"status\": \"failed: "), "{summary}");
+    // The output folder itself cannot be created.
+    let blocked = tmp.join("file");
+    std::fs::write(&blocked, b"x").unwrap();
+    let o = grist()
+        .arg("run")
+        .arg(&scenario)
+        .arg("--out")
+        .arg(&blocked)
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains(&*blocked.to_string_lossy()), "{stderr}");
+    std::fs::remove_dir_all(&tmp).unwrap();
+}

@@ -1,6 +1,7 @@
 //! Grist output: particle dumps as VTK XML (`.vtu`) indexed by ParaView collections (`.pvd`),
-//! the `thermo.csv` time series and the `summary.json` of a run. Every file is written to a
-//! temporary name and renamed, so a killed run never leaves a half-written file.
+//! the `thermo.csv` time series and the `summary.json` of a run. Files are written to a
+//! temporary name and renamed (`thermo.csv` grows by whole rows, one `write` each), so a killed
+//! run never leaves a half-written file.
 
 pub mod atomic;
 pub mod dump;

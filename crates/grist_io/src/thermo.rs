@@ -6,16 +6,17 @@ use std::{path::PathBuf, time::Instant};
 use bevy_ecs::prelude::*;
 use grist_core::{GlobalScalars, ParticleId, SimClock, SimError, SimPlugin, SimStatus, Simulation};
 
-use crate::{atomic::write_atomic, dump::OutputFiles, dump::add_output_system};
+use crate::{atomic::output_error, dump::OutputFiles, dump::add_output_system};
 
-/// The rows written so far; the whole table is rewritten atomically at every row, so the file
-/// on disk is always a complete CSV.
+/// The state of the time series. Each row (with the header, for the first) is appended by a
+/// single `write` call, which a killed process cannot leave half done: the file on disk is
+/// always a complete CSV, and a row costs the same however long the run.
 #[derive(Resource, Clone, Debug)]
 pub struct ThermoTable {
     /// The CSV file.
     pub path: PathBuf,
-    /// Header plus rows, as written.
-    pub text: String,
+    /// Rows written so far.
+    pub rows: u64,
     /// Wall clock at the start of the run.
     pub started: Instant,
 }
@@ -36,7 +37,7 @@ impl SimPlugin for ThermoPlugin {
         }
         sim.world_mut().insert_resource(ThermoTable {
             path: self.path.clone(),
-            text: String::new(),
+            rows: 0,
             started: Instant::now(),
         });
         let every = self.every;
@@ -56,28 +57,49 @@ pub fn write_row(world: &mut World) {
     let particles = world.query::<&ParticleId>().iter(world).count();
     let ke = grist_dem::measure::kinetic_energy(world);
     let scalars = world.resource::<GlobalScalars>().clone();
-    let mut table = world.resource_mut::<ThermoTable>();
-    if table.text.is_empty() {
-        table.text.push_str("step,time,particles,kinetic_energy");
+    let table = world.resource::<ThermoTable>();
+    let mut text = String::new();
+    if table.rows == 0 {
+        text.push_str("step,time,particles,kinetic_energy");
         for (name, _) in scalars.iter() {
-            table.text.push(',');
-            table.text.push_str(name);
+            text.push(',');
+            text.push_str(name);
         }
-        table.text.push_str(",wall_time\n");
+        text.push_str(",wall_time\n");
     }
     let wall = table.started.elapsed().as_secs_f64();
-    let mut row = format!("{},{:e},{particles},{ke:e}", clock.step, clock.time());
+    text.push_str(&format!(
+        "{},{:e},{particles},{ke:e}",
+        clock.step,
+        clock.time()
+    ));
     for (_, v) in scalars.iter() {
-        row.push_str(&format!(",{v:e}"));
+        text.push_str(&format!(",{v:e}"));
     }
-    row.push_str(&format!(",{wall:.3}\n"));
-    table.text.push_str(&row);
-    let (path, result) = (
-        table.path.clone(),
-        write_atomic(&table.path, table.text.as_bytes()),
-    );
+    text.push_str(&format!(",{wall:.3}\n"));
+    let path = table.path.clone();
+    let result = append(&path, table.rows == 0, text.as_bytes());
     match result {
-        Ok(()) => world.resource_mut::<OutputFiles>().record(&path),
+        Ok(()) => {
+            world.resource_mut::<ThermoTable>().rows += 1;
+            world.resource_mut::<OutputFiles>().record(&path);
+        }
         Err(e) => world.resource_mut::<SimStatus>().fail(e),
     }
+}
+
+/// Appends `bytes` with one `write` (creating or, when `fresh`, truncating the file).
+fn append(path: &std::path::Path, fresh: bool, bytes: &[u8]) -> Result<(), SimError> {
+    use std::io::Write;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| output_error(dir, e))?;
+    }
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(!fresh)
+        .write(true)
+        .truncate(fresh)
+        .open(path)
+        .map_err(|e| output_error(path, e))?;
+    f.write_all(bytes).map_err(|e| output_error(path, e))
 }
