@@ -59,6 +59,7 @@ pub struct DomainDef {
 
 /// A wall primitive.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
 pub enum WallDef {
     /// `Plane(id, material, point, normal, velocity, angular_velocity)`: particles live on the
     /// side the normal points to.
@@ -175,6 +176,7 @@ pub enum RadiusDef {
 
 /// An insertion command.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
 pub enum InsertDef {
     /// Random non-overlapping packing at startup, to a `count` or a `volume_fraction`
     /// (exactly one of the two).
