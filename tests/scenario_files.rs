@@ -142,7 +142,8 @@ fn from_file_reads_every_column() {
 #[test]
 fn a_write_failure_stops_the_run_with_exit_code_1_naming_the_path() {
     let tmp = temp_dir("wf");
-    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenarios/good/every_kind.ron");
+    let scenario =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenarios/good/every_kind.ron");
     // A regular file where the dump folder must be.
     let out = tmp.join("out");
     std::fs::create_dir_all(&out).unwrap();
@@ -157,7 +158,10 @@ fn a_write_failure_stops_the_run_with_exit_code_1_naming_the_path() {
         .unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{stderr}");
-    assert!(stderr.contains("cannot write") && stderr.contains("beads"), "{stderr}");
+    assert!(
+        stderr.contains("cannot write") && stderr.contains("beads"),
+        "{stderr}"
+    );
     // The summary says why, and the thermo file written before is a complete CSV.
     let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
     assert!(summary.contains("\"status\": \"failed: "), "{summary}");
