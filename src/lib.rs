@@ -1,11 +1,13 @@
 //! Grist: granular-flow simulation on an ECS.
 //!
 //! The facade re-exports the crates: [`core`] (components, clock, schedules, [`Simulation`]),
-//! [`dem`] (contacts, walls, insertion, integration), [`io`] (VTK dumps, `thermo.csv`,
+//! [`dem`] (contacts, walls, insertion, integration), [`euler`] (Euler cells, cell and
+//! temporal averages), [`io`] (VTK dumps, `thermo.csv`,
 //! `summary.json`) and [`scenario`] (RON scenarios and their stages).
 
 pub use grist_core as core;
 pub use grist_dem as dem;
+pub use grist_euler as euler;
 pub use grist_io as io;
 pub use grist_scenario as scenario;
 

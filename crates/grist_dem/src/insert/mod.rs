@@ -156,6 +156,16 @@ pub enum Insert {
 }
 
 impl Insert {
+    /// Largest radius this command inserts, m (0 for an empty list).
+    pub fn max_radius(&self) -> f64 {
+        match self {
+            Insert::Pack { template, .. }
+            | Insert::Lattice { template, .. }
+            | Insert::Pour { template, .. } => template.radius.max(),
+            Insert::Particles(list) => list.iter().map(|p| p.radius).fold(0.0, f64::max),
+        }
+    }
+
     /// Checks the parameters; errors name `insert[index]`.
     pub fn validate(&self, index: usize, materials: &Materials) -> Result<(), SimError> {
         let field = format!("insert[{index}]");

@@ -1,0 +1,427 @@
+//! The averaging systems: `EulerAverage` (cell averages every `nevery` steps) and
+//! `TemporalAverage` (their running time averages), one plugin with an optional temporal part.
+
+use bevy_ecs::prelude::*;
+use glam::DVec3;
+use grist_core::{
+    GlobalScalars, Mass, Omega, ParticleId, Position, Radius, SimClock, SimError, SimPlugin,
+    SimStep, Simulation, StepSystems, Velocity,
+};
+use grist_dem::{Region, insert::Insertions};
+use serde::{Deserialize, Serialize};
+
+use crate::{
+    accumulate::{Accumulator, Deposition, Sample},
+    cells::*,
+    grid::EulerGrid,
+    property::{Layout, Property},
+    temporal::Temporal,
+};
+
+/// The ideal cell edge.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
+pub enum CellSize {
+    /// A multiple of the largest particle diameter of the run (inserted or to be inserted).
+    Relative(f64),
+    /// An edge, m.
+    Absolute(f64),
+}
+
+/// Whether cell volumes are corrected for the part of each cell outside the `region`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+pub enum VolumeCorrection {
+    /// Full cell volumes.
+    #[default]
+    Off,
+    /// Each cell's volume times the fraction of it inside the region (computed once).
+    ByRegion,
+}
+
+/// The temporal part of an averaging system.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TemporalConfig {
+    /// Weight of a new sample once more than `1/w` samples were taken, in (0, 1].
+    pub weighting_factor: f64,
+    /// The properties averaged in the Favre (mass-weighted) sense; `None` means the
+    /// mass-weighted ones (`Vel`, `VelMsq`, `Omega`).
+    pub favre: Option<Vec<Property>>,
+}
+
+/// Configuration of one averaging system.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EulerConfig {
+    /// Identifier (names its output and its global scalars).
+    pub id: String,
+    /// Interval, steps (≥ 1): the system runs on steps that are multiples of it.
+    pub nevery: u64,
+    /// Ideal cell edge.
+    pub cell_size: CellSize,
+    /// Only particles inside count, and the grid covers its bounding box; `None`: the domain.
+    pub region: Option<Region>,
+    /// What to compute.
+    pub properties: Vec<Property>,
+    /// How particles are assigned to cells.
+    pub deposition: Deposition,
+    /// Region volume correction.
+    pub cell_volume_correction: VolumeCorrection,
+    /// Running time averages, for `TemporalAverage`.
+    pub temporal: Option<TemporalConfig>,
+}
+
+impl EulerConfig {
+    /// Checks the keywords; errors name `<at>.<keyword>`.
+    pub fn validate(&self, at: &str) -> Result<(), SimError> {
+        if self.nevery == 0 {
+            return Err(SimError::config(
+                format!("{at}.nevery"),
+                "must be >= 1 step",
+            ));
+        }
+        let (key, h) = match self.cell_size {
+            CellSize::Relative(c) => ("cell_size_relative", c),
+            CellSize::Absolute(h) => ("cell_size_absolute", h),
+        };
+        if !(h.is_finite() && h > 0.0) {
+            return Err(SimError::config(
+                format!("{at}.{key}"),
+                format!("must be > 0, got {h}"),
+            ));
+        }
+        if self.properties.is_empty() {
+            return Err(SimError::config(
+                format!("{at}.properties"),
+                "name at least one property",
+            ));
+        }
+        Layout::new(&self.properties)
+            .map_err(|m| SimError::config(format!("{at}.properties"), m))?;
+        if let Some(r) = &self.region {
+            r.validate(&format!("{at}.region"))?;
+        } else if self.cell_volume_correction == VolumeCorrection::ByRegion {
+            return Err(SimError::config(
+                format!("{at}.cell_volume_correction"),
+                "`ByRegion` needs a `region`",
+            ));
+        }
+        if let Some(t) = &self.temporal {
+            let w = t.weighting_factor;
+            if !(w > 0.0 && w <= 1.0) {
+                return Err(SimError::config(
+                    format!("{at}.weighting_factor"),
+                    format!("must be in (0, 1], got {w}"),
+                ));
+            }
+            if let Some(f) = &t.favre
+                && let Some(p) = f.iter().find(|p| !self.properties.contains(p))
+            {
+                return Err(SimError::config(
+                    format!("{at}.favre"),
+                    format!("`{p:?}` is not among the properties"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The state of one averaging system, on its grid entity.
+#[derive(Component, Debug)]
+pub struct EulerField {
+    /// The system's configuration.
+    pub config: EulerConfig,
+    /// The grid.
+    pub grid: EulerGrid,
+    /// Row layout of the properties.
+    pub layout: Layout,
+    /// Per cell: the fraction of its volume that counts.
+    pub fraction: Vec<f64>,
+    /// The last evaluation's values (`grid.len()` rows).
+    pub current: Vec<f64>,
+    /// The last evaluation's cell masses, kg.
+    pub current_mass: Vec<f64>,
+    /// The running time averages (temporal systems).
+    pub temporal: Option<Temporal>,
+    /// Evaluations so far.
+    pub evaluations: u64,
+    /// Step of the last evaluation.
+    pub last_step: Option<u64>,
+    samples: Vec<Sample>,
+    accumulator: Accumulator,
+}
+
+impl EulerField {
+    /// The value a cell reports for component `k` of its row: the time mean for temporal
+    /// systems, the last evaluation otherwise.
+    pub fn value(&self, cell: usize, k: usize) -> f64 {
+        match &self.temporal {
+            Some(t) => t.mean(cell, k),
+            None => self.current[cell * self.layout.width + k],
+        }
+    }
+}
+
+/// Adds one averaging system (cells spawned at build, evaluation in the `Measure` phase).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EulerPlugin(pub EulerConfig);
+
+/// Fraction of each cell inside `region`, from 24³ midpoint samples in cells the region's
+/// boundary cuts (cells whose corners and centre agree are taken as fully in or out).
+fn region_fractions(grid: &EulerGrid, region: &Region) -> Vec<f64> {
+    const S: usize = 24;
+    (0..grid.len())
+        .map(|c| {
+            let lo = grid.center(c) - 0.5 * grid.h;
+            let probe = |f: DVec3| region.contains(lo + f * grid.h);
+            let corners: Vec<bool> = (0..8)
+                .map(|k| {
+                    probe(DVec3::new(
+                        (k & 1) as f64,
+                        ((k >> 1) & 1) as f64,
+                        ((k >> 2) & 1) as f64,
+                    ))
+                })
+                .chain([probe(DVec3::splat(0.5))])
+                .collect();
+            if corners.iter().all(|&b| b) {
+                return 1.0;
+            }
+            let mut inside = 0usize;
+            for i in 0..S {
+                for j in 0..S {
+                    for k in 0..S {
+                        let f = (DVec3::new(i as f64, j as f64, k as f64) + 0.5) / S as f64;
+                        inside += probe(f) as usize;
+                    }
+                }
+            }
+            inside as f64 / (S * S * S) as f64
+        })
+        .collect()
+}
+
+impl SimPlugin for EulerPlugin {
+    fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
+        let c = &self.0;
+        let at = c.id.clone();
+        c.validate(&at)?;
+        let world = sim.world_mut();
+        let h0 = match c.cell_size {
+            CellSize::Absolute(h) => h,
+            CellSize::Relative(f) => {
+                let r = world
+                    .get_resource::<Insertions>()
+                    .map(|i| {
+                        i.commands
+                            .iter()
+                            .map(|c| c.max_radius())
+                            .fold(0.0, f64::max)
+                    })
+                    .unwrap_or(0.0);
+                if r <= 0.0 {
+                    return Err(SimError::config(
+                        format!("{at}.cell_size_relative"),
+                        "no particles are inserted to take the diameter from; use cell_size_absolute",
+                    ));
+                }
+                f * 2.0 * r
+            }
+        };
+        let (lo, hi) = match &c.region {
+            Some(r) => r.bounds(),
+            None => {
+                let d = world.resource::<grist_core::Domain>();
+                (d.lo, d.hi)
+            }
+        };
+        let key = match c.cell_size {
+            CellSize::Relative(_) => "cell_size_relative",
+            CellSize::Absolute(_) => "cell_size_absolute",
+        };
+        let grid = EulerGrid::new(lo, hi, h0, &format!("{at}.{key}"))?;
+        let layout = Layout::new(&c.properties)
+            .map_err(|m| SimError::config(format!("{at}.properties"), m))?;
+        let fraction = match (&c.region, c.cell_volume_correction) {
+            (Some(r), VolumeCorrection::ByRegion) => region_fractions(&grid, r),
+            _ => vec![1.0; grid.len()],
+        };
+        let temporal = c.temporal.as_ref().map(|t| {
+            let favre: Vec<bool> = c
+                .properties
+                .iter()
+                .map(|p| match &t.favre {
+                    Some(list) => list.contains(p),
+                    None => p.mass_weighted(),
+                })
+                .collect();
+            Temporal::new(grid.len(), &layout, &favre, t.weighting_factor)
+        });
+        let field = EulerField {
+            config: c.clone(),
+            grid,
+            current: vec![0.0; grid.len() * layout.width],
+            current_mass: vec![0.0; grid.len()],
+            layout,
+            fraction,
+            temporal,
+            evaluations: 0,
+            last_step: None,
+            samples: Vec::new(),
+            accumulator: Accumulator::default(),
+        };
+        let has = |p: Property| c.properties.contains(&p);
+        let temporal_system = c.temporal.is_some();
+        let width = field.layout.width;
+        let owner = world.spawn(field).id();
+        for k in 0..grid.len() {
+            let mut e = world.spawn((
+                CellOf(owner),
+                CellIndex(grid.coords(k)),
+                CellCenter(grid.center(k)),
+            ));
+            if has(Property::Count) {
+                e.insert(CellCount::default());
+            }
+            if has(Property::Mass) {
+                e.insert(CellMass::default());
+            }
+            if has(Property::Vf) {
+                e.insert(CellVf::default());
+            }
+            if has(Property::BulkDensity) {
+                e.insert(CellBulkDensity::default());
+            }
+            if has(Property::Vel) {
+                e.insert(CellVel::default());
+            }
+            if has(Property::VelMsq) {
+                e.insert(CellVelMsq::default());
+            }
+            if has(Property::Radius) {
+                e.insert(CellRadius::default());
+            }
+            if has(Property::Omega) {
+                e.insert(CellOmega::default());
+            }
+            if temporal_system {
+                e.insert(CellVariances(vec![0.0; width]));
+            }
+        }
+        let samples_scalar = temporal_system.then(|| {
+            world
+                .resource_mut::<GlobalScalars>()
+                .register(format!("{at}.samples"))
+        });
+        sim.add_systems_in(
+            SimStep,
+            StepSystems::Measure,
+            move |clock: Res<SimClock>,
+                  particles: Query<(&ParticleId, &Position, &Velocity, &Omega, &Radius, &Mass)>,
+                  mut fields: Query<&mut EulerField>,
+                  mut cells: Query<CellValues>,
+                  mut scalars: ResMut<GlobalScalars>| {
+                let Ok(mut field) = fields.get_mut(owner) else {
+                    return;
+                };
+                if !clock.step.is_multiple_of(field.config.nevery) {
+                    return;
+                }
+                evaluate(&mut field, &particles);
+                field.last_step = Some(clock.step);
+                write_cells(&field, owner, &mut cells);
+                if let (Some(k), Some(t)) = (samples_scalar, &field.temporal) {
+                    scalars.set(k, t.samples as f64);
+                }
+            },
+        );
+        Ok(())
+    }
+}
+
+/// One evaluation: gather, average, and (temporal systems) add the sample.
+fn evaluate(
+    field: &mut EulerField,
+    particles: &Query<(&ParticleId, &Position, &Velocity, &Omega, &Radius, &Mass)>,
+) {
+    let f = &mut *field;
+    f.samples.clear();
+    for (id, x, v, w, r, m) in particles {
+        if f.config
+            .region
+            .as_ref()
+            .is_some_and(|reg| !reg.contains(x.0))
+        {
+            continue;
+        }
+        f.samples.push(Sample {
+            id: id.0,
+            x: x.0,
+            v: v.0,
+            w: w.0,
+            r: r.0,
+            m: m.0,
+        });
+    }
+    f.accumulator.average(
+        &f.grid,
+        &f.samples,
+        f.config.deposition,
+        &f.fraction,
+        &f.layout,
+        &mut f.current,
+    );
+    for (c, m) in f.current_mass.iter_mut().enumerate() {
+        *m = f.accumulator.mass(c);
+    }
+    if let Some(t) = &mut f.temporal {
+        t.add(&f.current, &f.current_mass);
+    }
+    f.evaluations += 1;
+}
+
+/// Copies the field's values into its cell entities.
+fn write_cells(field: &EulerField, owner: Entity, cells: &mut Query<CellValues>) {
+    let l = &field.layout;
+    let v3 = |c: usize, o: usize| {
+        DVec3::new(
+            field.value(c, o),
+            field.value(c, o + 1),
+            field.value(c, o + 2),
+        )
+    };
+    for (of, index, count, mass, vf, bulk, vel, vel_msq, radius, omega, var) in cells.iter_mut() {
+        if of.0 != owner {
+            continue;
+        }
+        let c = field.grid.index(index.0);
+        let off = |p: Property| l.offset(p).unwrap_or(0);
+        if let Some(mut x) = count {
+            x.0 = field.value(c, off(Property::Count));
+        }
+        if let Some(mut x) = mass {
+            x.0 = field.value(c, off(Property::Mass));
+        }
+        if let Some(mut x) = vf {
+            x.0 = field.value(c, off(Property::Vf));
+        }
+        if let Some(mut x) = bulk {
+            x.0 = field.value(c, off(Property::BulkDensity));
+        }
+        if let Some(mut x) = vel {
+            x.0 = v3(c, off(Property::Vel));
+        }
+        if let Some(mut x) = vel_msq {
+            x.0 = v3(c, off(Property::VelMsq));
+        }
+        if let Some(mut x) = radius {
+            x.0 = field.value(c, off(Property::Radius));
+        }
+        if let Some(mut x) = omega {
+            x.0 = v3(c, off(Property::Omega));
+        }
+        if let (Some(mut x), Some(t)) = (var, &field.temporal) {
+            for k in 0..l.width {
+                x.0[k] = t.variance(c, k);
+            }
+        }
+    }
+}

@@ -1,0 +1,70 @@
+//! Euler cells as entities: every cell of an averaging system's grid is an entity carrying
+//! its grid, index, centre and one component per computed property (for a temporal system,
+//! the time mean, with the variances in [`CellVariances`]).
+
+use bevy_ecs::prelude::*;
+use glam::{DVec3, UVec3};
+
+/// The averaging system (its grid entity) a cell belongs to.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CellOf(pub Entity);
+
+/// The cell's `(i, j, k)`.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CellIndex(pub UVec3);
+
+/// The cell's centre, m.
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+pub struct CellCenter(pub DVec3);
+
+/// Particle count (deposition-weighted), -.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct CellCount(pub f64);
+
+/// Particle mass, kg.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct CellMass(pub f64);
+
+/// Solid volume fraction, -.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct CellVf(pub f64);
+
+/// Bulk density, kg/m³.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct CellBulkDensity(pub f64);
+
+/// Favre mean velocity, m/s (meaningless where the count is 0).
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct CellVel(pub DVec3);
+
+/// Favre mean squared velocity per component, m²/s².
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct CellVelMsq(pub DVec3);
+
+/// Mean radius, m.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct CellRadius(pub f64);
+
+/// Favre mean angular velocity, rad/s.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct CellOmega(pub DVec3);
+
+/// Temporal systems: the variance of every component, in the order of the system's
+/// properties (`vel` gives three).
+#[derive(Component, Clone, Debug, Default, PartialEq)]
+pub struct CellVariances(pub Vec<f64>);
+
+/// The cell components a system writes, in one query.
+pub type CellValues<'a> = (
+    &'a CellOf,
+    &'a CellIndex,
+    Option<&'a mut CellCount>,
+    Option<&'a mut CellMass>,
+    Option<&'a mut CellVf>,
+    Option<&'a mut CellBulkDensity>,
+    Option<&'a mut CellVel>,
+    Option<&'a mut CellVelMsq>,
+    Option<&'a mut CellRadius>,
+    Option<&'a mut CellOmega>,
+    Option<&'a mut CellVariances>,
+);

@@ -1,0 +1,152 @@
+//! The static Cartesian grid of Euler cells (SPEC section 2).
+
+use glam::{DVec3, UVec3};
+use grist_core::SimError;
+
+/// A grid over the box `[lo, lo + n·h]`: `n` cells per axis of edge `h`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EulerGrid {
+    /// Lower corner, m.
+    pub lo: DVec3,
+    /// Cell edge per axis, m.
+    pub h: DVec3,
+    /// Cells per axis.
+    pub n: UVec3,
+}
+
+impl EulerGrid {
+    /// The grid over `[lo, hi]` with cells of edge at least `h0` (m): `n = max(1, floor(L/h0 +
+    /// 1e-6))` per axis, `h = L/n`, so cells are never smaller than asked. `field` names the
+    /// keyword in errors.
+    pub fn new(lo: DVec3, hi: DVec3, h0: f64, field: &str) -> Result<Self, SimError> {
+        if !(h0.is_finite() && h0 > 0.0) {
+            return Err(SimError::config(
+                field,
+                format!("cell size must be > 0 m, got {h0}"),
+            ));
+        }
+        let l = hi - lo;
+        if !(l.is_finite() && l.min_element() > 0.0) {
+            return Err(SimError::config(field, "the grid box must have hi > lo"));
+        }
+        let cells = (l / h0 + 1e-6).floor().max(DVec3::ONE);
+        if cells.x * cells.y * cells.z > 1e8 {
+            return Err(SimError::config(
+                field,
+                format!(
+                    "{} cells of {h0} m: more than 1e8; choose larger cells",
+                    cells.x * cells.y * cells.z
+                ),
+            ));
+        }
+        let n = cells.as_uvec3();
+        Ok(Self {
+            lo,
+            h: l / cells,
+            n,
+        })
+    }
+
+    /// Number of cells.
+    pub fn len(&self) -> usize {
+        (self.n.x * self.n.y * self.n.z) as usize
+    }
+
+    /// Whether the grid has no cells (never, for a grid built by [`EulerGrid::new`]).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Upper corner, m.
+    pub fn hi(&self) -> DVec3 {
+        self.lo + self.h * self.n.as_dvec3()
+    }
+
+    /// Cell volume, m³.
+    pub fn cell_volume(&self) -> f64 {
+        self.h.x * self.h.y * self.h.z
+    }
+
+    /// Linear index `i + nx·(j + ny·k)` of cell `c`.
+    pub fn index(&self, c: UVec3) -> usize {
+        (c.x + self.n.x * (c.y + self.n.y * c.z)) as usize
+    }
+
+    /// Coordinates of cell `index`.
+    pub fn coords(&self, index: usize) -> UVec3 {
+        let i = index as u32;
+        UVec3::new(
+            i % self.n.x,
+            (i / self.n.x) % self.n.y,
+            i / (self.n.x * self.n.y),
+        )
+    }
+
+    /// Centre of cell `index`, m: `lo + (c + ½)·h`.
+    pub fn center(&self, index: usize) -> DVec3 {
+        self.lo + (self.coords(index).as_dvec3() + 0.5) * self.h
+    }
+
+    /// The cell holding `x` (half-open cells; the upper faces of the grid belong to the last
+    /// cells), or `None` outside the grid.
+    pub fn cell_of(&self, x: DVec3) -> Option<usize> {
+        let s = (x - self.lo) / self.h;
+        let n = self.n.as_dvec3();
+        if !(s.cmpge(DVec3::ZERO).all() && s.cmple(n).all()) {
+            return None;
+        }
+        let c = s.floor().min(n - 1.0).as_uvec3();
+        Some(self.index(c))
+    }
+
+    /// The nearest cell to `x` (clamped into the grid).
+    pub fn nearest_cell(&self, x: DVec3) -> usize {
+        let s = ((x - self.lo) / self.h).floor();
+        let c = s.clamp(DVec3::ZERO, self.n.as_dvec3() - 1.0).as_uvec3();
+        self.index(c)
+    }
+
+    /// Whether two grids are the same mesh: equal `lo`, `h` and `n`, exactly.
+    pub fn same_mesh(&self, other: &Self) -> bool {
+        self == other
+    }
+
+    /// What differs between two grids (`origin`, `spacing`, `dims`), for error messages.
+    pub fn differences(&self, other: &Self) -> Vec<&'static str> {
+        let mut d = Vec::new();
+        if self.lo != other.lo {
+            d.push("origin");
+        }
+        if self.h != other.h {
+            d.push("spacing");
+        }
+        if self.n != other.n {
+            d.push("dims");
+        }
+        d
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cells_are_never_smaller_than_asked() {
+        let g = EulerGrid::new(DVec3::ZERO, DVec3::new(1.0, 0.25, 0.1), 0.3, "g").unwrap();
+        assert_eq!(g.n, UVec3::new(3, 1, 1));
+        assert!(g.h.min_element() >= 0.1 - 1e-15);
+        let g = EulerGrid::new(DVec3::ZERO, DVec3::splat(0.9), 0.3, "g").unwrap();
+        assert_eq!(
+            g.n,
+            UVec3::splat(3),
+            "L/h0 = 3 up to rounding gives 3 cells"
+        );
+        for k in 0..g.len() {
+            assert_eq!(g.index(g.coords(k)), k);
+            assert_eq!(g.cell_of(g.center(k)), Some(k));
+        }
+        assert_eq!(g.cell_of(DVec3::splat(0.9)), Some(g.len() - 1));
+        assert_eq!(g.cell_of(DVec3::splat(-1e-9)), None);
+    }
+}

@@ -1,0 +1,18 @@
+//! Grist Euler cells: a static grid of cells (entities) over the domain or a region, cell
+//! averages of particle fields (`ave/euler/custom`), and their running time averages
+//! (`ave/euler/custom/temporal`), in the `Measure` phase.
+
+pub mod accumulate;
+pub mod average;
+pub mod cells;
+pub mod grid;
+pub mod property;
+pub mod temporal;
+
+pub use accumulate::{Deposition, Sample};
+pub use average::{
+    CellSize, EulerConfig, EulerField, EulerPlugin, TemporalConfig, VolumeCorrection,
+};
+pub use grid::EulerGrid;
+pub use property::{Layout, Property};
+pub use temporal::Temporal;

@@ -1,0 +1,119 @@
+//! The per-cell properties of SPEC section 2 and their names in scenarios and output.
+
+use serde::{Deserialize, Serialize};
+
+/// A per-cell property (`ave/euler/custom` keywords).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Deserialize, Serialize)]
+pub enum Property {
+    /// Number of particles (weighted by the deposition), -.
+    Count,
+    /// Particle mass, kg.
+    Mass,
+    /// Solid volume fraction, -.
+    Vf,
+    /// Bulk density (particle mass per cell volume), kg/m³.
+    BulkDensity,
+    /// Favre (mass-weighted) mean velocity, m/s.
+    Vel,
+    /// Favre mean of the component-wise squared velocity, m²/s².
+    VelMsq,
+    /// Mean radius, m.
+    Radius,
+    /// Favre mean angular velocity, rad/s.
+    Omega,
+}
+
+impl Property {
+    /// Every property, in output order.
+    pub const ALL: [Property; 8] = [
+        Property::Count,
+        Property::Mass,
+        Property::Vf,
+        Property::BulkDensity,
+        Property::Vel,
+        Property::VelMsq,
+        Property::Radius,
+        Property::Omega,
+    ];
+
+    /// Number of components.
+    pub fn components(self) -> usize {
+        match self {
+            Property::Vel | Property::VelMsq | Property::Omega => 3,
+            _ => 1,
+        }
+    }
+
+    /// Output name (`vf`, `vel`, `vel_msq`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Property::Count => "count",
+            Property::Mass => "mass",
+            Property::Vf => "vf",
+            Property::BulkDensity => "bulk_density",
+            Property::Vel => "vel",
+            Property::VelMsq => "vel_msq",
+            Property::Radius => "radius",
+            Property::Omega => "omega",
+        }
+    }
+
+    /// Whether the property is a mass-weighted mean, so that its time average is Favre by
+    /// default (SPEC section 3) and it is undefined in an empty cell.
+    pub fn mass_weighted(self) -> bool {
+        matches!(self, Property::Vel | Property::VelMsq | Property::Omega)
+    }
+
+    /// A stable code for binary files.
+    pub fn code(self) -> u8 {
+        self as u8
+    }
+
+    /// The property with code `c`.
+    pub fn from_code(c: u8) -> Option<Self> {
+        Self::ALL.get(c as usize).copied()
+    }
+}
+
+/// The layout of a set of properties in a per-cell row: offsets of each property's
+/// components.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layout {
+    /// The properties, in the order given.
+    pub properties: Vec<Property>,
+    /// Offset of each property in a row.
+    pub offsets: Vec<usize>,
+    /// Row width (total components).
+    pub width: usize,
+}
+
+impl Layout {
+    /// The layout of `properties`; the error names a property given twice.
+    pub fn new(properties: &[Property]) -> Result<Self, String> {
+        let mut offsets = Vec::new();
+        let mut width = 0;
+        for (k, p) in properties.iter().enumerate() {
+            if properties[..k].contains(p) {
+                return Err(format!("property `{p:?}` is requested twice"));
+            }
+            offsets.push(width);
+            width += p.components();
+        }
+        Ok(Self {
+            properties: properties.to_vec(),
+            offsets,
+            width,
+        })
+    }
+
+    /// Offset of `p` in a row, if present.
+    pub fn offset(&self, p: Property) -> Option<usize> {
+        let k = self.properties.iter().position(|q| *q == p)?;
+        Some(self.offsets[k])
+    }
+
+    /// Whether `p` is in the layout.
+    pub fn has(&self, p: Property) -> bool {
+        self.properties.contains(&p)
+    }
+}
