@@ -100,7 +100,12 @@ fn run(
     } else {
         Box::new(Log::default())
     };
-    let report = runner.run(progress.as_mut())?;
+    let before = runner.sim.warnings().len();
+    let result = runner.run(progress.as_mut());
+    for w in &runner.sim.warnings()[before..] {
+        eprintln!("warning: {w}");
+    }
+    let report = result?;
     let s = &report.summary;
     eprintln!(
         "done: {} steps, {:.4} s simulated, {} particles, {:.3e} particle-steps/s, {:.1} s wall",

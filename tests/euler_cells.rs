@@ -41,6 +41,8 @@ fn lattice_sim(deposition: Deposition) -> Simulation {
             deposition,
             cell_volume_correction: VolumeCorrection::Off,
             temporal: None,
+            steady: None,
+            display_proposed_values: false,
         }))
         .build()
         .unwrap()

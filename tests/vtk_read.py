@@ -1,5 +1,6 @@
 """Reads every dataset of a ParaView collection (.pvd) with VTK's own XML readers and prints,
-as JSON, each file's point count, points and point-data arrays (full precision).
+as JSON, for each file: particle dumps (.vtu) the point count, points and point-data arrays;
+Euler dumps (.vti) the dimensions, origin, spacing and cell-data arrays (full precision).
 
 Usage: python3 tests/vtk_read.py COLLECTION.pvd. Exit code 3 when the `vtk` package is absent.
 """
@@ -20,6 +21,26 @@ base = os.path.dirname(pvd)
 out = []
 for ds in ET.parse(pvd).getroot().iter("DataSet"):
     path = os.path.join(base, ds.get("file"))
+    if path.endswith(".vti"):
+        reader = vtk.vtkXMLImageDataReader()
+        reader.SetFileName(path)
+        reader.Update()
+        img = reader.GetOutput()
+        cd = img.GetCellData()
+        arrays = {}
+        for k in range(cd.GetNumberOfArrays()):
+            a = cd.GetArray(k)
+            arrays[a.GetName()] = vtk_to_numpy(a).reshape(-1).tolist()
+        out.append({
+            "file": ds.get("file"),
+            "time": float(ds.get("timestep")),
+            "dims": list(img.GetDimensions()),
+            "origin": list(img.GetOrigin()),
+            "spacing": list(img.GetSpacing()),
+            "cells": img.GetNumberOfCells(),
+            "arrays": arrays,
+        })
+        continue
     reader = vtk.vtkXMLUnstructuredGridReader()
     reader.SetFileName(path)
     reader.Update()

@@ -111,6 +111,11 @@ impl Accumulator {
         self.sums[c * SUMS + 1]
     }
 
+    /// Deposition-weighted particle count of cell `c` in the last average.
+    pub fn count(&self, c: usize) -> f64 {
+        self.sums[c * SUMS]
+    }
+
     fn deposit(&mut self, grid: &EulerGrid, samples: &[Sample], deposition: Deposition) {
         self.rows.clear();
         for (k, p) in samples.iter().enumerate() {

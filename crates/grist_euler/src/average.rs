@@ -15,6 +15,7 @@ use crate::{
     cells::*,
     grid::EulerGrid,
     property::{Layout, Property},
+    steady::{Steady, SteadyConfig},
     temporal::Temporal,
 };
 
@@ -66,6 +67,11 @@ pub struct EulerConfig {
     pub cell_volume_correction: VolumeCorrection,
     /// Running time averages, for `TemporalAverage`.
     pub temporal: Option<TemporalConfig>,
+    /// Steady-state detection on the time averages, for `SteadyState` (needs `temporal`).
+    pub steady: Option<SteadyConfig>,
+    /// Publish, per property, the `k` at which the pass ratio would meet its target
+    /// (`<id>.<property>.proposed_variance`).
+    pub display_proposed_values: bool,
 }
 
 impl EulerConfig {
@@ -120,6 +126,51 @@ impl EulerConfig {
                 ));
             }
         }
+        if let Some(st) = &self.steady {
+            if self.temporal.is_none() {
+                return Err(SimError::config(
+                    format!("{at}.weighting_factor"),
+                    "steady-state detection needs a temporal average",
+                ));
+            }
+            let n = self.properties.len();
+            for (key, list) in [
+                ("convergence_ratios", &st.convergence_ratios),
+                ("variances", &st.variances),
+            ] {
+                if list.len() != n {
+                    return Err(SimError::config(
+                        format!("{at}.{key}"),
+                        format!("needs one value per property ({n}), got {}", list.len()),
+                    ));
+                }
+            }
+            if let Some(r) = st
+                .convergence_ratios
+                .iter()
+                .find(|r| !(**r > 0.0 && **r <= 1.0))
+            {
+                return Err(SimError::config(
+                    format!("{at}.convergence_ratios"),
+                    format!("each must be in (0, 1], got {r}"),
+                ));
+            }
+            if let Some(k) = st.variances.iter().find(|k| !(k.is_finite() && **k > 0.0)) {
+                return Err(SimError::config(
+                    format!("{at}.variances"),
+                    format!("each must be > 0 (a multiple of σ), got {k}"),
+                ));
+            }
+            if st.nconverged == 0 {
+                return Err(SimError::config(format!("{at}.nconverged"), "must be >= 1"));
+            }
+            if st.window_size == 0 {
+                return Err(SimError::config(
+                    format!("{at}.window_size"),
+                    "must be >= 1",
+                ));
+            }
+        }
         Ok(())
     }
 }
@@ -139,8 +190,12 @@ pub struct EulerField {
     pub current: Vec<f64>,
     /// The last evaluation's cell masses, kg.
     pub current_mass: Vec<f64>,
+    /// The last evaluation's (deposition-weighted) particle counts.
+    pub current_count: Vec<f64>,
     /// The running time averages (temporal systems).
     pub temporal: Option<Temporal>,
+    /// The steady-state detection (steady-state systems).
+    pub steady: Option<Steady>,
     /// Evaluations so far.
     pub evaluations: u64,
     /// Step of the last evaluation.
@@ -255,11 +310,17 @@ impl SimPlugin for EulerPlugin {
                 .collect();
             Temporal::new(grid.len(), &layout, &favre, t.weighting_factor)
         });
+        let steady = c
+            .steady
+            .as_ref()
+            .map(|st| Steady::new(grid.len(), &layout, st.clone()));
         let field = EulerField {
+            steady,
             config: c.clone(),
             grid,
             current: vec![0.0; grid.len() * layout.width],
             current_mass: vec![0.0; grid.len()],
+            current_count: vec![0.0; grid.len()],
             layout,
             fraction,
             temporal,
@@ -306,10 +367,24 @@ impl SimPlugin for EulerPlugin {
                 e.insert(CellVariances(vec![0.0; width]));
             }
         }
-        let samples_scalar = temporal_system.then(|| {
-            world
-                .resource_mut::<GlobalScalars>()
-                .register(format!("{at}.samples"))
+        let mut scalars = world.resource_mut::<GlobalScalars>();
+        let samples_scalar = temporal_system.then(|| scalars.register(format!("{at}.samples")));
+        let steady_scalars = c.steady.as_ref().map(|_| {
+            let converged = scalars.register(format!("{at}.converged"));
+            let ratios: Vec<usize> = c
+                .properties
+                .iter()
+                .map(|p| scalars.register(format!("{at}.{}.ratio", p.name())))
+                .collect();
+            let proposed: Vec<usize> = if c.display_proposed_values {
+                c.properties
+                    .iter()
+                    .map(|p| scalars.register(format!("{at}.{}.proposed_variance", p.name())))
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            (converged, ratios, proposed)
         });
         sim.add_systems_in(
             SimStep,
@@ -330,6 +405,16 @@ impl SimPlugin for EulerPlugin {
                 write_cells(&field, owner, &mut cells);
                 if let (Some(k), Some(t)) = (samples_scalar, &field.temporal) {
                     scalars.set(k, t.samples as f64);
+                }
+                if let (Some((conv, ratios, proposed)), Some(st)) = (&steady_scalars, &field.steady)
+                {
+                    scalars.set(*conv, if st.converged { 1.0 } else { 0.0 });
+                    for (k, r) in ratios.iter().zip(&st.ratios) {
+                        scalars.set(*k, *r);
+                    }
+                    for (k, r) in proposed.iter().zip(&st.proposed) {
+                        scalars.set(*k, *r);
+                    }
                 }
             },
         );
@@ -369,10 +454,19 @@ fn evaluate(
         &f.layout,
         &mut f.current,
     );
-    for (c, m) in f.current_mass.iter_mut().enumerate() {
+    for (c, (m, n)) in f
+        .current_mass
+        .iter_mut()
+        .zip(&mut f.current_count)
+        .enumerate()
+    {
         *m = f.accumulator.mass(c);
+        *n = f.accumulator.count(c);
     }
     if let Some(t) = &mut f.temporal {
+        if let Some(st) = &mut f.steady {
+            st.check(&f.layout, t, &f.current, &f.current_mass);
+        }
         t.add(&f.current, &f.current_mass);
     }
     f.evaluations += 1;

@@ -7,6 +7,7 @@ pub mod average;
 pub mod cells;
 pub mod grid;
 pub mod property;
+pub mod steady;
 pub mod temporal;
 
 pub use accumulate::{Deposition, Sample};
@@ -15,4 +16,5 @@ pub use average::{
 };
 pub use grid::EulerGrid;
 pub use property::{Layout, Property};
+pub use steady::{Steady, SteadyConfig};
 pub use temporal::Temporal;

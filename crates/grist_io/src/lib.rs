@@ -6,8 +6,10 @@
 pub mod atomic;
 pub mod dump;
 pub mod pvd;
+pub mod state;
 pub mod summary;
 pub mod thermo;
+pub mod vti;
 pub mod vtu;
 
 pub use atomic::write_atomic;
@@ -15,4 +17,5 @@ pub use dump::{DumpParticlesPlugin, InitialOutput, OutputFiles};
 pub use pvd::Collection;
 pub use summary::Summary;
 pub use thermo::{ThermoPlugin, ThermoTable};
+pub use vti::DumpEulerPlugin;
 pub use vtu::ParticleSnapshot;

@@ -33,6 +33,8 @@ pub struct Summary {
     pub global_scalars: BTreeMap<String, Option<f64>>,
     /// Every file written, relative to the output folder.
     pub files: Vec<String>,
+    /// Warnings of the build and the run.
+    pub warnings: Vec<String>,
 }
 
 impl Summary {

@@ -48,6 +48,12 @@ pub struct Context {
     pub groups: Vec<String>,
     /// Whether the domain itself is valid (checks against it are skipped otherwise).
     pub domain_ok: bool,
+    /// Averaging systems declared so far: `(id, level)`, level 0 for cell averages, 1 with
+    /// time averages, 2 with a `converged` flag.
+    pub euler_systems: Vec<(String, u8)>,
+    /// References to averaging systems to check once all are declared: `(path, id, level
+    /// needed)`.
+    references: Vec<(String, String, u8)>,
     outputs: Vec<String>,
     ids: Vec<String>,
     problems: Vec<Problem>,
@@ -128,6 +134,38 @@ impl Context {
         }
         self.outputs.push(name.to_owned());
         Some(())
+    }
+
+    /// Records that `path` names the averaging system `id`, which needs at least `level`
+    /// (0 any, 1 time averages, 2 a `converged` flag); checked once every system is declared.
+    pub fn refer(&mut self, path: String, id: &str, level: u8) {
+        self.references.push((path, id.to_owned(), level));
+    }
+
+    fn check_references(&mut self) {
+        for (path, id, level) in std::mem::take(&mut self.references) {
+            match self.euler_systems.iter().find(|(i, _)| *i == id) {
+                None => {
+                    let known: Vec<&str> =
+                        self.euler_systems.iter().map(|(i, _)| i.as_str()).collect();
+                    self.problem(
+                        path,
+                        format!("no averaging system has id `{id}`; averaging systems: {known:?}"),
+                    );
+                }
+                Some((_, l)) if *l < level && level == 2 => self.problem(
+                    path,
+                    format!("`{id}` has no `converged` scalar: only a `SteadyState` system has one"),
+                ),
+                Some((_, l)) if *l < level => self.problem(
+                    path,
+                    format!(
+                        "`{id}` has no time averages to save: use a `TemporalAverage` or `SteadyState` system"
+                    ),
+                ),
+                Some(_) => {}
+            }
+        }
     }
 
     fn claim_id(&mut self, at: &str, id: &str) {
@@ -224,6 +262,8 @@ pub fn compile(scenario: Scenario, base_dir: &Path, out_dir: &Path) -> Result<Pl
         materials: Materials::default(),
         groups: Vec::new(),
         domain_ok: true,
+        euler_systems: Vec::new(),
+        references: Vec::new(),
         outputs: Vec::new(),
         ids: Vec::new(),
         problems: Vec::new(),
@@ -292,11 +332,23 @@ pub fn compile(scenario: Scenario, base_dir: &Path, out_dir: &Path) -> Result<Pl
     schedule.sort_by_key(|e| PHASES.iter().position(|p| *p == e.phase));
     let mut stages = Vec::new();
     for (k, stage) in s.stages.iter().enumerate() {
-        match stage.resolve(s.dt.max(f64::MIN_POSITIVE)) {
-            Ok(r) => stages.push(r),
+        match stage.resolve(s.dt.max(f64::MIN_POSITIVE), out_dir) {
+            Ok(r) => {
+                match &r {
+                    Resolved::RunUntil { system, .. } => {
+                        cx.refer(format!("stages[{k}].converged"), system, 2);
+                    }
+                    Resolved::SaveState { source, .. } => {
+                        cx.refer(format!("stages[{k}].source"), source, 1);
+                    }
+                    Resolved::Run(_) => {}
+                }
+                stages.push(r);
+            }
             Err((key, msg)) => cx.problem(format!("stages[{k}].{key}"), msg),
         }
     }
+    cx.check_references();
     if s.stages.is_empty() {
         cx.problem(
             "stages",
@@ -408,7 +460,7 @@ fn compile_walls(defs: &[WallDef], cx: &mut Context) -> Vec<Wall> {
     out
 }
 
-fn region(def: &RegionDef) -> Region {
+pub(crate) fn region(def: &RegionDef) -> Region {
     match *def {
         RegionDef::Box { lo, hi } => Region::Box { lo, hi },
         RegionDef::Cylinder {

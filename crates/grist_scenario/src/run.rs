@@ -89,6 +89,8 @@ impl Runner {
             .iter()
             .map(|s| match s {
                 Resolved::Run(n) => *n,
+                Resolved::RunUntil { max_steps, .. } => *max_steps,
+                Resolved::SaveState { .. } => 0,
             })
             .sum();
         let steps_before = self.sim.clock().step;
@@ -125,18 +127,62 @@ impl Runner {
         let mut done = 0u64;
         let mut particle_steps = 0.0;
         for stage in &stages {
-            match *stage {
+            match stage {
                 Resolved::Run(n) => {
-                    for _ in 0..n {
-                        self.sim.step()?;
-                        done += 1;
-                        let particles = self.sim.particle_count();
-                        particle_steps += particles as f64;
-                        progress.step(done, self.sim.clock().time(), particles, particle_steps);
+                    for _ in 0..*n {
+                        self.one_step(&mut done, &mut particle_steps, progress)?;
                     }
+                }
+                Resolved::RunUntil { system, max_steps } => {
+                    let name = format!("{system}.converged");
+                    let mut converged = false;
+                    for _ in 0..*max_steps {
+                        self.one_step(&mut done, &mut particle_steps, progress)?;
+                        let scalars = self.sim.world().resource::<GlobalScalars>();
+                        if scalars.get(&name) == Some(1.0) {
+                            converged = true;
+                            break;
+                        }
+                    }
+                    if !converged {
+                        let step = self.sim.clock().step;
+                        self.sim
+                            .world_mut()
+                            .resource_mut::<grist_core::SimStatus>()
+                            .warnings
+                            .push(format!(
+                                "RunUntil: `{system}` did not converge within {max_steps} steps (step {step})"
+                            ));
+                    }
+                }
+                Resolved::SaveState { source, path } => {
+                    let world = self.sim.world_mut();
+                    let mut q = world.query::<&grist_euler::EulerField>();
+                    let field =
+                        q.iter(world)
+                            .find(|f| f.config.id == *source)
+                            .ok_or_else(|| {
+                                SimError::config("stages.source", format!("no system `{source}`"))
+                            })?;
+                    grist_io::state::save_state(field, path)?;
+                    world.resource_mut::<OutputFiles>().record(path);
                 }
             }
         }
+        Ok(())
+    }
+
+    fn one_step(
+        &mut self,
+        done: &mut u64,
+        particle_steps: &mut f64,
+        progress: &mut dyn Progress,
+    ) -> Result<(), SimError> {
+        self.sim.step()?;
+        *done += 1;
+        let particles = self.sim.particle_count();
+        *particle_steps += particles as f64;
+        progress.step(*done, self.sim.clock().time(), particles, *particle_steps);
         Ok(())
     }
 
@@ -159,6 +205,7 @@ impl Runner {
             .map(|p| p.to_string_lossy().replace('\\', "/"))
             .collect();
         files.push("summary.json".into());
+        let warnings = world.resource::<grist_core::SimStatus>().warnings.clone();
         let global_scalars = world
             .resource::<GlobalScalars>()
             .iter()
@@ -176,6 +223,7 @@ impl Runner {
             state_hash: format!("{:016x}", self.sim.state_hash()),
             global_scalars,
             files,
+            warnings,
         }
     }
 }

@@ -2,7 +2,8 @@
 
 use serde::Deserialize;
 
-/// One stage: `Run(steps: N)` or `Run(time: T)`.
+/// One stage: `Run(steps: N)`, `Run(time: T)`, `RunUntil(converged: "id", max_steps: N)` or
+/// `SaveState(source: "id", path)`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub enum Stage {
@@ -16,6 +17,22 @@ pub enum Stage {
         #[serde(default)]
         time: Option<f64>,
     },
+    /// Steps until the `SteadyState` system `converged` reports convergence, at most
+    /// `max_steps` (a warning says when it never did).
+    RunUntil {
+        /// The `SteadyState` system's id.
+        converged: String,
+        /// Step limit (≥ 1).
+        max_steps: u64,
+    },
+    /// Writes the time averages of the temporal or steady-state system `source` to a state
+    /// file at `path` (relative to the output folder).
+    SaveState {
+        /// The system's id.
+        source: String,
+        /// The file.
+        path: String,
+    },
 }
 
 /// A stage with its quantities resolved and checked.
@@ -23,12 +40,62 @@ pub enum Stage {
 pub enum Resolved {
     /// Advance this many steps.
     Run(u64),
+    /// Advance until `<system>.converged` is 1, at most `max_steps`.
+    RunUntil {
+        /// The steady-state system.
+        system: String,
+        /// Step limit.
+        max_steps: u64,
+    },
+    /// Save the time averages of `source` to `path`.
+    SaveState {
+        /// The averaging system.
+        source: String,
+        /// The file.
+        path: std::path::PathBuf,
+    },
 }
 
 impl Stage {
     /// Resolves the stage for timestep `dt`; the error is `(keyword, message)`.
-    pub fn resolve(&self, dt: f64) -> Result<Resolved, (&'static str, String)> {
+    pub fn resolve(
+        &self,
+        dt: f64,
+        out_dir: &std::path::Path,
+    ) -> Result<Resolved, (&'static str, String)> {
         match *self {
+            Stage::RunUntil {
+                ref converged,
+                max_steps,
+            } => {
+                if max_steps == 0 {
+                    return Err(("max_steps", "must be >= 1".into()));
+                }
+                Ok(Resolved::RunUntil {
+                    system: converged.clone(),
+                    max_steps,
+                })
+            }
+            Stage::SaveState {
+                ref source,
+                ref path,
+            } => {
+                let p = std::path::Path::new(path);
+                if path.is_empty()
+                    || p.is_absolute()
+                    || p.components()
+                        .any(|c| matches!(c, std::path::Component::ParentDir))
+                {
+                    return Err((
+                        "path",
+                        format!("must be a relative path inside the output folder, got `{path}`"),
+                    ));
+                }
+                Ok(Resolved::SaveState {
+                    source: source.clone(),
+                    path: out_dir.join(p),
+                })
+            }
             Stage::Run {
                 steps: Some(n),
                 time: None,
@@ -63,6 +130,8 @@ impl Stage {
     pub fn kind(&self) -> &'static str {
         match self {
             Stage::Run { .. } => "Run",
+            Stage::RunUntil { .. } => "RunUntil",
+            Stage::SaveState { .. } => "SaveState",
         }
     }
 }
