@@ -151,7 +151,8 @@ impl Progress for Bar {
 
     fn finish(&mut self) {
         if let Some(bar) = self.bar.take() {
-            bar.finish();
+            // Leaves the bar where the run stopped (a `RunUntil` stage may end early).
+            bar.abandon();
         }
     }
 }

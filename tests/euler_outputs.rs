@@ -134,7 +134,7 @@ fn run_until_stops_where_the_converged_flag_flips_and_the_state_round_trips() {
     let mut runner = run("steady_small", &out);
     let steps = runner.sim.clock().step;
     assert!(steps < 60_000, "the resting bed never converged");
-    assert_eq!(steps % 50, 0, "stops on an evaluation step");
+    assert_eq!(steps % 500, 0, "stops on an evaluation step");
     let csv = std::fs::read_to_string(out.join("thermo.csv")).unwrap();
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();

@@ -8,7 +8,8 @@
 //! passes with the probability that a normal deviate lies within `±k`, while any trend (a
 //! ramp, a drift) leaves `σ` small and moves the value away from the lagging mean, so it fails.
 //! Samples closer than the fluctuations' correlation time give a smaller `σ`: sample less
-//! often (`nevery`) or raise `k` (see `display_proposed_values`).
+//! often (`nevery`) or raise `k` (see `display_proposed_values`). No evaluation succeeds
+//! before the average has filled its memory (`1/w` samples).
 
 use std::collections::VecDeque;
 
@@ -148,11 +149,15 @@ impl Steady {
         for (pi, r) in self.ratios.iter_mut().enumerate() {
             *r = self.window.iter().map(|w| w[pi]).sum::<f64>() / n;
         }
-        let success = self
-            .ratios
-            .iter()
-            .zip(&self.config.convergence_ratios)
-            .all(|(r, t)| r >= t);
+        // No success before the average has filled its memory (1/w samples, this one
+        // included): an average of a few samples of a slow start is not a steady state.
+        let filled = (temporal.samples + 1) as f64 * temporal.weighting_factor >= 1.0 - 1e-12;
+        let success = filled
+            && self
+                .ratios
+                .iter()
+                .zip(&self.config.convergence_ratios)
+                .all(|(r, t)| r >= t);
         self.successes = if success { self.successes + 1 } else { 0 };
         self.converged = self.successes >= self.config.nconverged;
     }
@@ -206,10 +211,11 @@ mod tests {
             0.3 + 0.001 * c as f64 + 0.02 * z
         };
         let at = run(noise, 500).expect("stationary noise must converge");
-        // Two samples before the first test, then nconverged = 10 successes once the window
-        // average of the pass ratio (about 0.95 for k = 2) is above 0.9.
+        // The first success comes when the average has filled its memory (1/w = 100 samples;
+        // the pass ratio, about 0.95 for k = 2, is above 0.9 long before), then
+        // nconverged = 10 successive successes: converged at evaluation 100 + 10 - 1.
         println!("stationary noise converged after {at} evaluations");
-        assert!((12..=40).contains(&at), "converged after {at} evaluations");
+        assert_eq!(at, 109, "converged after {at} evaluations");
     }
 
     #[test]
