@@ -2,11 +2,18 @@
 //! starts from a measured breakdown.
 //!
 //! `cargo run --release --example profile_step -- [SETTLE_STEPS] [THREADS] [TIMED_STEPS]`
-//! (defaults 15000, 1, 600). Prints nanoseconds per particle-step for each system.
+//! (defaults 15000, 1, 600). Prints nanoseconds per particle-step for each system, including
+//! an `EulerAverage` of every property on cells of three diameters evaluated every step
+//! (`euler_average`), which is not part of the DEM step and is reported as a fraction of it.
 
 use std::time::Instant;
 
+use bevy_ecs::system::IntoSystem;
 use grist::dem::{contact, gravity, integrate, wall};
+use grist::euler::{
+    CellSize, Deposition, EulerConfig, EulerField, EulerPlugin, Property, VolumeCorrection,
+    average::average_cells,
+};
 use grist::prelude::*;
 
 #[path = "common/bench_bed.rs"]
@@ -54,8 +61,28 @@ fn main() -> anyhow::Result<()> {
             world.register_system(integrate::final_integrate),
         ),
     ];
+    // The averaging system of the Euler benchmark (issue 4), added to the settled bed.
+    EulerPlugin(EulerConfig {
+        id: "cells".into(),
+        nevery: 1,
+        cell_size: CellSize::Relative(3.0),
+        region: None,
+        properties: Property::ALL.to_vec(),
+        deposition: Deposition::Center,
+        cell_volume_correction: VolumeCorrection::Off,
+        temporal: None,
+        steady: None,
+        display_proposed_values: false,
+    })
+    .build(&mut sim)?;
+    let world = sim.world_mut();
+    let owner = world
+        .query_filtered::<bevy_ecs::entity::Entity, bevy_ecs::query::With<EulerField>>()
+        .single(world)?;
+    let euler = world.register_system((move || owner).pipe(average_cells));
     let builds0 = world.resource::<ContactState>().builds();
     let mut seconds = vec![0.0f64; systems.len()];
+    let mut euler_seconds = 0.0;
     for _ in 0..steps {
         world.resource_mut::<SimClock>().step += 1;
         for (k, (_, id)) in systems.iter().enumerate() {
@@ -63,6 +90,9 @@ fn main() -> anyhow::Result<()> {
             world.run_system(*id)?;
             seconds[k] += t.elapsed().as_secs_f64();
         }
+        let t = Instant::now();
+        world.run_system(euler)?;
+        euler_seconds += t.elapsed().as_secs_f64();
     }
     let n = world.query::<&ParticleId>().iter(world).count() as f64;
     let per = |s: f64| s / (steps as f64 * n) * 1e9;
@@ -80,6 +110,12 @@ fn main() -> anyhow::Result<()> {
         "total",
         per(total),
         world.resource::<ContactState>().builds() - builds0
+    );
+    println!(
+        "{:>18}: {:7.1} ns/particle-step ({:.1} % of the DEM step)",
+        "euler_average",
+        per(euler_seconds),
+        100.0 * euler_seconds / total
     );
     Ok(())
 }

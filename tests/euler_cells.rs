@@ -189,3 +189,28 @@ fn cell_velocity_is_mass_weighted() {
     assert_eq!(vx, (1.0 - 3.0) / 4.0, "Favre, not the plain mean 0");
     assert_eq!(grid.coords(c), UVec3::ZERO);
 }
+
+#[test]
+fn cell_sums_do_not_depend_on_particle_order() {
+    let s = random_samples(3000, |x| DVec3::new(x.y, -x.x, 0.3) * 50.0);
+    let mut reversed = s.clone();
+    reversed.reverse();
+    let mut interleaved: Vec<Sample> = s.iter().step_by(2).copied().collect();
+    interleaved.extend(s.iter().skip(1).step_by(2).copied());
+    for deposition in [Deposition::Center, Deposition::Trilinear] {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let (_, _, a) = average(&s, deposition);
+        let (_, _, b) = average(&reversed, deposition);
+        assert_eq!(bits(&a), bits(&b), "{deposition:?}: reversed order");
+        // One accumulator reused across evaluations (its kept order goes stale).
+        let grid = EulerGrid::new(DVec3::ZERO, DVec3::splat(0.01), 2.5e-3, "g").unwrap();
+        let layout = Layout::new(&ALL).unwrap();
+        let mut acc = Accumulator::default();
+        let mut out = vec![0.0; grid.len() * layout.width];
+        let ones = vec![1.0; grid.len()];
+        for input in [&s, &interleaved, &reversed, &s] {
+            acc.average(&grid, input, deposition, &ones, &layout, &mut out);
+            assert_eq!(bits(&out), bits(&a), "{deposition:?}: reused accumulator");
+        }
+    }
+}

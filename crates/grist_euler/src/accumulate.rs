@@ -42,13 +42,35 @@ pub struct Sample {
 /// Sums per cell: count, mass, volume, m·v (3), m·v⊙v (3), r, m·ω (3).
 const SUMS: usize = 13;
 
+/// One deposit of one particle: its cell, weight and what the sums need.
+#[derive(Clone, Copy, Debug, Default)]
+struct Row {
+    cell: u32,
+    corner: u8,
+    id: u64,
+    w: f64,
+    m: f64,
+    r: f64,
+    v: DVec3,
+    om: DVec3,
+}
+
 /// Reusable buffers of the cell averaging.
+///
+/// The deposits are counting-sorted by cell, carrying what the sums need so that the sums run
+/// over memory in order, then sorted by (particle id, corner) within each cell. The key is
+/// unique, so the order — and every sum — does not depend on the order the particles came in.
+/// Particles usually come in id order (the order they were created), so the sorts within
+/// cells find sorted runs and cost little.
 #[derive(Clone, Debug, Default)]
 pub struct Accumulator {
-    /// `(cell, id, sample, weight)` of every deposit.
-    rows: Vec<(u32, u64, u32, f64)>,
-    sorted: Vec<(u32, u64, u32, f64)>,
+    /// Per deposit (sample order): its cell (`u32::MAX` outside) and weight.
+    home: Vec<u32>,
+    weight: Vec<f64>,
+    /// Deposits by cell.
+    sorted: Vec<Row>,
     starts: Vec<u32>,
+    next: Vec<u32>,
     sums: Vec<f64>,
 }
 
@@ -67,22 +89,20 @@ impl Accumulator {
     ) {
         let cells = grid.len();
         self.deposit(grid, samples, deposition);
-        self.sort_by_cell(cells);
         self.sums.clear();
         self.sums.resize(cells * SUMS, 0.0);
-        for &(c, _, k, wt) in &self.sorted {
-            let p = &samples[k as usize];
-            let s = &mut self.sums[c as usize * SUMS..(c as usize + 1) * SUMS];
-            let m = wt * p.m;
-            s[0] += wt;
+        for r in &self.sorted {
+            let s = &mut self.sums[r.cell as usize * SUMS..(r.cell as usize + 1) * SUMS];
+            let m = r.w * r.m;
+            s[0] += r.w;
             s[1] += m;
-            s[2] += wt * 4.0 / 3.0 * std::f64::consts::PI * p.r * p.r * p.r;
+            s[2] += r.w * 4.0 / 3.0 * std::f64::consts::PI * r.r * r.r * r.r;
             for a in 0..3 {
-                s[3 + a] += m * p.v[a];
-                s[6 + a] += m * p.v[a] * p.v[a];
-                s[10 + a] += m * p.w[a];
+                s[3 + a] += m * r.v[a];
+                s[6 + a] += m * r.v[a] * r.v[a];
+                s[10 + a] += m * r.om[a];
             }
-            s[9] += wt * p.r;
+            s[9] += r.w * r.r;
         }
         let volume = grid.cell_volume();
         for c in 0..cells {
@@ -116,60 +136,94 @@ impl Accumulator {
         self.sums[c * SUMS]
     }
 
+    /// Deposits every sample and sorts the deposits by (cell, id, corner): the cells are
+    /// found in one pass, then the deposits are written straight into their cell's bucket.
     fn deposit(&mut self, grid: &EulerGrid, samples: &[Sample], deposition: Deposition) {
-        self.rows.clear();
-        for (k, p) in samples.iter().enumerate() {
-            let Some(home) = grid.cell_of(p.x) else {
-                continue;
-            };
-            match deposition {
-                Deposition::Center => self.rows.push((home as u32, p.id, k as u32, 1.0)),
-                Deposition::Trilinear => {
-                    let s = (p.x - grid.lo) / grid.h - 0.5;
-                    let base = s.floor();
-                    let f = s - base;
-                    let n = grid.n.as_ivec3() - 1;
-                    for corner in 0..8u32 {
+        let cells = grid.len();
+        let corners = match deposition {
+            Deposition::Center => 1,
+            Deposition::Trilinear => 8,
+        };
+        // Pass 1: the cell (and weight) of every deposit; u32::MAX outside the grid.
+        self.home.clear();
+        self.weight.clear();
+        let top = grid.n.as_ivec3() - 1;
+        let finder = grid.finder();
+        let inv_h = grid.h.recip();
+        for p in samples {
+            let home = finder.cell_of(p.x);
+            match (deposition, home) {
+                (_, None) => {
+                    self.home.extend(std::iter::repeat_n(u32::MAX, corners));
+                    self.weight.extend(std::iter::repeat_n(0.0, corners));
+                }
+                (Deposition::Center, Some(c)) => {
+                    self.home.push(c as u32);
+                    self.weight.push(1.0);
+                }
+                (Deposition::Trilinear, Some(_)) => {
+                    // Shifted by one cell so that truncation is the floor (s ≥ -0.5).
+                    let s = (p.x - grid.lo) * inv_h + 0.5;
+                    let b = s.as_ivec3() - 1;
+                    let f = s - (b + 1).as_dvec3();
+                    for corner in 0..8usize {
                         let mut w = 1.0;
                         let mut c = [0u32; 3];
                         for a in 0..3 {
                             let up = (corner >> a) & 1 == 1;
                             w *= if up { f[a] } else { 1.0 - f[a] };
-                            let i = base[a] as i32 + up as i32;
-                            c[a] = i.clamp(0, n[a]) as u32;
+                            c[a] = (b[a] + up as i32).clamp(0, top[a]) as u32;
                         }
-                        if w > 0.0 {
-                            let cell = grid.index(glam::UVec3::from_array(c));
-                            self.rows.push((cell as u32, p.id, k as u32, w));
-                        }
+                        self.home
+                            .push(grid.index(glam::UVec3::from_array(c)) as u32);
+                        self.weight.push(w);
                     }
                 }
             }
         }
-    }
-
-    /// Counting sort by cell, then by id within each cell (stable for equal ids: the corners
-    /// of one particle that fold into one cell keep their corner order).
-    fn sort_by_cell(&mut self, cells: usize) {
         self.starts.clear();
         self.starts.resize(cells + 1, 0);
-        for r in &self.rows {
-            self.starts[r.0 as usize + 1] += 1;
+        for &c in &self.home {
+            if c != u32::MAX {
+                self.starts[c as usize + 1] += 1;
+            }
         }
         for c in 0..cells {
             self.starts[c + 1] += self.starts[c];
         }
+        // Pass 2: each deposit into its bucket.
         self.sorted.clear();
-        self.sorted.resize(self.rows.len(), (0, 0, 0, 0.0));
-        let mut next = self.starts.clone();
-        for r in &self.rows {
-            let slot = &mut next[r.0 as usize];
-            self.sorted[*slot as usize] = *r;
-            *slot += 1;
+        self.sorted
+            .resize(self.starts[cells] as usize, Row::default());
+        self.next.clear();
+        self.next.extend_from_slice(&self.starts[..cells]);
+        for (k, p) in samples.iter().enumerate() {
+            for corner in 0..corners {
+                let d = k * corners + corner;
+                let c = self.home[d];
+                if c == u32::MAX {
+                    continue;
+                }
+                let at = &mut self.next[c as usize];
+                self.sorted[*at as usize] = Row {
+                    cell: c,
+                    corner: corner as u8,
+                    id: p.id,
+                    w: self.weight[d],
+                    m: p.m,
+                    r: p.r,
+                    v: p.v,
+                    om: p.w,
+                };
+                *at += 1;
+            }
         }
         for c in 0..cells {
             let (a, b) = (self.starts[c] as usize, self.starts[c + 1] as usize);
-            self.sorted[a..b].sort_by_key(|r| r.1);
+            let bucket = &mut self.sorted[a..b];
+            if !bucket.is_sorted_by_key(|r| (r.id, r.corner)) {
+                bucket.sort_unstable_by_key(|r| (r.id, r.corner));
+            }
         }
     }
 }

@@ -368,57 +368,79 @@ impl SimPlugin for EulerPlugin {
             }
         }
         let mut scalars = world.resource_mut::<GlobalScalars>();
-        let samples_scalar = temporal_system.then(|| scalars.register(format!("{at}.samples")));
-        let steady_scalars = c.steady.as_ref().map(|_| {
-            let converged = scalars.register(format!("{at}.converged"));
-            let ratios: Vec<usize> = c
-                .properties
-                .iter()
-                .map(|p| scalars.register(format!("{at}.{}.ratio", p.name())))
-                .collect();
-            let proposed: Vec<usize> = if c.display_proposed_values {
+        let published = Published {
+            samples: temporal_system.then(|| scalars.register(format!("{at}.samples"))),
+            converged: c
+                .steady
+                .as_ref()
+                .map(|_| scalars.register(format!("{at}.converged"))),
+            ratios: match c.steady {
+                Some(_) => c
+                    .properties
+                    .iter()
+                    .map(|p| scalars.register(format!("{at}.{}.ratio", p.name())))
+                    .collect(),
+                None => Vec::new(),
+            },
+            proposed: if c.steady.is_some() && c.display_proposed_values {
                 c.properties
                     .iter()
                     .map(|p| scalars.register(format!("{at}.{}.proposed_variance", p.name())))
                     .collect()
             } else {
                 Vec::new()
-            };
-            (converged, ratios, proposed)
-        });
+            },
+        };
+        world.entity_mut(owner).insert(published);
         sim.add_systems_in(
             SimStep,
             StepSystems::Measure,
-            move |clock: Res<SimClock>,
-                  particles: Query<(&ParticleId, &Position, &Velocity, &Omega, &Radius, &Mass)>,
-                  mut fields: Query<&mut EulerField>,
-                  mut cells: Query<CellValues>,
-                  mut scalars: ResMut<GlobalScalars>| {
-                let Ok(mut field) = fields.get_mut(owner) else {
-                    return;
-                };
-                if !clock.step.is_multiple_of(field.config.nevery) {
-                    return;
-                }
-                evaluate(&mut field, &particles);
-                field.last_step = Some(clock.step);
-                write_cells(&field, owner, &mut cells);
-                if let (Some(k), Some(t)) = (samples_scalar, &field.temporal) {
-                    scalars.set(k, t.samples as f64);
-                }
-                if let (Some((conv, ratios, proposed)), Some(st)) = (&steady_scalars, &field.steady)
-                {
-                    scalars.set(*conv, if st.converged { 1.0 } else { 0.0 });
-                    for (k, r) in ratios.iter().zip(&st.ratios) {
-                        scalars.set(*k, *r);
-                    }
-                    for (k, r) in proposed.iter().zip(&st.proposed) {
-                        scalars.set(*k, *r);
-                    }
-                }
-            },
+            (move || owner).pipe(average_cells),
         );
         Ok(())
+    }
+}
+
+/// Indices of the global scalars a system publishes.
+#[derive(Component, Clone, Debug, Default)]
+pub struct Published {
+    samples: Option<usize>,
+    converged: Option<usize>,
+    ratios: Vec<usize>,
+    proposed: Vec<usize>,
+}
+
+/// The averaging system of the grid entity `owner`: on steps that are multiples of its
+/// `nevery`, averages the particles into cells, updates the time averages and the
+/// steady-state test, writes the cell entities and the global scalars.
+pub fn average_cells(
+    In(owner): In<Entity>,
+    clock: Res<SimClock>,
+    particles: Query<(&ParticleId, &Position, &Velocity, &Omega, &Radius, &Mass)>,
+    mut fields: Query<(&mut EulerField, &Published)>,
+    mut cells: Query<CellValues>,
+    mut scalars: ResMut<GlobalScalars>,
+) {
+    let Ok((mut field, published)) = fields.get_mut(owner) else {
+        return;
+    };
+    if !clock.step.is_multiple_of(field.config.nevery) {
+        return;
+    }
+    evaluate(&mut field, &particles);
+    field.last_step = Some(clock.step);
+    write_cells(&field, owner, &mut cells);
+    if let (Some(k), Some(t)) = (published.samples, &field.temporal) {
+        scalars.set(k, t.samples as f64);
+    }
+    if let (Some(k), Some(st)) = (published.converged, &field.steady) {
+        scalars.set(k, if st.converged { 1.0 } else { 0.0 });
+        for (k, r) in published.ratios.iter().zip(&st.ratios) {
+            scalars.set(*k, *r);
+        }
+        for (k, r) in published.proposed.iter().zip(&st.proposed) {
+            scalars.set(*k, *r);
+        }
     }
 }
 

@@ -90,13 +90,16 @@ impl EulerGrid {
     /// The cell holding `x` (half-open cells; the upper faces of the grid belong to the last
     /// cells), or `None` outside the grid.
     pub fn cell_of(&self, x: DVec3) -> Option<usize> {
-        let s = (x - self.lo) / self.h;
-        let n = self.n.as_dvec3();
-        if !(s.cmpge(DVec3::ZERO).all() && s.cmple(n).all()) {
-            return None;
+        self.finder().cell_of(x)
+    }
+
+    /// A cell lookup with the divisions done once, for loops over many particles.
+    pub fn finder(&self) -> CellFinder {
+        CellFinder {
+            lo: self.lo,
+            inv_h: self.h.recip(),
+            n: self.n,
         }
-        let c = s.floor().min(n - 1.0).as_uvec3();
-        Some(self.index(c))
     }
 
     /// The nearest cell to `x` (clamped into the grid).
@@ -124,6 +127,29 @@ impl EulerGrid {
             d.push("dims");
         }
         d
+    }
+}
+
+/// [`EulerGrid::cell_of`] with the inverse cell edge precomputed.
+#[derive(Clone, Copy, Debug)]
+pub struct CellFinder {
+    lo: DVec3,
+    inv_h: DVec3,
+    n: UVec3,
+}
+
+impl CellFinder {
+    /// The cell holding `x`, or `None` outside the grid.
+    #[inline]
+    pub fn cell_of(&self, x: DVec3) -> Option<usize> {
+        let s = (x - self.lo) * self.inv_h;
+        let n = self.n.as_dvec3();
+        if !(s.cmpge(DVec3::ZERO).all() && s.cmple(n).all()) {
+            return None;
+        }
+        // s ≥ 0 here, so truncation is the floor (and needs no libm call).
+        let c = s.as_uvec3().min(self.n - 1);
+        Some((c.x + self.n.x * (c.y + self.n.y * c.z)) as usize)
     }
 }
 
