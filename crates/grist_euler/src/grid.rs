@@ -102,31 +102,9 @@ impl EulerGrid {
         }
     }
 
-    /// The nearest cell to `x` (clamped into the grid).
-    pub fn nearest_cell(&self, x: DVec3) -> usize {
-        let s = ((x - self.lo) / self.h).floor();
-        let c = s.clamp(DVec3::ZERO, self.n.as_dvec3() - 1.0).as_uvec3();
-        self.index(c)
-    }
-
     /// Whether two grids are the same mesh: equal `lo`, `h` and `n`, exactly.
     pub fn same_mesh(&self, other: &Self) -> bool {
         self == other
-    }
-
-    /// What differs between two grids (`origin`, `spacing`, `dims`), for error messages.
-    pub fn differences(&self, other: &Self) -> Vec<&'static str> {
-        let mut d = Vec::new();
-        if self.lo != other.lo {
-            d.push("origin");
-        }
-        if self.h != other.h {
-            d.push("spacing");
-        }
-        if self.n != other.n {
-            d.push("dims");
-        }
-        d
     }
 }
 

@@ -99,11 +99,6 @@ impl Temporal {
         let m = self.mean(c, k);
         (self.mean_square(c, k) - m * m).max(0.0)
     }
-
-    /// Row width.
-    pub fn width(&self) -> usize {
-        self.width
-    }
 }
 
 #[cfg(test)]

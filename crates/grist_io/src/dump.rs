@@ -1,7 +1,7 @@
 //! The `DumpParticles` output system and the bookkeeping shared by every output system.
 
 use std::{
-    path::PathBuf,
+    path::{Path, PathBuf},
     sync::{Arc, Mutex},
 };
 
@@ -55,6 +55,26 @@ pub fn add_output_system<M>(
         .add_systems_in(InitialOutput, StepSystems::Output, system);
 }
 
+/// Writes one dataset with `write`, adds it to `collection` at the current time and records
+/// both files in [`OutputFiles`]; a failure stops the run with the error naming the path.
+pub fn write_indexed(
+    world: &mut World,
+    collection: &Mutex<Collection>,
+    file: &Path,
+    write: impl FnOnce(&mut World) -> Result<(), SimError>,
+) {
+    let time = world.resource::<SimClock>().time();
+    let mut pvd = collection.lock().unwrap_or_else(|p| p.into_inner());
+    match write(world).and_then(|()| pvd.push(time, file)) {
+        Ok(()) => {
+            let mut files = world.resource_mut::<OutputFiles>();
+            files.record(file);
+            files.record(&pvd.path);
+        }
+        Err(e) => world.resource_mut::<SimStatus>().fail(e),
+    }
+}
+
 /// Writes every particle to `<dir>/<name>/<name>_<step>.vtu` every `every` steps (and at step
 /// 0), indexed by the collection `<dir>/<name>.pvd`.
 #[derive(Clone, Debug, PartialEq)]
@@ -98,24 +118,14 @@ impl SimPlugin for DumpParticlesPlugin {
                 return;
             }
             let file = folder.join(format!("{name}_{}.vtu", clock.step));
-            let snapshot = ParticleSnapshot::gather(world);
             let title = format!(
                 "grist particles step {} time {:e} s",
                 clock.step,
                 clock.time()
             );
-            let mut pvd = collection.lock().unwrap_or_else(|p| p.into_inner());
-            let result = snapshot
-                .write_vtu(&file, &title)
-                .and_then(|()| pvd.push(clock.time(), &file));
-            match result {
-                Ok(()) => {
-                    let mut files = world.resource_mut::<OutputFiles>();
-                    files.record(&file);
-                    files.record(&pvd.path);
-                }
-                Err(e) => world.resource_mut::<SimStatus>().fail(e),
-            }
+            write_indexed(world, &collection, &file, |world| {
+                ParticleSnapshot::gather(world).write_vtu(&file, &title)
+            });
         };
         add_output_system(sim, dump);
         Ok(())

@@ -16,7 +16,7 @@ use vtkio::model::{
 
 use crate::{
     atomic::{output_error, write_atomic},
-    dump::{OutputFiles, add_output_system},
+    dump::{add_output_system, write_indexed},
     pvd::Collection,
 };
 
@@ -112,24 +112,20 @@ impl SimPlugin for DumpEulerPlugin {
             }
             let file = folder.join(format!("{source}_{}.vti", clock.step));
             let mut q = world.query::<&EulerField>();
-            let Some(field) = q.iter(world).find(|f| f.config.id == source) else {
-                return;
-            };
-            if field.evaluations == 0 {
+            if !q
+                .iter(world)
+                .any(|f| f.config.id == source && f.evaluations > 0)
+            {
                 return;
             }
             let title = format!("grist euler {source} step {}", clock.step);
-            let mut pvd = collection.lock().unwrap_or_else(|p| p.into_inner());
-            let result =
-                write_vti(field, &file, &title).and_then(|()| pvd.push(clock.time(), &file));
-            match result {
-                Ok(()) => {
-                    let mut files = world.resource_mut::<OutputFiles>();
-                    files.record(&file);
-                    files.record(&pvd.path);
+            write_indexed(world, &collection, &file, |world| {
+                let mut q = world.query::<&EulerField>();
+                match q.iter(world).find(|f| f.config.id == source) {
+                    Some(field) => write_vti(field, &file, &title),
+                    None => Ok(()),
                 }
-                Err(e) => world.resource_mut::<SimStatus>().fail(e),
-            }
+            });
         });
         Ok(())
     }

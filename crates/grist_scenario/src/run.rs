@@ -102,7 +102,7 @@ impl Runner {
             Ok(()) => "completed".to_owned(),
             Err(e) => format!("failed: {e}"),
         };
-        let summary = self.summary(status, wall, steps_before, result.as_ref().err().cloned());
+        let summary = self.summary(status, wall, steps_before);
         let written = summary.write(&out.join("summary.json"));
         result?;
         written?;
@@ -186,13 +186,7 @@ impl Runner {
         Ok(())
     }
 
-    fn summary(
-        &mut self,
-        status: String,
-        wall: f64,
-        steps_before: u64,
-        _error: Option<SimError>,
-    ) -> Summary {
+    fn summary(&mut self, status: String, wall: f64, steps_before: u64) -> Summary {
         let s = &self.loaded.plan.scenario;
         let clock = self.sim.clock();
         let particles = self.sim.particle_count();

@@ -125,13 +125,4 @@ impl Stage {
             )),
         }
     }
-
-    /// The keyword (`Run`).
-    pub fn kind(&self) -> &'static str {
-        match self {
-            Stage::Run { .. } => "Run",
-            Stage::RunUntil { .. } => "RunUntil",
-            Stage::SaveState { .. } => "SaveState",
-        }
-    }
 }
