@@ -3,8 +3,9 @@
 //!
 //! `cargo run --release --example profile_step -- [SETTLE_STEPS] [THREADS] [TIMED_STEPS]`
 //! (defaults 15000, 1, 600). Prints nanoseconds per particle-step for each system, including
-//! an `EulerAverage` of every property on cells of three diameters evaluated every step
-//! (`euler_average`), which is not part of the DEM step and is reported as a fraction of it.
+//! `EulerAverage`s on cells of three diameters evaluated every step, of every property but the
+//! stress (`euler_average`) and of every property (`euler_with_stress`), which are not part of
+//! the DEM step and are reported as fractions of it.
 
 use std::time::Instant;
 
@@ -61,28 +62,46 @@ fn main() -> anyhow::Result<()> {
             world.register_system(integrate::final_integrate),
         ),
     ];
-    // The averaging system of the Euler benchmark (issue 4), added to the settled bed.
-    EulerPlugin(EulerConfig {
-        id: "cells".into(),
-        nevery: 1,
-        cell_size: CellSize::Relative(3.0),
-        region: None,
-        properties: Property::ALL.to_vec(),
-        deposition: Deposition::Center,
-        cell_volume_correction: VolumeCorrection::Off,
-        temporal: None,
-        steady: None,
-        display_proposed_values: false,
-    })
-    .build(&mut sim)?;
+    // The averaging systems of the Euler benchmark (issue 4), added to the settled bed: every
+    // property but the stress, and every property.
+    let without_stress: Vec<Property> = Property::ALL
+        .into_iter()
+        .filter(|p| !matches!(p, Property::Stress | Property::Pressure))
+        .collect();
+    let mut euler = Vec::new();
+    for (id, properties) in [
+        ("euler_average", without_stress),
+        ("euler_with_stress", Property::ALL.to_vec()),
+    ] {
+        EulerPlugin(EulerConfig {
+            id: id.into(),
+            nevery: 1,
+            cell_size: CellSize::Relative(3.0),
+            region: None,
+            properties,
+            deposition: Deposition::Center,
+            cell_volume_correction: VolumeCorrection::Off,
+            temporal: None,
+            steady: None,
+            display_proposed_values: false,
+        })
+        .build(&mut sim)?;
+        let world = sim.world_mut();
+        let owner = world
+            .query::<(bevy_ecs::entity::Entity, &EulerField)>()
+            .iter(world)
+            .find(|(_, f)| f.config.id == id)
+            .map(|(e, _)| e)
+            .ok_or_else(|| anyhow::anyhow!("no field {id}"))?;
+        euler.push((
+            id,
+            world.register_system((move || owner).pipe(average_cells)),
+        ));
+    }
     let world = sim.world_mut();
-    let owner = world
-        .query_filtered::<bevy_ecs::entity::Entity, bevy_ecs::query::With<EulerField>>()
-        .single(world)?;
-    let euler = world.register_system((move || owner).pipe(average_cells));
     let builds0 = world.resource::<ContactState>().builds();
     let mut seconds = vec![0.0f64; systems.len()];
-    let mut euler_seconds = 0.0;
+    let mut euler_seconds = [0.0f64; 2];
     for _ in 0..steps {
         world.resource_mut::<SimClock>().step += 1;
         for (k, (_, id)) in systems.iter().enumerate() {
@@ -90,9 +109,11 @@ fn main() -> anyhow::Result<()> {
             world.run_system(*id)?;
             seconds[k] += t.elapsed().as_secs_f64();
         }
-        let t = Instant::now();
-        world.run_system(euler)?;
-        euler_seconds += t.elapsed().as_secs_f64();
+        for (k, (_, id)) in euler.iter().enumerate() {
+            let t = Instant::now();
+            world.run_system(*id)?;
+            euler_seconds[k] += t.elapsed().as_secs_f64();
+        }
     }
     let n = world.query::<&ParticleId>().iter(world).count() as f64;
     let per = |s: f64| s / (steps as f64 * n) * 1e9;
@@ -111,11 +132,12 @@ fn main() -> anyhow::Result<()> {
         per(total),
         world.resource::<ContactState>().builds() - builds0
     );
-    println!(
-        "{:>18}: {:7.1} ns/particle-step ({:.1} % of the DEM step)",
-        "euler_average",
-        per(euler_seconds),
-        100.0 * euler_seconds / total
-    );
+    for ((name, _), s) in euler.iter().zip(euler_seconds) {
+        println!(
+            "{name:>18}: {:7.1} ns/particle-step ({:.1} % of the DEM step)",
+            per(s),
+            100.0 * s / total
+        );
+    }
     Ok(())
 }

@@ -10,7 +10,7 @@ use grist::prelude::*;
 
 mod common;
 
-const ALL: [Property; 8] = Property::ALL;
+const ALL: [Property; 10] = Property::ALL;
 
 fn lattice_sim(deposition: Deposition) -> Simulation {
     let (materials, glass) = common::materials(common::bead(0.5, 0.5));
@@ -97,6 +97,7 @@ fn average(samples: &[Sample], deposition: Deposition) -> (EulerGrid, Layout, Ve
     Accumulator::default().average(
         &grid,
         samples,
+        &[],
         deposition,
         &vec![1.0; grid.len()],
         &layout,
@@ -209,7 +210,7 @@ fn cell_sums_do_not_depend_on_particle_order() {
         let mut out = vec![0.0; grid.len() * layout.width];
         let ones = vec![1.0; grid.len()];
         for input in [&s, &interleaved, &reversed, &s] {
-            acc.average(&grid, input, deposition, &ones, &layout, &mut out);
+            acc.average(&grid, input, &[], deposition, &ones, &layout, &mut out);
             assert_eq!(bits(&out), bits(&a), "{deposition:?}: reused accumulator");
         }
     }

@@ -39,8 +39,9 @@ pub struct Sample {
     pub m: f64,
 }
 
-/// Sums per cell: count, mass, volume, m·v (3), m·v⊙v (3), r, m·ω (3).
-const SUMS: usize = 13;
+/// Sums per cell: count, mass, volume, m·v (3), m·v⊙v (3), r, m·ω (3), then, for the stress,
+/// m·v⊗v (6, symmetric) and the virial (6).
+const SUMS: usize = 25;
 
 /// One deposit of one particle: its cell, weight and what the sums need.
 #[derive(Clone, Copy, Debug, Default)]
@@ -69,29 +70,51 @@ pub struct Accumulator {
     weight: Vec<f64>,
     /// Deposits by cell.
     sorted: Vec<Row>,
+    /// Their contact virials, when the stress is asked for.
+    sorted_virial: Vec<[f64; 6]>,
+    /// Reused for sorting a bucket together with its virials.
+    scratch: Vec<(Row, [f64; 6])>,
     starts: Vec<u32>,
     next: Vec<u32>,
     sums: Vec<f64>,
 }
 
+/// The pressure tensor `P = (Σ m·v⊗v − M·u⊗u − Σ W) / V` of one cell's sums (xx, yy, zz,
+/// xy, xz, yz), positive in compression; zero for an empty cell or a zero volume.
+fn pressure_tensor(s: &[f64], volume: f64) -> [f64; 6] {
+    if !(s[1] > 0.0 && volume > 0.0) {
+        return [0.0; 6];
+    }
+    let u = [s[3] / s[1], s[4] / s[1], s[5] / s[1]];
+    let pairs = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
+    let mut p = [0.0; 6];
+    for (c, (a, b)) in pairs.into_iter().enumerate() {
+        p[c] = (s[13 + c] - s[1] * u[a] * u[b] - s[19 + c]) / volume;
+    }
+    p
+}
+
 impl Accumulator {
     /// Averages `samples` on `grid` into `out` (`grid.len()` rows of `layout.width`).
     /// `fraction[c]` is the part of cell `c` that counts as its volume (1 without a region
-    /// correction).
+    /// correction). `virials[k]` is the contact virial `Σ_k b_k⊗f_k` of sample `k` (xx, yy,
+    /// zz, xy, xz, yz; N·m), read only for the stress (empty: no contacts).
     pub fn average(
         &mut self,
         grid: &EulerGrid,
         samples: &[Sample],
+        virials: &[[f64; 6]],
         deposition: Deposition,
         fraction: &[f64],
         layout: &Layout,
         out: &mut [f64],
     ) {
         let cells = grid.len();
-        self.deposit(grid, samples, deposition);
+        let stress = layout.needs_stress();
+        self.deposit(grid, samples, deposition, stress.then_some(virials));
         self.sums.clear();
         self.sums.resize(cells * SUMS, 0.0);
-        for r in &self.sorted {
+        for (at, r) in self.sorted.iter().enumerate() {
             let s = &mut self.sums[r.cell as usize * SUMS..(r.cell as usize + 1) * SUMS];
             let m = r.w * r.m;
             s[0] += r.w;
@@ -103,6 +126,21 @@ impl Accumulator {
                 s[10 + a] += m * r.om[a];
             }
             s[9] += r.w * r.r;
+            if stress {
+                let v = r.v;
+                let kin = [
+                    v.x * v.x,
+                    v.y * v.y,
+                    v.z * v.z,
+                    v.x * v.y,
+                    v.x * v.z,
+                    v.y * v.z,
+                ];
+                for c in 0..6 {
+                    s[13 + c] += m * kin[c];
+                    s[19 + c] += r.w * self.sorted_virial[at][c];
+                }
+            }
         }
         let volume = grid.cell_volume();
         for c in 0..cells {
@@ -121,6 +159,14 @@ impl Accumulator {
                     Property::VelMsq => (0..3).for_each(|a| row[o + a] = per_mass(6 + a)),
                     Property::Radius => row[o] = if s[0] > 0.0 { s[9] / s[0] } else { 0.0 },
                     Property::Omega => (0..3).for_each(|a| row[o + a] = per_mass(10 + a)),
+                    Property::Stress => {
+                        let p = pressure_tensor(s, v);
+                        (0..6).for_each(|c| row[o + c] = -p[c]);
+                    }
+                    Property::Pressure => {
+                        let p = pressure_tensor(s, v);
+                        row[o] = (p[0] + p[1] + p[2]) / 3.0;
+                    }
                 }
             }
         }
@@ -138,7 +184,13 @@ impl Accumulator {
 
     /// Deposits every sample and sorts the deposits by (cell, id, corner): the cells are
     /// found in one pass, then the deposits are written straight into their cell's bucket.
-    fn deposit(&mut self, grid: &EulerGrid, samples: &[Sample], deposition: Deposition) {
+    fn deposit(
+        &mut self,
+        grid: &EulerGrid,
+        samples: &[Sample],
+        deposition: Deposition,
+        virials: Option<&[[f64; 6]]>,
+    ) {
         let cells = grid.len();
         let corners = match deposition {
             Deposition::Center => 1,
@@ -195,6 +247,10 @@ impl Accumulator {
         self.sorted.clear();
         self.sorted
             .resize(self.starts[cells] as usize, Row::default());
+        self.sorted_virial.clear();
+        if virials.is_some() {
+            self.sorted_virial.resize(self.sorted.len(), [0.0; 6]);
+        }
         self.next.clear();
         self.next.extend_from_slice(&self.starts[..cells]);
         for (k, p) in samples.iter().enumerate() {
@@ -215,14 +271,32 @@ impl Accumulator {
                     v: p.v,
                     om: p.w,
                 };
+                if let Some(v) = virials {
+                    self.sorted_virial[*at as usize] = v.get(k).copied().unwrap_or_default();
+                }
                 *at += 1;
             }
         }
         for c in 0..cells {
             let (a, b) = (self.starts[c] as usize, self.starts[c + 1] as usize);
-            let bucket = &mut self.sorted[a..b];
-            if !bucket.is_sorted_by_key(|r| (r.id, r.corner)) {
-                bucket.sort_unstable_by_key(|r| (r.id, r.corner));
+            if self.sorted[a..b].is_sorted_by_key(|r| (r.id, r.corner)) {
+                continue;
+            }
+            if self.sorted_virial.is_empty() {
+                self.sorted[a..b].sort_unstable_by_key(|r| (r.id, r.corner));
+            } else {
+                self.scratch.clear();
+                self.scratch.extend(
+                    self.sorted[a..b]
+                        .iter()
+                        .copied()
+                        .zip(self.sorted_virial[a..b].iter().copied()),
+                );
+                self.scratch.sort_unstable_by_key(|(r, _)| (r.id, r.corner));
+                for (p, &(r, v)) in self.scratch.iter().enumerate() {
+                    self.sorted[a + p] = r;
+                    self.sorted_virial[a + p] = v;
+                }
             }
         }
     }

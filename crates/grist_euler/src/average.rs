@@ -2,12 +2,17 @@
 //! `TemporalAverage` (their running time averages), one plugin with an optional temporal part.
 
 use bevy_ecs::prelude::*;
+use bevy_ecs::system::SystemParam;
 use glam::DVec3;
 use grist_core::{
     GlobalScalars, Mass, Omega, ParticleId, Position, Radius, SimClock, SimError, SimPlugin,
     SimStep, Simulation, StepSystems, Velocity,
 };
-use grist_dem::{Region, insert::Insertions};
+use grist_dem::{
+    ContactConfig, ContactState, Region,
+    contact::{ContactSlot, virial::contact_virials},
+    insert::Insertions,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::{
@@ -201,6 +206,9 @@ pub struct EulerField {
     /// Step of the last evaluation.
     pub last_step: Option<u64>,
     samples: Vec<Sample>,
+    /// Contact virials per contact slot, then per sample (stress only).
+    slot_virials: Vec<[f64; 6]>,
+    virials: Vec<[f64; 6]>,
     accumulator: Accumulator,
 }
 
@@ -327,6 +335,8 @@ impl SimPlugin for EulerPlugin {
             evaluations: 0,
             last_step: None,
             samples: Vec::new(),
+            slot_virials: Vec::new(),
+            virials: Vec::new(),
             accumulator: Accumulator::default(),
         };
         let has = |p: Property| c.properties.contains(&p);
@@ -362,6 +372,12 @@ impl SimPlugin for EulerPlugin {
             }
             if has(Property::Omega) {
                 e.insert(CellOmega::default());
+            }
+            if has(Property::Stress) {
+                e.insert(CellStress::default());
+            }
+            if has(Property::Pressure) {
+                e.insert(CellPressure::default());
             }
             if temporal_system {
                 e.insert(CellVariances(vec![0.0; width]));
@@ -401,6 +417,27 @@ impl SimPlugin for EulerPlugin {
     }
 }
 
+/// What the averaging reads of a particle.
+pub type Particle = (
+    &'static ParticleId,
+    &'static Position,
+    &'static Velocity,
+    &'static Omega,
+    &'static Radius,
+    &'static Mass,
+    Option<&'static ContactSlot>,
+);
+
+/// The contact state the stress needs (absent without a contact system).
+#[derive(SystemParam)]
+pub struct Contacts<'w> {
+    state: Option<Res<'w, ContactState>>,
+    config: Option<Res<'w, ContactConfig>>,
+    materials: Option<Res<'w, grist_dem::Materials>>,
+    walls: Option<Res<'w, grist_dem::Walls>>,
+    domain: Res<'w, grist_core::Domain>,
+}
+
 /// Indices of the global scalars a system publishes.
 #[derive(Component, Clone, Debug, Default)]
 pub struct Published {
@@ -416,16 +453,36 @@ pub struct Published {
 pub fn average_cells(
     In(owner): In<Entity>,
     clock: Res<SimClock>,
-    particles: Query<(&ParticleId, &Position, &Velocity, &Omega, &Radius, &Mass)>,
+    particles: Query<Particle>,
     mut fields: Query<(&mut EulerField, &Published)>,
     mut cells: Query<CellValues>,
     mut scalars: ResMut<GlobalScalars>,
+    contacts: Contacts,
 ) {
     let Ok((mut field, published)) = fields.get_mut(owner) else {
         return;
     };
     if !clock.step.is_multiple_of(field.config.nevery) {
         return;
+    }
+    if field.layout.needs_stress() {
+        let f = &mut *field;
+        match (
+            &contacts.state,
+            &contacts.config,
+            &contacts.materials,
+            &contacts.walls,
+        ) {
+            (Some(state), Some(config), Some(materials), Some(walls)) => contact_virials(
+                state,
+                &contacts.domain,
+                materials,
+                &walls.0,
+                config.model,
+                &mut f.slot_virials,
+            ),
+            _ => f.slot_virials.clear(),
+        }
     }
     evaluate(&mut field, &particles);
     field.last_step = Some(clock.step);
@@ -445,19 +502,25 @@ pub fn average_cells(
 }
 
 /// One evaluation: gather, average, and (temporal systems) add the sample.
-fn evaluate(
-    field: &mut EulerField,
-    particles: &Query<(&ParticleId, &Position, &Velocity, &Omega, &Radius, &Mass)>,
-) {
+fn evaluate(field: &mut EulerField, particles: &Query<Particle>) {
     let f = &mut *field;
+    let stress = f.layout.needs_stress();
     f.samples.clear();
-    for (id, x, v, w, r, m) in particles {
+    f.virials.clear();
+    for (id, x, v, w, r, m, slot) in particles {
         if f.config
             .region
             .as_ref()
             .is_some_and(|reg| !reg.contains(x.0))
         {
             continue;
+        }
+        if stress {
+            let virial = slot
+                .and_then(|s| f.slot_virials.get(s.0 as usize))
+                .copied()
+                .unwrap_or_default();
+            f.virials.push(virial);
         }
         f.samples.push(Sample {
             id: id.0,
@@ -471,6 +534,7 @@ fn evaluate(
     f.accumulator.average(
         &f.grid,
         &f.samples,
+        &f.virials,
         f.config.deposition,
         &f.fraction,
         &f.layout,
@@ -504,7 +568,9 @@ fn write_cells(field: &EulerField, owner: Entity, cells: &mut Query<CellValues>)
             field.value(c, o + 2),
         )
     };
-    for (of, index, count, mass, vf, bulk, vel, vel_msq, radius, omega, var) in cells.iter_mut() {
+    for (of, index, count, mass, vf, bulk, vel, vel_msq, radius, omega, stress, pressure, var) in
+        cells.iter_mut()
+    {
         if of.0 != owner {
             continue;
         }
@@ -533,6 +599,13 @@ fn write_cells(field: &EulerField, owner: Entity, cells: &mut Query<CellValues>)
         }
         if let Some(mut x) = omega {
             x.0 = v3(c, off(Property::Omega));
+        }
+        if let Some(mut x) = stress {
+            let o = off(Property::Stress);
+            x.0 = std::array::from_fn(|k| field.value(c, o + k));
+        }
+        if let Some(mut x) = pressure {
+            x.0 = field.value(c, off(Property::Pressure));
         }
         if let (Some(mut x), Some(t)) = (var, &field.temporal) {
             for k in 0..l.width {

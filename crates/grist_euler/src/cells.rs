@@ -49,6 +49,14 @@ pub struct CellRadius(pub f64);
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
 pub struct CellOmega(pub DVec3);
 
+/// Stress tensor (xx, yy, zz, xy, xz, yz), negative in compression, Pa.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct CellStress(pub [f64; 6]);
+
+/// Mean pressure, positive in compression, Pa.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct CellPressure(pub f64);
+
 /// Temporal systems: the variance of every component, in the order of the system's
 /// properties (`vel` gives three).
 #[derive(Component, Clone, Debug, Default, PartialEq)]
@@ -66,5 +74,7 @@ pub type CellValues<'a> = (
     Option<&'a mut CellVelMsq>,
     Option<&'a mut CellRadius>,
     Option<&'a mut CellOmega>,
+    Option<&'a mut CellStress>,
+    Option<&'a mut CellPressure>,
     Option<&'a mut CellVariances>,
 );

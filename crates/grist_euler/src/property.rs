@@ -21,11 +21,17 @@ pub enum Property {
     Radius,
     /// Favre mean angular velocity, rad/s.
     Omega,
+    /// Stress tensor `-P` (components xx, yy, zz, xy, xz, yz; negative in compression, as
+    /// LIGGGHTS), with `P = (1/V)·Σ [m·(v−u)⊗(v−u) − Σ_k b_k⊗f_k]`: the kinetic part about the
+    /// cell's Favre velocity `u` plus the contact virial (walls included), Pa.
+    Stress,
+    /// Mean pressure `trace(P)/3`, positive in compression, Pa.
+    Pressure,
 }
 
 impl Property {
     /// Every property, in output order.
-    pub const ALL: [Property; 8] = [
+    pub const ALL: [Property; 10] = [
         Property::Count,
         Property::Mass,
         Property::Vf,
@@ -34,12 +40,15 @@ impl Property {
         Property::VelMsq,
         Property::Radius,
         Property::Omega,
+        Property::Stress,
+        Property::Pressure,
     ];
 
     /// Number of components.
     pub fn components(self) -> usize {
         match self {
             Property::Vel | Property::VelMsq | Property::Omega => 3,
+            Property::Stress => 6,
             _ => 1,
         }
     }
@@ -55,6 +64,8 @@ impl Property {
             Property::VelMsq => "vel_msq",
             Property::Radius => "radius",
             Property::Omega => "omega",
+            Property::Stress => "stress",
+            Property::Pressure => "pressure",
         }
     }
 
@@ -110,6 +121,11 @@ impl Layout {
     pub fn offset(&self, p: Property) -> Option<usize> {
         let k = self.properties.iter().position(|q| *q == p)?;
         Some(self.offsets[k])
+    }
+
+    /// Whether the stress tensor (and so the contact virial) is needed.
+    pub fn needs_stress(&self) -> bool {
+        self.has(Property::Stress) || self.has(Property::Pressure)
     }
 
     /// Whether `p` is in the layout.

@@ -127,24 +127,7 @@ impl ContactModel {
         dt: f64,
     ) -> ContactOutput {
         let n = k.normal;
-        let (kn, kt, gn, gt) = match *self {
-            ContactModel::HertzMindlin => {
-                // S_n = 2·Y*·s, S_t = 8·G*·s with s = sqrt(R*·δ);
-                // γ = -2·sqrt(5/6)·β·sqrt(S·m*) = -2·sqrt(5/6)·β·sqrt(2Y* or 8G*)·sqrt(s·m*).
-                let Roots { s, q: root } = roots;
-                let damp = -TWO_SQRT_5_6 * c.beta * root;
-                let gn = damp * c.sqrt_2y_star;
-                let gt = damp * c.sqrt_8g_star;
-                (4.0 / 3.0 * c.y_star * s, 8.0 * c.g_star * s, gn, gt)
-            }
-            ContactModel::Hooke {
-                characteristic_velocity: v,
-            } => {
-                let kn = hooke_stiffness(c, k.r_star, k.m_star, v);
-                let g = -2.0 * c.beta * (k.m_star * kn).sqrt();
-                (kn, kn, g, g)
-            }
-        };
+        let (kn, kt, gn, gt) = self.coefficients(c, k, roots);
         let vn = k.v_rel.dot(n);
         let fn_mag = kn * k.overlap - gn * vn;
         let vt = k.v_rel - vn * n - k.spin.cross(n);
@@ -177,6 +160,57 @@ impl ContactModel {
         }
     }
 
+    /// Stiffnesses and damping coefficients `(k_n, k_t, γ_n, γ_t)` of one contact.
+    #[inline(always)]
+    fn coefficients(
+        &self,
+        c: &PairCoefficients,
+        k: &ContactInput,
+        roots: Roots,
+    ) -> (f64, f64, f64, f64) {
+        match *self {
+            ContactModel::HertzMindlin => {
+                // S_n = 2·Y*·s, S_t = 8·G*·s with s = sqrt(R*·δ);
+                // γ = -2·sqrt(5/6)·β·sqrt(S·m*) = -2·sqrt(5/6)·β·sqrt(2Y* or 8G*)·sqrt(s·m*).
+                let Roots { s, q: root } = roots;
+                let damp = -TWO_SQRT_5_6 * c.beta * root;
+                let gn = damp * c.sqrt_2y_star;
+                let gt = damp * c.sqrt_8g_star;
+                (4.0 / 3.0 * c.y_star * s, 8.0 * c.g_star * s, gn, gt)
+            }
+            ContactModel::Hooke {
+                characteristic_velocity: v,
+            } => {
+                let kn = hooke_stiffness(c, k.r_star, k.m_star, v);
+                let g = -2.0 * c.beta * (k.m_star * kn).sqrt();
+                (kn, kn, g, g)
+            }
+        }
+    }
+
+    /// The contact force on `i` given the tangential history `shear` (m) that
+    /// [`Self::force`] left after this step's update, without updating anything: the same
+    /// force up to rounding (`-k_t·ξ` when the history sits at the Coulomb limit, else
+    /// `-k_t·ξ - γ_t·v_t`). For measurements after the force phase (the contact virial).
+    pub fn force_from_history(
+        &self,
+        c: &PairCoefficients,
+        k: &ContactInput,
+        shear: DVec3,
+    ) -> DVec3 {
+        let n = k.normal;
+        let (kn, kt, gn, gt) = self.coefficients(c, k, Roots::of(k.r_star, k.overlap, k.m_star));
+        let vn = k.v_rel.dot(n);
+        let fn_mag = kn * k.overlap - gn * vn;
+        let vt = k.v_rel - vn * n - k.spin.cross(n);
+        let mut ft = -kt * shear;
+        let limit = c.friction * fn_mag.abs();
+        if kt * kt * shear.length_squared() < limit * limit * (1.0 - 1e-12) {
+            ft -= gt * vt;
+        }
+        fn_mag * n + ft
+    }
+
     /// Elastic energy held in a contact at overlap `δ` with tangential history `shear`, J:
     /// Hertz `8/15·Y*·sqrt(R*)·δ^{5/2}` (Hooke `½·k_n·δ²`) plus `½·k_t·|ξ|²`.
     pub fn elastic_energy(
@@ -201,4 +235,47 @@ impl ContactModel {
 fn hooke_stiffness(c: &PairCoefficients, r_star: f64, m_star: f64, v: f64) -> f64 {
     let sr = r_star.sqrt();
     16.0 / 15.0 * sr * c.y_star * (15.0 * m_star * v * v / (16.0 * sr * c.y_star)).powf(0.2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::Material;
+
+    #[test]
+    fn force_from_the_updated_history_is_the_force() {
+        let m = Material {
+            density: 2500.0,
+            youngs_modulus: 1e7,
+            poisson_ratio: 0.3,
+            restitution: 0.5,
+            friction: 0.5,
+            rolling_friction: 0.0,
+        };
+        let c = PairCoefficients::mix(&m, &m);
+        for model in [
+            ContactModel::HertzMindlin,
+            ContactModel::Hooke {
+                characteristic_velocity: 0.5,
+            },
+        ] {
+            // Sticking (small tangential velocity) and sliding (large), from a loaded history.
+            for (vt, start) in [(1e-4, 1e-7), (0.5, 1e-6)] {
+                let k = ContactInput {
+                    overlap: 2e-6,
+                    normal: DVec3::new(0.0, 0.6, 0.8),
+                    r_star: 2.5e-4,
+                    m_star: 6.5e-7,
+                    v_rel: DVec3::new(vt, -0.01, 0.02),
+                    spin: DVec3::new(0.0, 1e-4, 0.0),
+                    omega_rel: DVec3::ZERO,
+                };
+                let mut shear = DVec3::new(start, 0.0, 0.0);
+                let out = model.force(&c, &k, &mut shear, 5e-6);
+                let again = model.force_from_history(&c, &k, shear);
+                let err = (again - out.force).length() / out.force.length();
+                assert!(err < 1e-12, "{model:?} vt {vt}: {again} vs {}", out.force);
+            }
+        }
+    }
 }

@@ -5,6 +5,7 @@ pub(crate) mod kernel;
 pub mod law;
 mod neighbor;
 pub mod state;
+pub mod virial;
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
