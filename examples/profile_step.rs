@@ -102,18 +102,19 @@ fn main() -> anyhow::Result<()> {
     let builds0 = world.resource::<ContactState>().builds();
     let mut seconds = vec![0.0f64; systems.len()];
     let mut euler_seconds = [0.0f64; 2];
-    for _ in 0..steps {
+    // Half the steps with one averaging system, half with the other, so that neither runs
+    // on caches the other has just emptied.
+    for step in 0..steps {
         world.resource_mut::<SimClock>().step += 1;
         for (k, (_, id)) in systems.iter().enumerate() {
             let t = Instant::now();
             world.run_system(*id)?;
             seconds[k] += t.elapsed().as_secs_f64();
         }
-        for (k, (_, id)) in euler.iter().enumerate() {
-            let t = Instant::now();
-            world.run_system(*id)?;
-            euler_seconds[k] += t.elapsed().as_secs_f64();
-        }
+        let k = (2 * step / steps) as usize;
+        let t = Instant::now();
+        world.run_system(euler[k].1)?;
+        euler_seconds[k] += 2.0 * t.elapsed().as_secs_f64();
     }
     let n = world.query::<&ParticleId>().iter(world).count() as f64;
     let per = |s: f64| s / (steps as f64 * n) * 1e9;
