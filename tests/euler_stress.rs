@@ -135,3 +135,128 @@ fn settled_stack_carries_its_weight_in_the_vertical_stress() {
     // The issue asks for 10 %; a regular stack at rest does two orders of magnitude better.
     assert!(worst < 0.02, "worst relative error {worst}");
 }
+
+#[test]
+fn random_settled_bed_carries_its_weight_layer_by_layer() {
+    // 2,500 beads packed loosely, poured onto the floor of a box periodic sideways and left to
+    // settle; then the stress of each layer of cells, averaged over its cells and over
+    // snapshots, against the weight above it.
+    let (materials, bead) = common::materials(common::bead(0.3, 0.5));
+    let g = 9.81;
+    let mut sim = Simulation::builder()
+        .dt(5e-6)
+        .seed(4)
+        .domain(Domain::new(
+            DVec3::ZERO,
+            DVec3::new(0.01, 0.01, 0.06),
+            [true, true, false],
+        ))
+        .plugin(DemPlugin {
+            materials,
+            walls: vec![Wall::plane("floor", DVec3::ZERO, DVec3::Z, bead)],
+            insert: vec![Insert::Pack {
+                region: Region::Box {
+                    lo: DVec3::new(0.0, 0.0, 0.0005),
+                    hi: DVec3::new(0.01, 0.01, 0.06),
+                },
+                target: PackTarget::Count(2500),
+                template: Template::new(RadiusDistribution::Constant(5e-4), bead),
+                max_attempts: 200,
+            }],
+        })
+        .plugin(ContactPlugin::default())
+        .plugin(GravityPlugin {
+            g: DVec3::new(0.0, 0.0, -g),
+        })
+        .plugin(EulerPlugin(EulerConfig {
+            id: "cells".into(),
+            nevery: 200,
+            cell_size: CellSize::Absolute(2.5e-3),
+            region: None,
+            properties: vec![Property::Count, Property::BulkDensity, Property::Stress],
+            deposition: Deposition::Center,
+            cell_volume_correction: VolumeCorrection::Off,
+            temporal: None,
+            steady: None,
+            display_proposed_values: false,
+        }))
+        .build()
+        .unwrap();
+    sim.run(40_000).unwrap();
+    let snapshots = 20;
+    let mut layers: Vec<(f64, f64, f64, f64)> = Vec::new(); // Σ p_zz, Σ p_xx+p_yy, Σ ρ, cells
+    let mut cell_pzz: Vec<f64> = Vec::new();
+    let mut layer_of: Vec<usize> = Vec::new();
+    let mut tops = 0.0;
+    for _ in 0..snapshots {
+        sim.run(200).unwrap();
+        let world = sim.world_mut();
+        let mut z: Vec<f64> = world
+            .query::<&Position>()
+            .iter(world)
+            .map(|x| x.0.z)
+            .collect();
+        z.sort_by(f64::total_cmp);
+        // The free surface: the height below which all but the top 1 % of centres lie.
+        tops += z[z.len() * 99 / 100] / snapshots as f64;
+        let field = world.query::<&EulerField>().single(world).unwrap();
+        let l = &field.layout;
+        let (ob, os) = (
+            l.offset(Property::BulkDensity).unwrap(),
+            l.offset(Property::Stress).unwrap(),
+        );
+        let n = field.grid.n;
+        layers.resize(n.z as usize, (0.0, 0.0, 0.0, 0.0));
+        cell_pzz.resize(field.grid.len(), 0.0);
+        layer_of.resize(field.grid.len(), 0);
+        for c in 0..field.grid.len() {
+            let k = field.grid.coords(c).z as usize;
+            cell_pzz[c] += -field.value(c, os + 2) / snapshots as f64;
+            layer_of[c] = k;
+            let e = &mut layers[k];
+            e.0 += -field.value(c, os + 2);
+            e.1 += -field.value(c, os) - field.value(c, os + 1);
+            e.2 += field.value(c, ob);
+            e.3 += 1.0;
+        }
+    }
+    let h = 2.5e-3;
+    // ρ_bulk·g·depth from the measured bulk densities: the weight of the layers above plus
+    // half of this one.
+    let rho: Vec<f64> = layers.iter().map(|e| e.2 / e.3).collect();
+    let filled = rho.iter().rposition(|r| *r > 0.0).unwrap();
+    let mut worst: f64 = 0.0;
+    let mut k_sum = 0.0;
+    let mut tested = 0;
+    for k in 0..filled.saturating_sub(1) {
+        let above: f64 = rho[k + 1..].iter().sum::<f64>() * h + 0.5 * rho[k] * h;
+        let expected = above * g;
+        let pzz = layers[k].0 / layers[k].3;
+        let lateral = 0.5 * layers[k].1 / layers[k].3;
+        let rel = (pzz - expected).abs() / expected;
+        println!(
+            "layer {k}: P_zz {pzz:7.2} Pa, weight {expected:7.2} Pa, lateral/vertical {:.2}",
+            lateral / pzz
+        );
+        worst = worst.max(rel);
+        k_sum += lateral / pzz;
+        tested += 1;
+    }
+    // Single cells (about 16 beads each) carry the force chains that cross them: reported.
+    let mut cell_worst: f64 = 0.0;
+    for (c, p) in cell_pzz.iter().enumerate() {
+        let k = layer_of[c];
+        if k + 2 > filled {
+            continue;
+        }
+        let expected = g * (rho[k + 1..].iter().sum::<f64>() * h + 0.5 * rho[k] * h);
+        cell_worst = cell_worst.max((p - expected).abs() / expected);
+    }
+    println!(
+        "random bed (top at {:.1} mm): worst layer error {worst:.3}, worst single cell {cell_worst:.3}, mean lateral stress ratio {:.2}",
+        tops * 1e3,
+        k_sum / tested as f64
+    );
+    assert!(tested >= 6, "only {tested} layers below the top two");
+    assert!(worst < 0.10, "worst layer error {worst}");
+}
