@@ -3,13 +3,15 @@
 //! The facade re-exports the crates: [`core`] (components, clock, schedules, [`Simulation`]),
 //! [`dem`] (contacts, walls, insertion, integration), [`euler`] (Euler cells, cell and
 //! temporal averages), [`io`] (VTK dumps, `thermo.csv`,
-//! `summary.json`) and [`scenario`] (RON scenarios and their stages).
+//! `summary.json`), [`scenario`] (RON scenarios and their stages) and [`steady`] (steady-state
+//! forcing).
 
 pub use grist_core as core;
 pub use grist_dem as dem;
 pub use grist_euler as euler;
 pub use grist_io as io;
 pub use grist_scenario as scenario;
+pub use grist_steady as steady;
 
 pub use grist_core::{Domain, SimError, SimPlugin, Simulation};
 

@@ -18,8 +18,14 @@ pub fn check_timestep(
     insertions: Option<Res<Insertions>>,
     materials: Res<Materials>,
     clock: Res<SimClock>,
+    contacts: Option<Res<crate::ContactConfig>>,
     mut status: ResMut<SimStatus>,
 ) {
+    // The Rayleigh time limits contact dynamics only: without a contact system (steady-state
+    // extrapolation) the timestep is free.
+    if contacts.is_none() {
+        return;
+    }
     let mut candidates: Vec<(MaterialId, f64)> = particles.iter().map(|(r, m)| (*m, r.0)).collect();
     if let Some(ins) = insertions {
         candidates.extend(ins.commands.iter().flat_map(|c| c.smallest()));

@@ -1,0 +1,300 @@
+//! `AddForceSteadyState` (`addforce/steadystate`, SPEC section 5): per particle and step, a
+//! force that relaxes the velocity towards the steady state's `u` (with a random walk from its
+//! variance), and a boundary force that keeps particles where the steady state has material.
+
+use bevy_ecs::prelude::*;
+use glam::{DVec3, IVec3, UVec3};
+use grist_core::{
+    CounterRng, Force, Group, Mass, ParticleId, Position, RngStream, SimClock, SimError, SimPlugin,
+    SimSeed, SimStatus, SimStep, Simulation, StepSystems, Velocity,
+};
+use grist_dem::Region;
+use grist_euler::EulerField;
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::target::TargetField;
+
+/// Where `state_0` comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StateSource {
+    /// The time averages of a `SteadyState` (or `TemporalAverage`) system of the same run, read
+    /// live: the field is refreshed whenever that system evaluates.
+    System(String),
+    /// A fixed field (from a state file).
+    Field(TargetField),
+}
+
+/// `force_boundary_vf: Yes(limit, factor)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BoundaryForce {
+    /// Volume fraction below which a cell counts as outside the material, in [0, 1].
+    pub limit: f64,
+    /// Acceleration towards each neighbouring cell with material, m/s² (the reference
+    /// recommends 1–5 times gravity).
+    pub factor: f64,
+}
+
+/// Configuration of one forcing system.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AddForceConfig {
+    /// Identifier.
+    pub id: String,
+    /// Only particles of this group; `None`: all.
+    pub group: Option<Group>,
+    /// Only particles inside; `None`: everywhere.
+    pub region: Option<Region>,
+    /// The steady state.
+    pub state_0: StateSource,
+    /// `fvf` in [0, 1]: the fraction of the velocity error removed per step.
+    pub force_vel_factor: f64,
+    /// Add a random walk from the steady state's velocity variance.
+    pub random_walk: bool,
+    /// Trilinear interpolation of the cell fields instead of the holding cell's values.
+    pub interpolate: bool,
+    /// The boundary force, if on.
+    pub boundary: Option<BoundaryForce>,
+}
+
+impl AddForceConfig {
+    /// Checks the keywords; errors name `<at>.<keyword>`.
+    pub fn validate(&self, at: &str) -> Result<(), SimError> {
+        let f = self.force_vel_factor;
+        if !(0.0..=1.0).contains(&f) {
+            return Err(SimError::config(
+                format!("{at}.force_vel_factor"),
+                format!("must be in [0, 1], got {f}"),
+            ));
+        }
+        if let Some(b) = self.boundary {
+            if !(0.0..=1.0).contains(&b.limit) {
+                return Err(SimError::config(
+                    format!("{at}.force_boundary_vf.limit"),
+                    format!("must be in [0, 1], got {}", b.limit),
+                ));
+            }
+            if !b.factor.is_finite() {
+                return Err(SimError::config(
+                    format!("{at}.force_boundary_vf.factor"),
+                    format!("must be finite (m/s²), got {}", b.factor),
+                ));
+            }
+        }
+        if let Some(r) = &self.region {
+            r.validate(&format!("{at}.region"))?;
+        }
+        Ok(())
+    }
+}
+
+/// The state of one forcing system, on its own entity.
+#[derive(Component, Debug)]
+pub struct SteadyTarget {
+    /// The configuration.
+    pub config: AddForceConfig,
+    /// The field in use (`None` until a live source has evaluated).
+    pub field: Option<TargetField>,
+    seen: Option<u64>,
+}
+
+/// Adds one forcing system to the `PostForce` phase.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AddForcePlugin(pub AddForceConfig);
+
+impl SimPlugin for AddForcePlugin {
+    fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
+        let c = &self.0;
+        c.validate(&c.id)?;
+        let field = match &c.state_0 {
+            StateSource::Field(t) => Some(t.clone()),
+            StateSource::System(_) => None,
+        };
+        let owner = sim
+            .world_mut()
+            .spawn(SteadyTarget {
+                config: c.clone(),
+                field,
+                seen: None,
+            })
+            .id();
+        sim.add_systems_in(
+            SimStep,
+            StepSystems::PostForce,
+            (move || owner).pipe(apply_steady_force),
+        );
+        Ok(())
+    }
+}
+
+/// What the forcing reads and writes of a particle.
+pub type Forced = (
+    &'static ParticleId,
+    &'static Position,
+    &'static Velocity,
+    &'static Mass,
+    &'static mut Force,
+    Option<&'static Group>,
+);
+
+/// The forcing system of the target entity `owner`.
+pub fn apply_steady_force(
+    In(owner): In<Entity>,
+    clock: Res<SimClock>,
+    seed: Res<SimSeed>,
+    mut particles: Query<Forced>,
+    mut targets: Query<&mut SteadyTarget>,
+    fields: Query<&EulerField>,
+    mut status: ResMut<SimStatus>,
+) {
+    let Ok(mut target) = targets.get_mut(owner) else {
+        return;
+    };
+    if let StateSource::System(id) = &target.config.state_0 {
+        let Some(f) = fields.iter().find(|f| f.config.id == *id) else {
+            return;
+        };
+        if target.seen != Some(f.evaluations) {
+            let Some(t) = &f.temporal else {
+                status.fail(SimError::config(
+                    format!("{}.state_0", target.config.id),
+                    format!("`{id}` has no time averages"),
+                ));
+                return;
+            };
+            match TargetField::from_temporal(&f.grid, &f.layout, t, target.config.random_walk) {
+                Ok(field) => target.field = Some(field),
+                Err(p) => {
+                    status.fail(SimError::config(
+                        format!("{}.state_0", target.config.id),
+                        format!("`{id}` does not average `{p}`"),
+                    ));
+                    return;
+                }
+            }
+            target.seen = Some(f.evaluations);
+        }
+    }
+    let target = &*target;
+    let Some(field) = &target.field else {
+        return;
+    };
+    let c = &target.config;
+    let dt = clock.dt;
+    for (id, x, v, m, mut f, g) in &mut particles {
+        if c.group
+            .is_some_and(|want| g.copied().unwrap_or_default() != want)
+        {
+            continue;
+        }
+        if c.region.as_ref().is_some_and(|r| !r.contains(x.0)) {
+            continue;
+        }
+        f.0 += steady_force(field, c, seed.0, clock.step, id.0, x.0, v.0, m.0, dt);
+    }
+}
+
+/// The force of SPEC section 5 on one particle (N): the velocity force towards `u` (with the
+/// random walk) and the boundary force.
+pub fn steady_force(
+    field: &TargetField,
+    c: &AddForceConfig,
+    seed: u64,
+    step: u64,
+    id: u64,
+    x: DVec3,
+    v: DVec3,
+    m: f64,
+    dt: f64,
+) -> DVec3 {
+    let mut f = DVec3::ZERO;
+    let target = if c.interpolate {
+        interpolated(field, x)
+    } else {
+        field
+            .grid
+            .cell_of(x)
+            .filter(|&k| field.filled[k])
+            .map(|k| (field.vel[k], field.vel_var[k]))
+    };
+    if let Some((mut u, var)) = target {
+        if c.random_walk {
+            let mut rng = CounterRng::new(seed, id, step, RngStream::RandomWalk);
+            let xi = DVec3::new(
+                StandardNormal.sample(&mut rng),
+                StandardNormal.sample(&mut rng),
+                StandardNormal.sample(&mut rng),
+            );
+            u += xi * var.max(DVec3::ZERO).sqrt();
+        }
+        f += c.force_vel_factor * (u - v) * m / dt;
+    }
+    if let Some(b) = c.boundary {
+        f += boundary_force(field, b, x, x + v * dt) * m;
+    }
+    f
+}
+
+/// The trilinear interpolation of `u` and its variance at `x` over the filled ones of the 8
+/// nearest cell centres (weights renormalised), or `None` when none is filled or `x` is
+/// outside the grid.
+fn interpolated(field: &TargetField, x: DVec3) -> Option<(DVec3, DVec3)> {
+    let g = &field.grid;
+    g.cell_of(x)?;
+    let s = (x - g.lo) / g.h + 0.5;
+    let b = s.as_ivec3() - 1;
+    let frac = s - (b + 1).as_dvec3();
+    let top = g.n.as_ivec3() - 1;
+    let (mut u, mut var, mut wsum) = (DVec3::ZERO, DVec3::ZERO, 0.0);
+    for corner in 0..8 {
+        let mut w = 1.0;
+        let mut cell = IVec3::ZERO;
+        for a in 0..3 {
+            let up = (corner >> a) & 1 == 1;
+            w *= if up { frac[a] } else { 1.0 - frac[a] };
+            cell[a] = (b[a] + up as i32).clamp(0, top[a]);
+        }
+        let k = g.index(cell.as_uvec3());
+        if w > 0.0 && field.filled[k] {
+            u += w * field.vel[k];
+            var += w * field.vel_var[k];
+            wsum += w;
+        }
+    }
+    (wsum > 0.0).then(|| (u / wsum, var / wsum))
+}
+
+/// The boundary acceleration (m/s²) at a particle at `x` heading for `x_next`: when the cell
+/// holding `x_next` has a volume fraction below `limit` (outside the grid counts as 0, and
+/// the nearest cell inside is used), `factor` towards the centre of each of its 26 neighbours
+/// whose volume fraction exceeds `limit`.
+pub fn boundary_force(field: &TargetField, b: BoundaryForce, x: DVec3, x_next: DVec3) -> DVec3 {
+    let g = &field.grid;
+    let (home, vf) = match g.cell_of(x_next) {
+        Some(k) => (k, field.vf[k]),
+        None => {
+            let s = ((x_next - g.lo) / g.h).floor();
+            let c = s.clamp(DVec3::ZERO, g.n.as_dvec3() - 1.0).as_uvec3();
+            (g.index(c), 0.0)
+        }
+    };
+    if vf >= b.limit {
+        return DVec3::ZERO;
+    }
+    let c = g.coords(home).as_ivec3();
+    let n = g.n.as_ivec3();
+    let mut a = DVec3::ZERO;
+    for dz in -1..=1 {
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let q = c + IVec3::new(dx, dy, dz);
+                if (dx, dy, dz) == (0, 0, 0) || q.cmplt(IVec3::ZERO).any() || q.cmpge(n).any() {
+                    continue;
+                }
+                let k = g.index(UVec3::new(q.x as u32, q.y as u32, q.z as u32));
+                if field.vf[k] > b.limit {
+                    a += b.factor * (g.center(k) - x).normalize_or_zero();
+                }
+            }
+        }
+    }
+    a
+}

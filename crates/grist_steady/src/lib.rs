@@ -1,0 +1,9 @@
+//! Grist steady-state forcing (`addforce/steadystate`): particles driven through a sampled
+//! steady state by a velocity force, a random walk from the velocity variance and a boundary
+//! force, in the `PostForce` phase.
+
+pub mod force;
+pub mod target;
+
+pub use force::{AddForceConfig, AddForcePlugin, BoundaryForce, StateSource, SteadyTarget};
+pub use target::TargetField;

@@ -1,0 +1,55 @@
+//! The steady state a forcing system drives particles towards: per cell the volume fraction,
+//! the Favre mean velocity and its variance, from a sampling system's time averages.
+
+use glam::DVec3;
+use grist_euler::{EulerGrid, Layout, Property, Temporal};
+
+/// What `addforce/steadystate` reads of `state_0`, per cell.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TargetField {
+    /// The grid.
+    pub grid: EulerGrid,
+    /// Whether the sampling ever saw the cell filled (time-averaged mass > 0).
+    pub filled: Vec<bool>,
+    /// Mean volume fraction, -.
+    pub vf: Vec<f64>,
+    /// Mean (Favre) velocity, m/s.
+    pub vel: Vec<DVec3>,
+    /// Per-component velocity variance `max(0, vel_msq − vel²)`, m²/s² (zero without
+    /// `VelMsq`).
+    pub vel_var: Vec<DVec3>,
+}
+
+impl TargetField {
+    /// The field of a temporal average with properties `layout`; `None` (with the missing
+    /// property's name) unless it averages `Vf` and `Vel`, and `VelMsq` when `need_msq`.
+    pub fn from_temporal(
+        grid: &EulerGrid,
+        layout: &Layout,
+        t: &Temporal,
+        need_msq: bool,
+    ) -> Result<Self, &'static str> {
+        let ovf = layout.offset(Property::Vf).ok_or("Vf")?;
+        let ovel = layout.offset(Property::Vel).ok_or("Vel")?;
+        let omsq = layout.offset(Property::VelMsq);
+        if need_msq && omsq.is_none() {
+            return Err("VelMsq");
+        }
+        let n = grid.len();
+        let v3 = |c: usize, o: usize| DVec3::new(t.mean(c, o), t.mean(c, o + 1), t.mean(c, o + 2));
+        Ok(Self {
+            grid: *grid,
+            filled: (0..n).map(|c| t.mass[c] > 0.0).collect(),
+            vf: (0..n).map(|c| t.mean(c, ovf)).collect(),
+            vel: (0..n).map(|c| v3(c, ovel)).collect(),
+            vel_var: (0..n)
+                .map(|c| match omsq {
+                    // Favre: the mean of m·v⊙v over the mean mass, minus the mean velocity
+                    // squared; clamped at zero against round-off.
+                    Some(o) => (v3(c, o) - v3(c, ovel) * v3(c, ovel)).max(DVec3::ZERO),
+                    None => DVec3::ZERO,
+                })
+                .collect(),
+        })
+    }
+}

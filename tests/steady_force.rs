@@ -1,0 +1,235 @@
+//! `addforce/steadystate` against SPEC section 5: the velocity error shrinks by `1 − fvf` per
+//! step, the random walk has the stored mean and variance, the boundary force has the formula's
+//! direction and magnitude, interpolation is exact for a linear field, and nothing is forced
+//! where the steady state has no data.
+
+use glam::{DVec3, UVec3};
+use grist::euler::EulerGrid;
+use grist::prelude::*;
+use grist::steady::{
+    AddForceConfig, AddForcePlugin, BoundaryForce, StateSource, TargetField,
+    force::{boundary_force, steady_force},
+};
+
+mod common;
+
+fn uniform(u: DVec3, var: DVec3) -> TargetField {
+    let grid = EulerGrid::new(DVec3::ZERO, DVec3::splat(0.01), 2e-3, "g").unwrap();
+    let n = grid.len();
+    TargetField {
+        grid,
+        filled: vec![true; n],
+        vf: vec![0.5; n],
+        vel: vec![u; n],
+        vel_var: vec![var; n],
+    }
+}
+
+fn config(field: TargetField, fvf: f64, random_walk: bool) -> AddForceConfig {
+    AddForceConfig {
+        id: "force".into(),
+        group: None,
+        region: None,
+        state_0: StateSource::Field(field),
+        force_vel_factor: fvf,
+        random_walk,
+        interpolate: false,
+        boundary: None,
+    }
+}
+
+fn gas(
+    n: usize,
+    v0: DVec3,
+    field: TargetField,
+    fvf: f64,
+    walk: bool,
+    threads: usize,
+) -> Simulation {
+    let (materials, bead) = common::materials(common::bead(0.5, 0.5));
+    let mut rng = CounterRng::new(3, 0, 0, RngStream::User);
+    let list = (0..n)
+        .map(|_| {
+            let x = DVec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 0.01;
+            ParticleSpec::new(x, 1e-4, bead).with_velocity(v0)
+        })
+        .collect();
+    Simulation::builder()
+        .dt(1e-5)
+        .seed(17)
+        .threads(threads)
+        .domain(Domain::new(DVec3::ZERO, DVec3::splat(0.01), [true; 3]))
+        .plugin(DemPlugin {
+            materials,
+            walls: vec![],
+            insert: vec![Insert::Particles(list)],
+        })
+        .plugin(AddForcePlugin(config(field, fvf, walk)))
+        .build()
+        .unwrap()
+}
+
+fn velocities(sim: &mut Simulation) -> Vec<(u64, DVec3, DVec3)> {
+    let world = sim.world_mut();
+    let mut v: Vec<_> = world
+        .query::<(&ParticleId, &Position, &Velocity)>()
+        .iter(world)
+        .map(|(i, x, v)| (i.0, x.0, v.0))
+        .collect();
+    v.sort_by_key(|r| r.0);
+    v
+}
+
+#[test]
+fn velocity_error_shrinks_by_one_minus_fvf_per_step() {
+    let u = DVec3::new(0.2, -0.1, 0.05);
+    let v0 = DVec3::new(-0.3, 0.4, 0.0);
+    for fvf in [1.0, 0.9, 0.5] {
+        let mut sim = gas(20, v0, uniform(u, DVec3::ZERO), fvf, false, 1);
+        sim.step().unwrap();
+        let mut last = (velocities(&mut sim)[0].2 - u).length();
+        for _ in 0..5 {
+            sim.step().unwrap();
+            let e = (velocities(&mut sim)[0].2 - u).length();
+            let want = (1.0 - fvf) * last;
+            assert!(
+                (e - want).abs() <= 1e-9 * (v0 - u).length(),
+                "fvf {fvf}: error {e:e}, expected {want:e}"
+            );
+            last = e;
+        }
+    }
+}
+
+#[test]
+fn random_walk_moves_particles_with_the_stored_mean_and_variance() {
+    let u = DVec3::new(0.1, -0.2, 0.05);
+    let sigma = DVec3::new(0.05, 0.02, 0.1);
+    let n = 10_000;
+    let mut sim = gas(n, DVec3::ZERO, uniform(u, sigma * sigma), 1.0, true, 2);
+    sim.run(2).unwrap();
+    let dt = sim.clock().dt;
+    let domain = *sim.world().resource::<Domain>();
+    let (mut sum, mut sum_sq, mut count) = (DVec3::ZERO, DVec3::ZERO, 0.0);
+    let mut before = velocities(&mut sim);
+    for _ in 0..5 {
+        sim.step().unwrap();
+        let after = velocities(&mut sim);
+        for (a, b) in before.iter().zip(&after) {
+            let s = domain.minimum_image(b.1 - a.1) / dt;
+            sum += s;
+            sum_sq += s * s;
+            count += 1.0;
+        }
+        before = after;
+    }
+    let mean = sum / count;
+    let var = sum_sq / count - mean * mean;
+    for a in 0..3 {
+        assert!(
+            (mean[a] - u[a]).abs() <= 0.02 * u[a].abs(),
+            "mean {mean} vs {u}"
+        );
+        let s2 = sigma[a] * sigma[a];
+        assert!(
+            (var[a] - s2).abs() <= 0.02 * s2,
+            "variance {var} vs {}",
+            sigma * sigma
+        );
+    }
+    assert!(before.iter().all(|r| r.2.is_finite()));
+}
+
+#[test]
+fn one_and_two_threads_give_the_same_bits_with_the_random_walk() {
+    let field = uniform(DVec3::new(0.1, 0.0, 0.0), DVec3::splat(1e-3));
+    let mut a = gas(3000, DVec3::ZERO, field.clone(), 0.7, true, 1);
+    let mut b = gas(3000, DVec3::ZERO, field, 0.7, true, 2);
+    a.run(50).unwrap();
+    b.run(50).unwrap();
+    assert_eq!(a.state_hash(), b.state_hash());
+}
+
+#[test]
+fn no_velocity_force_outside_the_grid_or_in_cells_never_filled() {
+    let mut field = uniform(DVec3::X, DVec3::ZERO);
+    let empty = field.grid.index(UVec3::new(1, 1, 1));
+    field.filled[empty] = false;
+    let c = config(field.clone(), 1.0, false);
+    let inside_empty = field.grid.center(empty);
+    let f = |x| steady_force(&field, &c, 0, 1, 7, x, DVec3::ZERO, 1.0, 1e-5);
+    assert_eq!(f(inside_empty), DVec3::ZERO);
+    assert_eq!(f(DVec3::splat(-1.0)), DVec3::ZERO);
+    assert!(f(field.grid.center(0)).x > 0.0);
+}
+
+#[test]
+fn trilinear_interpolation_reproduces_a_linear_velocity_field() {
+    let mut field = uniform(DVec3::ZERO, DVec3::ZERO);
+    let grad = |x: DVec3| DVec3::new(2.0 * x.y - x.z, 0.5 * x.x, 3.0 * x.z + 0.1);
+    for k in 0..field.grid.len() {
+        field.vel[k] = grad(field.grid.center(k));
+    }
+    let mut c = config(field.clone(), 1.0, false);
+    c.interpolate = true;
+    let (dt, m) = (1e-5, 2.0);
+    // Inside the hull of the cell centres the interpolation is exact.
+    for x in [
+        DVec3::new(0.0013, 0.0047, 0.0071),
+        DVec3::new(0.0088, 0.0021, 0.0050),
+    ] {
+        let f = steady_force(&field, &c, 0, 1, 7, x, DVec3::ZERO, m, dt);
+        let u = f * dt / m;
+        let want = grad(x);
+        assert!(
+            (u - want).length() <= 1e-12 * want.length(),
+            "{u} vs {want}"
+        );
+    }
+}
+
+#[test]
+fn boundary_force_on_a_hand_built_block_matches_the_formula() {
+    let grid = EulerGrid::new(DVec3::ZERO, DVec3::splat(3e-3), 1e-3, "g").unwrap();
+    assert_eq!(grid.n, UVec3::splat(3));
+    let n = grid.len();
+    // Material in the bottom layer and in one corner cell of the middle layer.
+    let vf: Vec<f64> = (0..n)
+        .map(|k| {
+            let c = grid.coords(k);
+            if c.z == 0 || (c.x, c.y, c.z) == (2, 2, 1) {
+                0.55
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let field = TargetField {
+        grid,
+        filled: vf.iter().map(|v| *v > 0.0).collect(),
+        vf: vf.clone(),
+        vel: vec![DVec3::ZERO; n],
+        vel_var: vec![DVec3::ZERO; n],
+    };
+    let b = BoundaryForce {
+        limit: 0.3,
+        factor: 20.0,
+    };
+    let x = DVec3::new(1.4e-3, 1.6e-3, 1.45e-3);
+    let got = boundary_force(&field, b, x, x + DVec3::new(0.0, 0.0, 1e-5));
+    // The centre cell (1,1,1) is empty: every neighbour with vf > limit pulls with `factor`.
+    let mut want = DVec3::ZERO;
+    for (k, &v) in vf.iter().enumerate() {
+        if grid.coords(k) != UVec3::splat(1) && v > b.limit {
+            want += b.factor * (grid.center(k) - x).normalize();
+        }
+    }
+    assert!(
+        (got - want).length() <= 1e-12 * want.length(),
+        "{got} vs {want}"
+    );
+    assert!(got.z < 0.0, "pulled down towards the material");
+    // From inside the material (vf above the limit) there is no boundary force.
+    let inside = grid.center(grid.index(UVec3::new(1, 1, 0)));
+    assert_eq!(boundary_force(&field, b, inside, inside), DVec3::ZERO);
+}
