@@ -50,10 +50,10 @@ pub struct Context {
     pub domain_ok: bool,
     /// Averaging systems declared so far: `(id, level)`, level 0 for cell averages, 1 with
     /// time averages, 2 with a `converged` flag.
-    pub euler_systems: Vec<(String, u8)>,
+    pub euler_systems: Vec<(String, u8, Vec<grist_euler::Property>)>,
     /// References to averaging systems to check once all are declared: `(path, id, level
-    /// needed)`.
-    references: Vec<(String, String, u8)>,
+    /// needed, properties needed)`.
+    references: Vec<(String, String, u8, Vec<grist_euler::Property>)>,
     outputs: Vec<String>,
     ids: Vec<String>,
     problems: Vec<Problem>,
@@ -139,31 +139,54 @@ impl Context {
     /// Records that `path` names the averaging system `id`, which needs at least `level`
     /// (0 any, 1 time averages, 2 a `converged` flag); checked once every system is declared.
     pub fn refer(&mut self, path: String, id: &str, level: u8) {
-        self.references.push((path, id.to_owned(), level));
+        self.references
+            .push((path, id.to_owned(), level, Vec::new()));
+    }
+
+    /// As [`Context::refer`], also needing the system to average `properties`.
+    pub fn refer_with(
+        &mut self,
+        path: String,
+        id: &str,
+        level: u8,
+        properties: Vec<grist_euler::Property>,
+    ) {
+        self.references
+            .push((path, id.to_owned(), level, properties));
     }
 
     fn check_references(&mut self) {
-        for (path, id, level) in std::mem::take(&mut self.references) {
-            match self.euler_systems.iter().find(|(i, _)| *i == id) {
+        for (path, id, level, needed) in std::mem::take(&mut self.references) {
+            match self.euler_systems.iter().find(|(i, ..)| *i == id) {
                 None => {
                     let known: Vec<&str> =
-                        self.euler_systems.iter().map(|(i, _)| i.as_str()).collect();
+                        self.euler_systems.iter().map(|(i, ..)| i.as_str()).collect();
                     self.problem(
                         path,
                         format!("no averaging system has id `{id}`; averaging systems: {known:?}"),
                     );
                 }
-                Some((_, l)) if *l < level && level == 2 => self.problem(
+                Some((_, l, _)) if *l < level && level == 2 => self.problem(
                     path,
                     format!("`{id}` has no `converged` scalar: only a `SteadyState` system has one"),
                 ),
-                Some((_, l)) if *l < level => self.problem(
+                Some((_, l, _)) if *l < level => self.problem(
                     path,
                     format!(
-                        "`{id}` has no time averages to save: use a `TemporalAverage` or `SteadyState` system"
+                        "`{id}` has no time averages: use a `TemporalAverage` or `SteadyState` system"
                     ),
                 ),
-                Some(_) => {}
+                Some((_, _, props)) => {
+                    if let Some(p) = needed.iter().find(|p| !props.contains(p)) {
+                        let p = *p;
+                        self.problem(
+                            path,
+                            format!(
+                                "`{id}` does not average `{p:?}` (state_0 needs `Vf` and `Vel`, and `VelMsq` with `random_walk`)"
+                            ),
+                        );
+                    }
+                }
             }
         }
     }

@@ -12,6 +12,7 @@ use grist_euler::{
     VolumeCorrection,
 };
 use grist_io::{DumpEulerPlugin, DumpParticlesPlugin};
+use grist_steady::{AddForceConfig, AddForcePlugin, BoundaryForce, StateSource, TargetField};
 use serde::Deserialize;
 
 use crate::compile::Context;
@@ -71,6 +72,8 @@ system_kinds! {
     SteadyState(SteadyStateDef),
     /// VTK image-data dumps of an averaging system with a `.pvd` collection (`Output`).
     DumpEuler(DumpEulerDef),
+    /// Steady-state forcing (`PostForce`).
+    AddForceSteadyState(AddForceSteadyStateDef),
 }
 
 /// `Gravity(g: (x, y, z))`.
@@ -292,7 +295,8 @@ fn euler_plugin(config: EulerConfig, at: &str, cx: &mut Context) -> Option<Arc<d
     } else {
         config.temporal.is_some() as u8
     };
-    cx.euler_systems.push((config.id.clone(), level));
+    cx.euler_systems
+        .push((config.id.clone(), level, config.properties.clone()));
     Some(Arc::new(EulerPlugin(config)))
 }
 
@@ -394,5 +398,138 @@ impl SystemKind for DumpEulerDef {
             dir: cx.out_dir.clone(),
             name: self.path.clone(),
         }))
+    }
+}
+
+/// Where `AddForceSteadyState` takes its steady state from.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+pub enum StateZeroDef {
+    /// A `SteadyState` or `TemporalAverage` system of this scenario, by id.
+    System(String),
+    /// A state file written by `SaveState`, relative to the scenario's folder.
+    File(String),
+}
+
+/// `force_boundary_vf: No | Yes(limit, factor)`.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
+pub enum BoundaryDef {
+    /// Off.
+    #[default]
+    No,
+    /// `Yes(limit, factor)`: volume fraction limit in [0, 1], acceleration in m/s².
+    Yes(f64, f64),
+}
+
+/// `AddForceSteadyState(id, group, region, state_0, force_vel_factor [1.0], random_walk
+/// [false], interpolate [false], force_boundary_vf [No])` (`addforce/steadystate`). Its own
+/// averaging keywords (the reference's "minor feature") are not accepted yet.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct AddForceSteadyStateDef {
+    /// Identifier.
+    pub id: String,
+    /// Only particles of this group. Default: all.
+    #[serde(default)]
+    pub group: Option<String>,
+    /// Only particles inside. Default: everywhere.
+    #[serde(default)]
+    pub region: Option<crate::schema::RegionDef>,
+    /// The steady state.
+    pub state_0: StateZeroDef,
+    /// Fraction of the velocity error removed per step, in [0, 1]. Default 1.
+    #[serde(default = "one")]
+    pub force_vel_factor: f64,
+    /// Random walk from the stored velocity variance. Default false.
+    #[serde(default)]
+    pub random_walk: bool,
+    /// Trilinear interpolation of the cell fields. Default false.
+    #[serde(default)]
+    pub interpolate: bool,
+    /// The boundary force. Default `No`.
+    #[serde(default)]
+    pub force_boundary_vf: BoundaryDef,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl SystemKind for AddForceSteadyStateDef {
+    fn id(&self) -> Option<&str> {
+        Some(&self.id)
+    }
+    fn phases(&self) -> &'static [StepSystems] {
+        &[StepSystems::PostForce]
+    }
+    fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
+        let mut needed = vec![Property::Vf, Property::Vel];
+        if self.random_walk {
+            needed.push(Property::VelMsq);
+        }
+        let state_0 = match &self.state_0 {
+            StateZeroDef::System(id) => {
+                cx.refer_with(format!("{at}.state_0"), id, 1, needed);
+                StateSource::System(id.clone())
+            }
+            StateZeroDef::File(path) => {
+                let file = cx.base_dir.join(path);
+                let state = match grist_io::state::SteadyStateFile::read(&file) {
+                    Ok(s) => s,
+                    Err(e) => {
+                        cx.problem(format!("{at}.state_0"), e.to_string());
+                        return None;
+                    }
+                };
+                match TargetField::from_temporal(
+                    &state.grid,
+                    &state.layout,
+                    &state.temporal,
+                    self.random_walk,
+                ) {
+                    Ok(t) => StateSource::Field(t),
+                    Err(p) => {
+                        cx.problem(
+                            format!("{at}.state_0"),
+                            format!(
+                                "`{}` does not average `{p}` (state_0 needs `Vf` and `Vel`, and `VelMsq` with `random_walk`)",
+                                file.display()
+                            ),
+                        );
+                        return None;
+                    }
+                }
+            }
+        };
+        let group = match &self.group {
+            None => None,
+            Some(name) => match cx.groups.iter().position(|g| g == name) {
+                Some(k) => Some(grist_core::Group(k as u16 + 1)),
+                None => {
+                    cx.problem(
+                        format!("{at}.group"),
+                        format!(
+                            "no insertion creates group `{name}`; groups: {:?}",
+                            cx.groups
+                        ),
+                    );
+                    return None;
+                }
+            },
+        };
+        let config = AddForceConfig {
+            id: self.id.clone(),
+            group,
+            region: self.region.as_ref().map(crate::compile::region),
+            state_0,
+            force_vel_factor: self.force_vel_factor,
+            random_walk: self.random_walk,
+            interpolate: self.interpolate,
+            boundary: match self.force_boundary_vf {
+                BoundaryDef::No => None,
+                BoundaryDef::Yes(limit, factor) => Some(BoundaryForce { limit, factor }),
+            },
+        };
+        cx.check(config.validate(at))?;
+        Some(Arc::new(AddForcePlugin(config)))
     }
 }
