@@ -102,27 +102,30 @@ fn strict_settings() -> ScheduleBuildSettings {
     }
 }
 
+impl StepSystems {
+    /// Every phase, in timestep order.
+    pub const ALL: [StepSystems; 10] = [
+        StepSystems::First,
+        StepSystems::InitialIntegrate,
+        StepSystems::PostIntegrate,
+        StepSystems::Neighbor,
+        StepSystems::Force,
+        StepSystems::PostForce,
+        StepSystems::FinalIntegrate,
+        StepSystems::Measure,
+        StepSystems::Output,
+        StepSystems::Last,
+    ];
+}
+
 /// A new [`SimStep`] schedule: single-threaded executor, ambiguity detection as an error, and
 /// the [`StepSystems`] chained.
 pub fn new_step_schedule() -> Schedule {
     let mut schedule = Schedule::new(SimStep);
     schedule.set_executor(SingleThreadedExecutor::new());
     schedule.set_build_settings(strict_settings());
-    schedule.configure_sets(
-        (
-            StepSystems::First,
-            StepSystems::InitialIntegrate,
-            StepSystems::PostIntegrate,
-            StepSystems::Neighbor,
-            StepSystems::Force,
-            StepSystems::PostForce,
-            StepSystems::FinalIntegrate,
-            StepSystems::Measure,
-            StepSystems::Output,
-            StepSystems::Last,
-        )
-            .chain(),
-    );
+    let [a, b, c, d, e, f, g, h, i, j] = StepSystems::ALL;
+    schedule.configure_sets((a, b, c, d, e, f, g, h, i, j).chain());
     schedule
 }
 

@@ -5,6 +5,8 @@
 use bevy_ecs::prelude::*;
 use glam::{DVec3, UVec3};
 
+use crate::{average::EulerField, property::Property};
+
 /// The averaging system (its grid entity) a cell belongs to.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct CellOf(pub Entity);
@@ -78,3 +80,60 @@ pub type CellValues<'a> = (
     Option<&'a mut CellPressure>,
     Option<&'a mut CellVariances>,
 );
+
+/// Copies the field's values into its cell entities.
+pub(crate) fn write_cells(field: &EulerField, owner: Entity, cells: &mut Query<CellValues>) {
+    let l = &field.layout;
+    let v3 = |c: usize, o: usize| {
+        DVec3::new(
+            field.value(c, o),
+            field.value(c, o + 1),
+            field.value(c, o + 2),
+        )
+    };
+    for (of, index, count, mass, vf, bulk, vel, vel_msq, radius, omega, stress, pressure, var) in
+        cells.iter_mut()
+    {
+        if of.0 != owner {
+            continue;
+        }
+        let c = field.grid.index(index.0);
+        let off = |p: Property| l.offset(p).unwrap_or(0);
+        if let Some(mut x) = count {
+            x.0 = field.value(c, off(Property::Count));
+        }
+        if let Some(mut x) = mass {
+            x.0 = field.value(c, off(Property::Mass));
+        }
+        if let Some(mut x) = vf {
+            x.0 = field.value(c, off(Property::Vf));
+        }
+        if let Some(mut x) = bulk {
+            x.0 = field.value(c, off(Property::BulkDensity));
+        }
+        if let Some(mut x) = vel {
+            x.0 = v3(c, off(Property::Vel));
+        }
+        if let Some(mut x) = vel_msq {
+            x.0 = v3(c, off(Property::VelMsq));
+        }
+        if let Some(mut x) = radius {
+            x.0 = field.value(c, off(Property::Radius));
+        }
+        if let Some(mut x) = omega {
+            x.0 = v3(c, off(Property::Omega));
+        }
+        if let Some(mut x) = stress {
+            let o = off(Property::Stress);
+            x.0 = std::array::from_fn(|k| field.value(c, o + k));
+        }
+        if let Some(mut x) = pressure {
+            x.0 = field.value(c, off(Property::Pressure));
+        }
+        if let (Some(mut x), Some(t)) = (var, &field.temporal) {
+            for k in 0..l.width {
+                x.0[k] = t.variance(c, k);
+            }
+        }
+    }
+}

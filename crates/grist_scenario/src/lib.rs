@@ -9,6 +9,7 @@
 //! ```
 
 pub mod compile;
+mod entries;
 pub mod error;
 pub mod from_file;
 pub mod locate;

@@ -4,7 +4,7 @@
 use std::fmt;
 
 use glam::DVec3;
-use grist_dem::{Axis, Material};
+use grist_dem::{Axis, Material, Region};
 use serde::{Deserialize, Deserializer, de};
 
 use crate::{stage::Stage, systems::SystemDef};
@@ -126,40 +126,6 @@ fn yes() -> bool {
     true
 }
 
-/// A region: `Box(lo, hi)`, `Cylinder(axis, center: (a, b), radius, lo, hi)` or
-/// `Sphere(center, radius)`; m.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub enum RegionDef {
-    /// Axis-aligned box.
-    Box {
-        /// Lower corner, m.
-        lo: DVec3,
-        /// Upper corner, m.
-        hi: DVec3,
-    },
-    /// Cylinder along `axis`.
-    Cylinder {
-        /// Axis direction.
-        axis: Axis,
-        /// Axis position in the plane normal to it, m.
-        center: (f64, f64),
-        /// Radius, m.
-        radius: f64,
-        /// Start along the axis, m.
-        lo: f64,
-        /// End along the axis, m.
-        hi: f64,
-    },
-    /// Ball.
-    Sphere {
-        /// Centre, m.
-        center: DVec3,
-        /// Radius, m.
-        radius: f64,
-    },
-}
-
 /// A radius distribution, m: `Constant(r)`, `Uniform(lo, hi)`, `Normal(mean, sd, lo, hi)`
 /// (redrawn until inside `[lo, hi]`) or `Discrete([(r, weight), ...])`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -182,7 +148,7 @@ pub enum InsertDef {
     /// (exactly one of the two).
     Pack {
         /// Where.
-        region: RegionDef,
+        region: Region,
         /// Number of particles.
         #[serde(default)]
         count: Option<usize>,
@@ -206,7 +172,7 @@ pub enum InsertDef {
     /// A simple cubic lattice filling `region`, at startup.
     Lattice {
         /// Where.
-        region: RegionDef,
+        region: Region,
         /// Lattice spacing, m (at least the largest diameter).
         spacing: f64,
         /// Radius distribution.
@@ -223,7 +189,7 @@ pub enum InsertDef {
     /// Pours `rate` particles per second into `region` until time `until`.
     Pour {
         /// Where.
-        region: RegionDef,
+        region: Region,
         /// Particles per second (> 0).
         rate: f64,
         /// End time, s (> 0).

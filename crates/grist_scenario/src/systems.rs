@@ -201,7 +201,7 @@ macro_rules! euler_keywords {
             /// Only particles inside count; the grid covers its bounding box. Default: the
             /// domain.
             #[serde(default)]
-            pub region: Option<crate::schema::RegionDef>,
+            pub region: Option<grist_dem::Region>,
             /// What to compute.
             pub properties: Vec<Property>,
             /// `Center` (default) or `Trilinear`.
@@ -230,7 +230,7 @@ macro_rules! euler_keywords {
                     id: self.id.clone(),
                     nevery: self.nevery,
                     cell_size,
-                    region: self.region.as_ref().map(crate::compile::region),
+                    region: self.region.clone(),
                     properties: self.properties.clone(),
                     deposition: self.deposition,
                     cell_volume_correction: self.cell_volume_correction,
@@ -433,7 +433,7 @@ pub struct AddForceSteadyStateDef {
     pub group: Option<String>,
     /// Only particles inside. Default: everywhere.
     #[serde(default)]
-    pub region: Option<crate::schema::RegionDef>,
+    pub region: Option<grist_dem::Region>,
     /// The steady state.
     pub state_0: StateZeroDef,
     /// Fraction of the velocity error removed per step, in [0, 1]. Default 1.
@@ -519,7 +519,7 @@ impl SystemKind for AddForceSteadyStateDef {
         let config = AddForceConfig {
             id: self.id.clone(),
             group,
-            region: self.region.as_ref().map(crate::compile::region),
+            region: self.region.clone(),
             state_0,
             force_vel_factor: self.force_vel_factor,
             random_walk: self.random_walk,

@@ -5,8 +5,10 @@ use grist_core::{CounterRng, SimError};
 
 use crate::wall::Axis;
 
-/// A region of space particles are inserted into.
-#[derive(Clone, Debug, PartialEq)]
+/// A region of space particles are inserted into: in a scenario `Box(lo, hi)`,
+/// `Cylinder(axis, center: (a, b), radius, lo, hi)` or `Sphere(center, radius)`.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
 pub enum Region {
     /// The box `[lo, hi]`, m.
     Box {

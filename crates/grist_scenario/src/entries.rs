@@ -1,0 +1,246 @@
+//! The wall and insertion entries of a scenario, checked and converted to the library's
+//! walls and insertion commands.
+
+use glam::DVec3;
+use grist_core::SimError;
+use grist_dem::{Insert, PackTarget, RadiusDistribution, Region, Template, Wall};
+
+use crate::{
+    compile::Context,
+    from_file,
+    schema::{InsertDef, RadiusDef, WallDef},
+};
+
+pub(crate) fn compile_walls(defs: &[WallDef], cx: &mut Context) -> Vec<Wall> {
+    let mut out = Vec::new();
+    for (k, def) in defs.iter().enumerate() {
+        let at = format!("walls[{k}]");
+        let (id, material, velocity, angular_velocity) = match def {
+            WallDef::Plane {
+                id,
+                material,
+                velocity,
+                angular_velocity,
+                ..
+            }
+            | WallDef::Box {
+                id,
+                material,
+                velocity,
+                angular_velocity,
+                ..
+            }
+            | WallDef::Cylinder {
+                id,
+                material,
+                velocity,
+                angular_velocity,
+                ..
+            } => (id, material, *velocity, *angular_velocity),
+        };
+        cx.claim_id(&at, id);
+        let Some(mat) = cx.material(&format!("{at}.material"), material) else {
+            continue;
+        };
+        let walls = match def {
+            WallDef::Plane { point, normal, .. } => {
+                if !(normal.is_finite() && normal.length() > 0.0) {
+                    cx.problem(format!("{at}.normal"), "must be a finite non-zero vector");
+                    continue;
+                }
+                vec![Wall::plane(id, *point, *normal, mat)]
+            }
+            WallDef::Box { lo, hi, .. } => {
+                if !(lo.is_finite() && hi.is_finite() && (*hi - *lo).min_element() > 0.0) {
+                    cx.problem(format!("{at}.hi"), "must exceed `lo` on every axis (m)");
+                    continue;
+                }
+                Wall::cuboid(id, *lo, *hi, mat)
+            }
+            WallDef::Cylinder {
+                axis,
+                center,
+                radius,
+                inside,
+                ..
+            } => {
+                let mut c = DVec3::ZERO;
+                let (a, b) = match axis.index() {
+                    0 => (1, 2),
+                    1 => (0, 2),
+                    _ => (0, 1),
+                };
+                c[a] = center.0;
+                c[b] = center.1;
+                vec![Wall::cylinder(id, *axis, c, *radius, *inside, mat)]
+            }
+        };
+        for w in walls {
+            let w = w.moving(velocity).rotating(angular_velocity);
+            let remap = |e: SimError| match e {
+                SimError::Config { field, message } => SimError::Config {
+                    field: field.replacen(&format!("walls.{}", w.id), &at, 1),
+                    message,
+                },
+                e => e,
+            };
+            if cx.check(w.validate().map_err(remap)).is_some() {
+                out.push(w);
+            }
+        }
+    }
+    out
+}
+
+fn radius(def: &RadiusDef) -> RadiusDistribution {
+    match def {
+        RadiusDef::Constant(r) => RadiusDistribution::Constant(*r),
+        RadiusDef::Uniform(lo, hi) => RadiusDistribution::Uniform(*lo, *hi),
+        RadiusDef::Normal(mean, sd, lo, hi) => RadiusDistribution::Normal {
+            mean: *mean,
+            sd: *sd,
+            lo: *lo,
+            hi: *hi,
+        },
+        RadiusDef::Discrete(list) => RadiusDistribution::Discrete(list.clone()),
+    }
+}
+
+/// Checks that `region` lies inside the domain (to a relative 1e-9 of its size).
+fn check_inside(at: &str, region: &Region, cx: &mut Context) -> bool {
+    if !cx.domain_ok {
+        return true;
+    }
+    let (lo, hi) = region.bounds();
+    let d = cx.domain;
+    let tol = 1e-9 * d.length().max_element();
+    let inside = (0..3).all(|a| lo[a] >= d.lo[a] - tol && hi[a] <= d.hi[a] + tol);
+    if !inside && lo.is_finite() && hi.is_finite() {
+        cx.problem(
+            format!("{at}.region"),
+            format!(
+                "reaches outside the domain: region spans {:?}..{:?} m, domain {:?}..{:?} m",
+                lo.to_array(),
+                hi.to_array(),
+                d.lo.to_array(),
+                d.hi.to_array()
+            ),
+        );
+    }
+    inside
+}
+
+pub(crate) fn compile_insert(k: usize, def: &InsertDef, cx: &mut Context) -> Option<Insert> {
+    let at = format!("insert[{k}]");
+    let insert = match def {
+        InsertDef::Pack {
+            region: r,
+            count,
+            volume_fraction,
+            radius: rad,
+            material,
+            group,
+            velocity,
+            max_attempts,
+        } => {
+            let material = cx.material(&format!("{at}.material"), material)?;
+            let mut template = Template::new(radius(rad), material);
+            template.group = cx.group(group.as_deref());
+            template.velocity = *velocity;
+            let target = match (count, volume_fraction) {
+                (Some(n), None) => PackTarget::Count(*n),
+                (None, Some(f)) => PackTarget::VolumeFraction(*f),
+                _ => {
+                    cx.problem(
+                        at.clone(),
+                        "give exactly one of `count` or `volume_fraction`",
+                    );
+                    return None;
+                }
+            };
+            Insert::Pack {
+                region: r.clone(),
+                target,
+                template,
+                max_attempts: *max_attempts,
+            }
+        }
+        InsertDef::Lattice {
+            region: r,
+            spacing,
+            radius: rad,
+            material,
+            group,
+            velocity,
+        } => {
+            let material = cx.material(&format!("{at}.material"), material)?;
+            let mut template = Template::new(radius(rad), material);
+            template.group = cx.group(group.as_deref());
+            template.velocity = *velocity;
+            Insert::Lattice {
+                region: r.clone(),
+                spacing: *spacing,
+                template,
+            }
+        }
+        InsertDef::Pour {
+            region: r,
+            rate,
+            until,
+            radius: rad,
+            material,
+            group,
+            velocity,
+        } => {
+            let material = cx.material(&format!("{at}.material"), material)?;
+            let mut template = Template::new(radius(rad), material);
+            template.group = cx.group(group.as_deref());
+            template.velocity = *velocity;
+            Insert::Pour {
+                region: r.clone(),
+                rate: *rate,
+                until: *until,
+                template,
+            }
+        }
+        InsertDef::FromFile {
+            path,
+            material,
+            group,
+        } => {
+            let material = cx.material(&format!("{at}.material"), material)?;
+            let group = cx.group(group.as_deref());
+            let file = cx.base_dir.join(path);
+            let list =
+                from_file::read_particles(&file, &format!("{at}.path"), material, group, cx)?;
+            Insert::Particles(list)
+        }
+    };
+    cx.check(insert.validate(k, &cx.materials))?;
+    if let Insert::Pack { region, .. }
+    | Insert::Lattice { region, .. }
+    | Insert::Pour { region, .. } = &insert
+        && !check_inside(&at, region, cx)
+    {
+        return None;
+    }
+    if let Insert::Pack {
+        region,
+        target: PackTarget::Count(n),
+        template,
+        ..
+    } = &insert
+    {
+        let fraction = *n as f64 * template.radius.mean_volume() / region.volume();
+        if fraction > 0.6 {
+            cx.problem(
+                format!("{at}.count"),
+                format!(
+                    "{n} particles cannot fit: they would fill a volume fraction {fraction:.3} of the region, above the random close packing limit (about 0.64; random insertion jams near 0.35)"
+                ),
+            );
+            return None;
+        }
+    }
+    Some(insert)
+}
