@@ -93,14 +93,20 @@ impl DumpParticlesPlugin {
         if self.every == 0 {
             return Err(SimError::config(format!("{at}.every"), "must be >= 1 step"));
         }
-        if self.name.is_empty() || self.name.contains(['/', '\\']) || self.name == ".." {
-            return Err(SimError::config(
-                format!("{at}.path"),
-                format!("must be a plain folder name, got `{}`", self.name),
-            ));
-        }
-        Ok(())
+        check_folder_name(at, &self.name)
     }
+}
+
+/// Checks that `name` is a plain folder name inside the output folder; the error names
+/// `<at>.path`.
+pub fn check_folder_name(at: &str, name: &str) -> Result<(), SimError> {
+    if name.is_empty() || name.contains(['/', '\\']) || name == ".." {
+        return Err(SimError::config(
+            format!("{at}.path"),
+            format!("must be a plain folder name, got `{name}`"),
+        ));
+    }
+    Ok(())
 }
 
 impl SimPlugin for DumpParticlesPlugin {

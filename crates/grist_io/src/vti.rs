@@ -16,7 +16,7 @@ use vtkio::model::{
 
 use crate::{
     atomic::{output_error, write_atomic},
-    dump::{add_output_system, write_indexed},
+    dump::{add_output_system, check_folder_name, write_indexed},
     pvd::Collection,
 };
 
@@ -95,11 +95,19 @@ pub struct DumpEulerPlugin {
     pub name: String,
 }
 
+impl DumpEulerPlugin {
+    /// Checks the interval and the folder name; errors name `<at>.every` or `<at>.path`.
+    pub fn validate(&self, at: &str) -> Result<(), SimError> {
+        if self.every == 0 {
+            return Err(SimError::config(format!("{at}.every"), "must be >= 1 step"));
+        }
+        check_folder_name(at, &self.name)
+    }
+}
+
 impl SimPlugin for DumpEulerPlugin {
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
-        if self.every == 0 {
-            return Err(SimError::config("dump_euler.every", "must be >= 1 step"));
-        }
+        self.validate("dump_euler")?;
         let (every, source) = (self.every, self.source.clone());
         let folder = self.dir.join(&self.name);
         let collection = Arc::new(Mutex::new(Collection::new(

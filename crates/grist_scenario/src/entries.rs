@@ -92,6 +92,22 @@ pub(crate) fn compile_walls(defs: &[WallDef], cx: &mut Context) -> Vec<Wall> {
     out
 }
 
+/// The particles one insertion makes: radius, material (by name), group (by name), velocity.
+fn template(
+    cx: &mut Context,
+    at: &str,
+    rad: &RadiusDef,
+    material: &str,
+    group: &Option<String>,
+    velocity: DVec3,
+) -> Option<Template> {
+    let material = cx.material(&format!("{at}.material"), material)?;
+    let mut t = Template::new(radius(rad), material);
+    t.group = cx.group(group.as_deref());
+    t.velocity = velocity;
+    Some(t)
+}
+
 fn radius(def: &RadiusDef) -> RadiusDistribution {
     match def {
         RadiusDef::Constant(r) => RadiusDistribution::Constant(*r),
@@ -143,10 +159,7 @@ pub(crate) fn compile_insert(k: usize, def: &InsertDef, cx: &mut Context) -> Opt
             velocity,
             max_attempts,
         } => {
-            let material = cx.material(&format!("{at}.material"), material)?;
-            let mut template = Template::new(radius(rad), material);
-            template.group = cx.group(group.as_deref());
-            template.velocity = *velocity;
+            let template = template(cx, &at, rad, material, group, *velocity)?;
             let target = match (count, volume_fraction) {
                 (Some(n), None) => PackTarget::Count(*n),
                 (None, Some(f)) => PackTarget::VolumeFraction(*f),
@@ -173,10 +186,7 @@ pub(crate) fn compile_insert(k: usize, def: &InsertDef, cx: &mut Context) -> Opt
             group,
             velocity,
         } => {
-            let material = cx.material(&format!("{at}.material"), material)?;
-            let mut template = Template::new(radius(rad), material);
-            template.group = cx.group(group.as_deref());
-            template.velocity = *velocity;
+            let template = template(cx, &at, rad, material, group, *velocity)?;
             Insert::Lattice {
                 region: r.clone(),
                 spacing: *spacing,
@@ -192,10 +202,7 @@ pub(crate) fn compile_insert(k: usize, def: &InsertDef, cx: &mut Context) -> Opt
             group,
             velocity,
         } => {
-            let material = cx.material(&format!("{at}.material"), material)?;
-            let mut template = Template::new(radius(rad), material);
-            template.group = cx.group(group.as_deref());
-            template.velocity = *velocity;
+            let template = template(cx, &at, rad, material, group, *velocity)?;
             Insert::Pour {
                 region: r.clone(),
                 rate: *rate,

@@ -382,22 +382,16 @@ impl SystemKind for DumpEulerDef {
         &[StepSystems::Output]
     }
     fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
-        if self.every == 0 {
-            cx.problem(format!("{at}.every"), "must be >= 1 step");
-            return None;
-        }
-        if self.path.is_empty() || self.path.contains(['/', '\\']) || self.path == ".." {
-            cx.problem(format!("{at}.path"), "must be a plain folder name");
-            return None;
-        }
         cx.refer(format!("{at}.source"), &self.source, 0);
-        cx.claim_output(at, &format!("{}/{}", self.path, self.source))?;
-        Some(Arc::new(DumpEulerPlugin {
+        let p = DumpEulerPlugin {
             source: self.source.clone(),
             every: self.every,
             dir: cx.out_dir.clone(),
             name: self.path.clone(),
-        }))
+        };
+        cx.check(p.validate(at))?;
+        cx.claim_output(at, &format!("{}/{}", self.path, self.source))?;
+        Some(Arc::new(p))
     }
 }
 
