@@ -233,3 +233,157 @@ fn boundary_force_on_a_hand_built_block_matches_the_formula() {
     let inside = grid.center(grid.index(UVec3::new(1, 1, 0)));
     assert_eq!(boundary_force(&field, b, inside, inside), DVec3::ZERO);
 }
+
+/// Highest centre (m) any particle reaches in `steps` steps, and the particles left in the
+/// grid at the end, for particles launched upward at 0.1 m/s from 1 mm below an interface at
+/// z = 5 mm below which the steady state has material (vf 0.5, at rest, random walk σ = 0.01
+/// m/s); fvf = 0.001 lets them cross it; the boundary force on or off.
+fn launched_through_interface(boundary: Option<BoundaryForce>, steps: u64) -> (f64, usize) {
+    let grid = EulerGrid::new(DVec3::ZERO, DVec3::splat(0.01), 1e-3, "g").unwrap();
+    let n = grid.len();
+    let below: Vec<bool> = (0..n).map(|k| grid.coords(k).z < 5).collect();
+    let field = TargetField {
+        grid,
+        filled: below.clone(),
+        vf: below.iter().map(|&b| if b { 0.5 } else { 0.0 }).collect(),
+        vel: vec![DVec3::ZERO; n],
+        vel_var: vec![DVec3::splat(1e-4); n],
+    };
+    let mut c = config(field, 1e-3, true);
+    c.boundary = boundary;
+    let (materials, bead) = common::materials(common::bead(0.5, 0.5));
+    let list = (0..25)
+        .map(|k| {
+            let x = DVec3::new(3.0 + (k % 5) as f64, 3.0 + (k / 5) as f64, 4.0) * 1e-3;
+            ParticleSpec::new(x, 1e-4, bead).with_velocity(DVec3::new(0.0, 0.0, 0.1))
+        })
+        .collect();
+    let mut sim = Simulation::builder()
+        .dt(1e-4)
+        .seed(5)
+        .domain(Domain::new(
+            DVec3::splat(-1.0),
+            DVec3::splat(1.0),
+            [false; 3],
+        ))
+        .plugin(DemPlugin {
+            materials,
+            walls: vec![],
+            insert: vec![Insert::Particles(list)],
+        })
+        .plugin(AddForcePlugin(c))
+        .build()
+        .unwrap();
+    let mut top = f64::MIN;
+    for _ in 0..steps {
+        sim.step().unwrap();
+        let world = sim.world_mut();
+        for x in world.query::<&Position>().iter(world) {
+            top = top.max(x.0.z);
+        }
+    }
+    let world = sim.world_mut();
+    let inside = world
+        .query::<&Position>()
+        .iter(world)
+        .filter(|x| grid.cell_of(x.0).is_some())
+        .count();
+    (top, inside)
+}
+
+#[test]
+fn the_boundary_force_keeps_particles_within_a_cell_of_the_interface() {
+    let b = BoundaryForce {
+        limit: 0.05,
+        factor: 20.0,
+    };
+    let (top, inside) = launched_through_interface(Some(b), 100_000);
+    println!(
+        "boundary force on: highest centre {top:.6} m after 100,000 steps, {inside}/25 in the grid"
+    );
+    assert!(
+        top < 6e-3,
+        "a particle rose to {top} m (interface at 5 mm, cells of 1 mm)"
+    );
+    assert_eq!(inside, 25);
+    let (top, inside) = launched_through_interface(None, 2_000);
+    println!(
+        "boundary force off: highest centre {top:.4} m after 2,000 steps, {inside}/25 in the grid"
+    );
+    assert!(
+        top > 0.01 && inside == 0,
+        "without it they leave: {top} m, {inside} left"
+    );
+}
+
+/// Mean distance from the axis of particles spread over a disc of radius 38 mm, before and
+/// after 4,000 steps of 0.5 ms (one revolution at 3 rad/s) driven through a rigid rotation
+/// about y sampled on cells of 4 mm (fvf = 1, no random walk).
+fn rotated_disc(interpolate: bool) -> (f64, f64) {
+    let omega = DVec3::new(0.0, 3.0, 0.0);
+    let grid = EulerGrid::new(
+        DVec3::new(-0.042, 0.0, -0.042),
+        DVec3::new(0.042, 0.014, 0.042),
+        4e-3,
+        "g",
+    )
+    .unwrap();
+    let n = grid.len();
+    let centres: Vec<DVec3> = (0..n).map(|k| grid.center(k)).collect();
+    let field = TargetField {
+        grid,
+        filled: vec![true; n],
+        vf: vec![0.5; n],
+        vel: centres.iter().map(|c| omega.cross(*c)).collect(),
+        vel_var: vec![DVec3::ZERO; n],
+    };
+    let mut c = config(field, 1.0, false);
+    c.interpolate = interpolate;
+    let (materials, bead) = common::materials(common::bead(0.5, 0.5));
+    let mut rng = CounterRng::new(9, 0, 0, RngStream::User);
+    let mut list = Vec::new();
+    while list.len() < 2000 {
+        let x = DVec3::new(rng.uniform() - 0.5, rng.uniform(), rng.uniform() - 0.5)
+            * DVec3::new(0.076, 0.014, 0.076);
+        if x.x.hypot(x.z) < 0.038 {
+            list.push(ParticleSpec::new(x, 1e-3, bead).with_velocity(omega.cross(x)));
+        }
+    }
+    let mut sim = Simulation::builder()
+        .dt(5e-4)
+        .domain(Domain::new(
+            DVec3::new(-0.042, 0.0, -0.042),
+            DVec3::new(0.042, 0.014, 0.042),
+            [false, true, false],
+        ))
+        .plugin(DemPlugin {
+            materials,
+            walls: vec![],
+            insert: vec![Insert::Particles(list)],
+        })
+        .plugin(AddForcePlugin(c))
+        .build()
+        .unwrap();
+    let mean_r = |sim: &mut Simulation| {
+        let world = sim.world_mut();
+        let r: Vec<f64> = world
+            .query::<&Position>()
+            .iter(world)
+            .map(|x| x.0.x.hypot(x.0.z))
+            .collect();
+        r.iter().sum::<f64>() / r.len() as f64
+    };
+    let before = mean_r(&mut sim);
+    sim.run(4000).unwrap();
+    (before, mean_r(&mut sim))
+}
+
+#[test]
+fn a_sampled_rigid_rotation_carries_particles_round_without_contracting_them() {
+    for interpolate in [false, true] {
+        let (before, after) = rotated_disc(interpolate);
+        let rel = (after - before) / before;
+        println!("interpolate {interpolate}: mean radius {before:.6} -> {after:.6} m ({rel:+.2e})");
+        assert!(rel.abs() < 0.01, "interpolate {interpolate}: {rel:+.3e}");
+    }
+}

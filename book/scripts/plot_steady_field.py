@@ -1,7 +1,7 @@
 """Draws the steady velocity field of an Euler dump (.vti) as arrows over the volume fraction,
 averaged over the periodic (y) axis: the picture of the book's steady-state chapter.
 
-Usage: python3 book/scripts/plot_steady_field.py out/drum/euler/steady_<step>.vti OUT.png
+Usage: python3 book/scripts/plot_steady_field.py out/drum_sample/euler/steady_<step>.vti OUT.png
 Needs the `vtk` and `matplotlib` packages (pip install vtk matplotlib).
 """
 import sys

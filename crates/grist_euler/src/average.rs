@@ -11,7 +11,6 @@ use grist_core::{
 use grist_dem::{
     ContactConfig, ContactState, Region,
     contact::{ContactSlot, virial::contact_virials},
-    insert::Insertions,
 };
 use serde::{Deserialize, Serialize};
 
@@ -268,39 +267,7 @@ impl SimPlugin for EulerPlugin {
         let at = c.id.clone();
         c.validate(&at)?;
         let world = sim.world_mut();
-        let h0 = match c.cell_size {
-            CellSize::Absolute(h) => h,
-            CellSize::Relative(f) => {
-                let r = world
-                    .get_resource::<Insertions>()
-                    .map(|i| {
-                        i.commands
-                            .iter()
-                            .map(|c| c.max_radius())
-                            .fold(0.0, f64::max)
-                    })
-                    .unwrap_or(0.0);
-                if r <= 0.0 {
-                    return Err(SimError::config(
-                        format!("{at}.cell_size_relative"),
-                        "no particles are inserted to take the diameter from; use cell_size_absolute",
-                    ));
-                }
-                f * 2.0 * r
-            }
-        };
-        let (lo, hi) = match &c.region {
-            Some(r) => r.bounds(),
-            None => {
-                let d = world.resource::<grist_core::Domain>();
-                (d.lo, d.hi)
-            }
-        };
-        let key = match c.cell_size {
-            CellSize::Relative(_) => "cell_size_relative",
-            CellSize::Absolute(_) => "cell_size_absolute",
-        };
-        let grid = EulerGrid::new(lo, hi, h0, &format!("{at}.{key}"))?;
+        let grid = EulerGrid::for_world(world, c.cell_size, c.region.as_ref(), &at)?;
         let layout = Layout::new(&c.properties)
             .map_err(|m| SimError::config(format!("{at}.properties"), m))?;
         let fraction = match (&c.region, c.cell_volume_correction) {

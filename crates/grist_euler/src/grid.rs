@@ -1,7 +1,11 @@
 //! The static Cartesian grid of Euler cells (SPEC section 2).
 
+use bevy_ecs::world::World;
 use glam::{DVec3, UVec3};
 use grist_core::SimError;
+use grist_dem::{Region, insert::Insertions};
+
+use crate::average::CellSize;
 
 /// A grid over the box `[lo, lo + n·h]`: `n` cells per axis of edge `h`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -45,6 +49,46 @@ impl EulerGrid {
             h: l / cells,
             n,
         })
+    }
+
+    /// The grid a system `at` asks for in `world`: over `region`'s bounding box (the domain
+    /// without one), with cells of `cell_size` (a relative size is a multiple of the largest
+    /// diameter any insertion of the world produces).
+    pub fn for_world(
+        world: &World,
+        cell_size: CellSize,
+        region: Option<&Region>,
+        at: &str,
+    ) -> Result<Self, SimError> {
+        let (key, h0) = match cell_size {
+            CellSize::Absolute(h) => ("cell_size_absolute", h),
+            CellSize::Relative(f) => {
+                let r = world
+                    .get_resource::<Insertions>()
+                    .map(|i| {
+                        i.commands
+                            .iter()
+                            .map(|c| c.max_radius())
+                            .fold(0.0, f64::max)
+                    })
+                    .unwrap_or(0.0);
+                if r <= 0.0 {
+                    return Err(SimError::config(
+                        format!("{at}.cell_size_relative"),
+                        "no particles are inserted to take the diameter from; use cell_size_absolute",
+                    ));
+                }
+                ("cell_size_relative", f * 2.0 * r)
+            }
+        };
+        let (lo, hi) = match region {
+            Some(r) => r.bounds(),
+            None => {
+                let d = world.resource::<grist_core::Domain>();
+                (d.lo, d.hi)
+            }
+        };
+        Self::new(lo, hi, h0, &format!("{at}.{key}"))
     }
 
     /// Number of cells.

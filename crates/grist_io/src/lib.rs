@@ -5,6 +5,7 @@
 
 pub mod atomic;
 pub mod dump;
+pub mod particles_csv;
 pub mod pvd;
 pub mod state;
 pub mod summary;

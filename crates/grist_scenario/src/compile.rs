@@ -114,6 +114,24 @@ impl Context {
         }
     }
 
+    /// The existing group called `name` (an insertion or a `SetGroup` stage creates it),
+    /// reporting an unknown name at `at`.
+    pub fn existing_group(&mut self, at: &str, name: &str) -> Option<Group> {
+        match self.groups.iter().position(|g| g == name) {
+            Some(k) => Some(Group(k as u16 + 1)),
+            None => {
+                let known = self.groups.clone();
+                self.problem(
+                    at,
+                    format!(
+                        "no insertion or `SetGroup` stage creates group `{name}`; groups: {known:?}"
+                    ),
+                );
+                None
+            }
+        }
+    }
+
     /// Claims the output name `name` for the entry at `at`; two entries writing the same
     /// files is an error.
     pub fn claim_output(&mut self, at: &str, name: &str) -> Option<()> {
@@ -299,6 +317,13 @@ pub fn compile(scenario: Scenario, base_dir: &Path, out_dir: &Path) -> Result<Pl
         .enumerate()
         .filter_map(|(k, i)| entries::compile_insert(k, i, &mut cx))
         .collect();
+    // Groups the stages create exist for the systems that name them.
+    for (k, stage) in s.stages.iter().enumerate() {
+        if let crate::stage::Stage::SetGroup { group, region } = stage {
+            cx.check(region.validate(&format!("stages[{k}].region")));
+            cx.group(Some(group));
+        }
+    }
     let mut plugins: Vec<Arc<dyn SimPlugin>> = Vec::new();
     let mut schedule: Vec<ScheduleEntry> = BASE
         .iter()
@@ -343,7 +368,7 @@ pub fn compile(scenario: Scenario, base_dir: &Path, out_dir: &Path) -> Result<Pl
                     Resolved::SaveState { source, .. } => {
                         cx.refer(format!("stages[{k}].source"), source, 1);
                     }
-                    Resolved::Run(_) => {}
+                    Resolved::Run(_) | Resolved::WriteParticles(_) | Resolved::SetGroup { .. } => {}
                 }
                 stages.push(r);
             }

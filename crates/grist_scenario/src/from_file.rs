@@ -1,6 +1,7 @@
 //! `FromFile`: particles from a CSV file with header `x,y,z,vx,vy,vz,radius` and optional
 //! columns `id,omega_x,omega_y,omega_z,group` (in any order), so that a bed exported from
-//! another DEM code can be loaded. Units: m, m/s, rad/s.
+//! another DEM code (or a `WriteParticles` stage) can be loaded. Units: m, m/s, rad/s. An
+//! empty `group` field means the entry's `group`.
 
 use std::path::Path;
 
@@ -163,10 +164,12 @@ pub fn read_particles(
             );
             return None;
         }
-        let group = if column[11] != usize::MAX {
-            cx.group(Some(fields[column[11]].trim()))
-        } else {
-            group
+        // An empty `group` field (as `WriteParticles` writes for the group "all") keeps the
+        // entry's group.
+        let group = match column[11] {
+            usize::MAX => group,
+            c if fields[c].trim().is_empty() => group,
+            c => cx.group(Some(fields[c].trim())),
         };
         let mut p = ParticleSpec::new(DVec3::new(num[0], num[1], num[2]), num[6], material)
             .with_velocity(DVec3::new(num[3], num[4], num[5]))

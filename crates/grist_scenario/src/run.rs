@@ -90,7 +90,9 @@ impl Runner {
             .map(|s| match s {
                 Resolved::Run(n) => *n,
                 Resolved::RunUntil { max_steps, .. } => *max_steps,
-                Resolved::SaveState { .. } => 0,
+                Resolved::SaveState { .. }
+                | Resolved::WriteParticles(_)
+                | Resolved::SetGroup { .. } => 0,
             })
             .sum();
         let steps_before = self.sim.clock().step;
@@ -166,6 +168,24 @@ impl Runner {
                             })?;
                     grist_io::state::save_state(field, path)?;
                     world.resource_mut::<OutputFiles>().record(path);
+                }
+                Resolved::WriteParticles(path) => {
+                    let groups = &self.loaded.plan.groups;
+                    let world = self.sim.world_mut();
+                    grist_io::particles_csv::write_particles_csv(world, groups, path)?;
+                    world.resource_mut::<OutputFiles>().record(path);
+                }
+                Resolved::SetGroup { group, region } => {
+                    let k = self.loaded.plan.groups.iter().position(|g| g == group);
+                    // The compiler created every stage's group.
+                    let g = grist_core::Group(k.map_or(0, |k| k as u16 + 1));
+                    let world = self.sim.world_mut();
+                    let mut q = world.query::<(&grist_core::Position, &mut grist_core::Group)>();
+                    for (x, mut tag) in q.iter_mut(world) {
+                        if region.contains(x.0) {
+                            *tag = g;
+                        }
+                    }
                 }
             }
         }

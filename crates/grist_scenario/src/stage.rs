@@ -2,8 +2,8 @@
 
 use serde::Deserialize;
 
-/// One stage: `Run(steps: N)`, `Run(time: T)`, `RunUntil(converged: "id", max_steps: N)` or
-/// `SaveState(source: "id", path)`.
+/// One stage: `Run(steps: N)`, `Run(time: T)`, `RunUntil(converged: "id", max_steps: N)`,
+/// `SaveState(source: "id", path)`, `WriteParticles(path)` or `SetGroup(group, region)`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub enum Stage {
@@ -33,6 +33,20 @@ pub enum Stage {
         /// The file.
         path: String,
     },
+    /// Writes every particle to a CSV file at `path` (relative to the output folder) in the
+    /// format `FromFile` reads, so that another scenario can start from this bed.
+    WriteParticles {
+        /// The file.
+        path: String,
+    },
+    /// Puts every particle inside `region` into `group` (LIGGGHTS `group ID region` with
+    /// `set group`): colours a bed before a mixing run.
+    SetGroup {
+        /// The group's name (created if no insertion names it).
+        group: String,
+        /// Where.
+        region: grist_dem::Region,
+    },
 }
 
 /// A stage with its quantities resolved and checked.
@@ -53,6 +67,15 @@ pub enum Resolved {
         source: String,
         /// The file.
         path: std::path::PathBuf,
+    },
+    /// Write the particles to the CSV file `path`.
+    WriteParticles(std::path::PathBuf),
+    /// Put the particles inside `region` into the group named `group`.
+    SetGroup {
+        /// The group's name.
+        group: String,
+        /// Where.
+        region: grist_dem::Region,
     },
 }
 
@@ -79,21 +102,23 @@ impl Stage {
             Stage::SaveState {
                 ref source,
                 ref path,
+            } => Ok(Resolved::SaveState {
+                source: source.clone(),
+                path: inside(out_dir, path)?,
+            }),
+            Stage::WriteParticles { ref path } => {
+                Ok(Resolved::WriteParticles(inside(out_dir, path)?))
+            }
+            Stage::SetGroup {
+                ref group,
+                ref region,
             } => {
-                let p = std::path::Path::new(path);
-                if path.is_empty()
-                    || p.is_absolute()
-                    || p.components()
-                        .any(|c| matches!(c, std::path::Component::ParentDir))
-                {
-                    return Err((
-                        "path",
-                        format!("must be a relative path inside the output folder, got `{path}`"),
-                    ));
+                if group.is_empty() || group == "all" {
+                    return Err(("group", "name a group other than \"all\"".into()));
                 }
-                Ok(Resolved::SaveState {
-                    source: source.clone(),
-                    path: out_dir.join(p),
+                Ok(Resolved::SetGroup {
+                    group: group.clone(),
+                    region: region.clone(),
                 })
             }
             Stage::Run {
@@ -125,4 +150,23 @@ impl Stage {
             )),
         }
     }
+}
+
+/// `path` below `out_dir`: refused unless relative and free of `..`.
+fn inside(
+    out_dir: &std::path::Path,
+    path: &str,
+) -> Result<std::path::PathBuf, (&'static str, String)> {
+    let p = std::path::Path::new(path);
+    if path.is_empty()
+        || p.is_absolute()
+        || p.components()
+            .any(|c| matches!(c, std::path::Component::ParentDir))
+    {
+        return Err((
+            "path",
+            format!("must be a relative path inside the output folder, got `{path}`"),
+        ));
+    }
+    Ok(out_dir.join(p))
 }

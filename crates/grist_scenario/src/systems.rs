@@ -8,8 +8,8 @@ use glam::DVec3;
 use grist_core::{SimPlugin, StepSystems};
 use grist_dem::{ContactConfig, ContactModel, ContactPlugin, GravityPlugin};
 use grist_euler::{
-    CellSize, Deposition, EulerConfig, EulerPlugin, Property, SteadyConfig, TemporalConfig,
-    VolumeCorrection,
+    CellSize, Deposition, EulerConfig, EulerPlugin, MixingConfig, MixingPlugin, Property,
+    SteadyConfig, TemporalConfig, VolumeCorrection,
 };
 use grist_io::{DumpEulerPlugin, DumpParticlesPlugin};
 use grist_steady::{AddForceConfig, AddForcePlugin, BoundaryForce, StateSource, TargetField};
@@ -74,6 +74,8 @@ system_kinds! {
     DumpEuler(DumpEulerDef),
     /// Steady-state forcing (`PostForce`).
     AddForceSteadyState(AddForceSteadyStateDef),
+    /// The Lacey mixing index of two groups (`Measure`).
+    Mixing(MixingDef),
 }
 
 /// `Gravity(g: (x, y, z))`.
@@ -215,17 +217,7 @@ macro_rules! euler_keywords {
 
         impl $name {
             fn base(&self, at: &str, cx: &mut Context) -> Option<EulerConfig> {
-                let cell_size = match (self.cell_size_relative, self.cell_size_absolute) {
-                    (Some(c), None) => CellSize::Relative(c),
-                    (None, Some(h)) => CellSize::Absolute(h),
-                    _ => {
-                        cx.problem(
-                            at.to_owned(),
-                            "give exactly one of `cell_size_relative` or `cell_size_absolute`",
-                        );
-                        return None;
-                    }
-                };
+                let cell_size = cell_size(self.cell_size_relative, self.cell_size_absolute, at, cx)?;
                 Some(EulerConfig {
                     id: self.id.clone(),
                     nevery: self.nevery,
@@ -496,19 +488,7 @@ impl SystemKind for AddForceSteadyStateDef {
         };
         let group = match &self.group {
             None => None,
-            Some(name) => match cx.groups.iter().position(|g| g == name) {
-                Some(k) => Some(grist_core::Group(k as u16 + 1)),
-                None => {
-                    cx.problem(
-                        format!("{at}.group"),
-                        format!(
-                            "no insertion creates group `{name}`; groups: {:?}",
-                            cx.groups
-                        ),
-                    );
-                    return None;
-                }
-            },
+            Some(name) => Some(cx.existing_group(&format!("{at}.group"), name)?),
         };
         let config = AddForceConfig {
             id: self.id.clone(),
@@ -525,5 +505,86 @@ impl SystemKind for AddForceSteadyStateDef {
         };
         cx.check(config.validate(at))?;
         Some(Arc::new(AddForcePlugin(config)))
+    }
+}
+
+/// `Mixing(id, groups: ["a", "b"], cell_size_relative | cell_size_absolute, region, min_count
+/// [10], every)`: the Lacey index of two groups, published as `<id>.lacey`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MixingDef {
+    /// Identifier.
+    pub id: String,
+    /// The two groups, `["a", "b"]`.
+    pub groups: Vec<String>,
+    /// Sample cell edge as a multiple of the largest particle diameter.
+    #[serde(default)]
+    pub cell_size_relative: Option<f64>,
+    /// Sample cell edge, m.
+    #[serde(default)]
+    pub cell_size_absolute: Option<f64>,
+    /// Only particles inside count; the cells cover its bounding box. Default: the domain.
+    #[serde(default)]
+    pub region: Option<grist_dem::Region>,
+    /// Cells with fewer particles of the two groups are not counted (≥ 2). Default 10.
+    #[serde(default = "default_min_count")]
+    pub min_count: u32,
+    /// Interval, steps (≥ 1).
+    pub every: u64,
+}
+
+fn default_min_count() -> u32 {
+    10
+}
+
+impl SystemKind for MixingDef {
+    fn id(&self) -> Option<&str> {
+        Some(&self.id)
+    }
+    fn phases(&self) -> &'static [StepSystems] {
+        &[StepSystems::Measure]
+    }
+    fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
+        let cell_size = cell_size(self.cell_size_relative, self.cell_size_absolute, at, cx)?;
+        let [a, b] = self.groups.as_slice() else {
+            cx.problem(
+                format!("{at}.groups"),
+                format!("name exactly two groups, got {}", self.groups.len()),
+            );
+            return None;
+        };
+        let a = cx.existing_group(&format!("{at}.groups"), a);
+        let b = cx.existing_group(&format!("{at}.groups"), b);
+        let config = MixingConfig {
+            id: self.id.clone(),
+            groups: [a?, b?],
+            cell_size,
+            region: self.region.clone(),
+            min_count: self.min_count,
+            every: self.every,
+        };
+        cx.check(config.validate(at))?;
+        Some(Arc::new(MixingPlugin(config)))
+    }
+}
+
+/// The cell size of `cell_size_relative` or `cell_size_absolute`, exactly one of which must
+/// be given.
+fn cell_size(
+    relative: Option<f64>,
+    absolute: Option<f64>,
+    at: &str,
+    cx: &mut Context,
+) -> Option<CellSize> {
+    match (relative, absolute) {
+        (Some(c), None) => Some(CellSize::Relative(c)),
+        (None, Some(h)) => Some(CellSize::Absolute(h)),
+        _ => {
+            cx.problem(
+                at.to_owned(),
+                "give exactly one of `cell_size_relative` or `cell_size_absolute`",
+            );
+            None
+        }
     }
 }
