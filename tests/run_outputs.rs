@@ -228,3 +228,49 @@ fn cli_and_library_give_the_same_state() {
     std::fs::remove_dir_all(&out).unwrap();
     std::fs::remove_dir_all(&lib_out).unwrap();
 }
+
+#[test]
+fn write_particles_gives_back_the_final_state_to_the_bit_with_the_stage_groups() {
+    let out = temp_dir("bed_csv");
+    let loaded = grist::scenario::load(&scenario(), Some(&out)).unwrap();
+    let groups = loaded.plan.groups.clone();
+    let mut runner = Runner::new(loaded, 1).unwrap();
+    runner.run(&mut Silent).unwrap();
+    let snap = ParticleSnapshot::gather(runner.sim.world_mut());
+    let csv = std::fs::read_to_string(out.join("bed_out.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some("id,x,y,z,vx,vy,vz,omega_x,omega_y,omega_z,radius,group")
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), snap.len());
+    let green = groups.iter().position(|g| g == "green").unwrap() as u16 + 1;
+    let mut coloured = 0;
+    for (k, row) in rows.iter().enumerate() {
+        assert_eq!(row[0].parse::<u64>().unwrap(), snap.id[k]);
+        let num = |c: usize| row[c].parse::<f64>().unwrap().to_bits();
+        for a in 0..3 {
+            assert_eq!(num(1 + a), snap.position[3 * k + a].to_bits());
+            assert_eq!(num(4 + a), snap.velocity[3 * k + a].to_bits());
+            assert_eq!(num(7 + a), snap.omega[3 * k + a].to_bits());
+        }
+        assert_eq!(num(10), snap.radius[k].to_bits());
+        // SetGroup ran after the last step: the snapshot has the group too.
+        let name = match snap.group[k] {
+            0 => "",
+            g => groups[g as usize - 1].as_str(),
+        };
+        assert_eq!(row[11], name);
+        coloured += (snap.group[k] == green) as usize;
+    }
+    assert!(coloured > 0, "SetGroup coloured no particle");
+    let thermo = std::fs::read_to_string(out.join("thermo.csv")).unwrap();
+    let header = thermo.lines().next().unwrap();
+    for col in ["mix.lacey", "fall.exits", "fall.mean_residence_time"] {
+        assert!(header.contains(col), "{col} not in {header}");
+    }
+    let residence = std::fs::read_to_string(out.join("residence.csv")).unwrap();
+    assert!(residence.starts_with("id,t_in,t_out,residence_time\n"));
+    std::fs::remove_dir_all(&out).unwrap();
+}

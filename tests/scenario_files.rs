@@ -132,9 +132,10 @@ fn from_file_reads_every_column() {
     assert_eq!(rows[0].0, 1000);
     assert_eq!(rows[0].1.to_array(), [0.003, 0.003, 0.010]);
     assert_eq!(rows[0].2.to_array(), [0.0, 0.0, 10.0]);
-    // Groups by name, in order of first appearance: red, blue, tracer.
+    // Groups by name, in order of first appearance: red, blue, tracer from the insertions,
+    // then green from the `SetGroup` stage.
     let groups = &loaded.plan.groups;
-    assert_eq!(groups, &["red", "blue", "tracer"]);
+    assert_eq!(groups, &["red", "blue", "tracer", "green"]);
     assert_eq!(rows[0].3, grist::core::Group(3));
     assert_eq!(rows[2].3, grist::core::Group(2));
 }

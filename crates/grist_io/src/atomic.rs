@@ -45,6 +45,22 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
     })
 }
 
+/// Appends `bytes` to `path` with a single `write` (creating it, or truncating it when
+/// `fresh`): a file that grows by whole rows is a complete CSV at every moment.
+pub fn append_whole(path: &Path, fresh: bool, bytes: &[u8]) -> Result<(), SimError> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        fs::create_dir_all(dir).map_err(|e| output_error(dir, e))?;
+    }
+    let mut f = fs::OpenOptions::new()
+        .create(true)
+        .append(!fresh)
+        .write(true)
+        .truncate(fresh)
+        .open(path)
+        .map_err(|e| output_error(path, e))?;
+    f.write_all(bytes).map_err(|e| output_error(path, e))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

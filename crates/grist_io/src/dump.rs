@@ -97,13 +97,13 @@ impl DumpParticlesPlugin {
     }
 }
 
-/// Checks that `name` is a plain folder name inside the output folder; the error names
-/// `<at>.path`.
+/// Checks that `name` is a plain file or folder name inside the output folder; the error
+/// names `<at>.path`.
 pub fn check_folder_name(at: &str, name: &str) -> Result<(), SimError> {
     if name.is_empty() || name.contains(['/', '\\']) || name == ".." {
         return Err(SimError::config(
             format!("{at}.path"),
-            format!("must be a plain folder name, got `{name}`"),
+            format!("must be a plain name inside the output folder, got `{name}`"),
         ));
     }
     Ok(())

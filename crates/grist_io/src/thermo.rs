@@ -6,7 +6,7 @@ use std::{path::PathBuf, time::Instant};
 use bevy_ecs::prelude::*;
 use grist_core::{GlobalScalars, ParticleId, SimClock, SimError, SimPlugin, SimStatus, Simulation};
 
-use crate::{atomic::output_error, dump::OutputFiles, dump::add_output_system};
+use crate::{atomic::append_whole, dump::OutputFiles, dump::add_output_system};
 
 /// The state of the time series. Each row (with the header, for the first) is appended by a
 /// single `write` call, which a killed process cannot leave half done: the file on disk is
@@ -78,7 +78,7 @@ pub fn write_row(world: &mut World) {
     }
     text.push_str(&format!(",{wall:.3}\n"));
     let path = table.path.clone();
-    let result = append(&path, table.rows == 0, text.as_bytes());
+    let result = append_whole(&path, table.rows == 0, text.as_bytes());
     match result {
         Ok(()) => {
             world.resource_mut::<ThermoTable>().rows += 1;
@@ -86,20 +86,4 @@ pub fn write_row(world: &mut World) {
         }
         Err(e) => world.resource_mut::<SimStatus>().fail(e),
     }
-}
-
-/// Appends `bytes` with one `write` (creating or, when `fresh`, truncating the file).
-fn append(path: &std::path::Path, fresh: bool, bytes: &[u8]) -> Result<(), SimError> {
-    use std::io::Write;
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| output_error(dir, e))?;
-    }
-    let mut f = std::fs::OpenOptions::new()
-        .create(true)
-        .append(!fresh)
-        .write(true)
-        .truncate(fresh)
-        .open(path)
-        .map_err(|e| output_error(path, e))?;
-    f.write_all(bytes).map_err(|e| output_error(path, e))
 }

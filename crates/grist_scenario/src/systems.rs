@@ -11,7 +11,7 @@ use grist_euler::{
     CellSize, Deposition, EulerConfig, EulerPlugin, MixingConfig, MixingPlugin, Property,
     SteadyConfig, TemporalConfig, VolumeCorrection,
 };
-use grist_io::{DumpEulerPlugin, DumpParticlesPlugin};
+use grist_io::{DumpEulerPlugin, DumpParticlesPlugin, ResidenceConfig, ResidencePlugin};
 use grist_steady::{AddForceConfig, AddForcePlugin, BoundaryForce, StateSource, TargetField};
 use serde::Deserialize;
 
@@ -76,6 +76,8 @@ system_kinds! {
     AddForceSteadyState(AddForceSteadyStateDef),
     /// The Lacey mixing index of two groups (`Measure`).
     Mixing(MixingDef),
+    /// Residence times from an inlet to an outlet region, to a CSV (`Measure`, `Output`).
+    Residence(ResidenceDef),
 }
 
 /// `Gravity(g: (x, y, z))`.
@@ -586,5 +588,54 @@ fn cell_size(
             );
             None
         }
+    }
+}
+
+/// `Residence(id, inlet, outlet, group [all], path ["residence.csv"])`: particles are tagged
+/// when first seen in `inlet` and timed when next seen in `outlet`; one CSV row per exit.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ResidenceDef {
+    /// Identifier.
+    pub id: String,
+    /// Where particles are tagged.
+    pub inlet: grist_dem::Region,
+    /// Where tagged particles are timed.
+    pub outlet: grist_dem::Region,
+    /// Only particles of this group. Default: all.
+    #[serde(default)]
+    pub group: Option<String>,
+    /// The CSV file's name in the output folder. Default `residence.csv`.
+    #[serde(default = "default_residence_path")]
+    pub path: String,
+}
+
+fn default_residence_path() -> String {
+    "residence.csv".into()
+}
+
+impl SystemKind for ResidenceDef {
+    fn id(&self) -> Option<&str> {
+        Some(&self.id)
+    }
+    fn phases(&self) -> &'static [StepSystems] {
+        &[StepSystems::Measure, StepSystems::Output]
+    }
+    fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
+        let group = match &self.group {
+            None => None,
+            Some(name) => Some(cx.existing_group(&format!("{at}.group"), name)?),
+        };
+        cx.check(grist_io::dump::check_folder_name(at, &self.path))?;
+        cx.claim_output(at, &self.path)?;
+        let config = ResidenceConfig {
+            id: self.id.clone(),
+            group,
+            inlet: self.inlet.clone(),
+            outlet: self.outlet.clone(),
+            path: cx.out_dir.join(&self.path),
+        };
+        cx.check(config.validate(at))?;
+        Some(Arc::new(ResidencePlugin(config)))
     }
 }

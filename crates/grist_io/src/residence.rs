@@ -1,0 +1,188 @@
+//! `Residence`: residence times. A particle is tagged with the time at which it is first seen
+//! inside the `inlet` region and, once tagged, timed when it is first seen inside the
+//! `outlet` region; each exit appends a row `id,t_in,t_out,residence_time` (s) to a CSV in
+//! the output folder, and the particle may be tagged again. Times are step times, so each is
+//! exact to one step `dt`.
+
+use std::{collections::BTreeMap, path::PathBuf};
+
+use bevy_ecs::prelude::*;
+use grist_core::{
+    GlobalScalars, Group, ParticleId, Position, SimClock, SimError, SimPlugin, SimStatus, SimStep,
+    Simulation, StepSystems,
+};
+use grist_dem::Region;
+
+use crate::{
+    atomic::append_whole,
+    dump::{OutputFiles, add_output_system},
+};
+
+/// Configuration of one residence-time recorder.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ResidenceConfig {
+    /// Identifier (names the scalars `<id>.exits` and `<id>.mean_residence_time`).
+    pub id: String,
+    /// Only particles of this group; `None`: all.
+    pub group: Option<Group>,
+    /// Where particles are tagged.
+    pub inlet: Region,
+    /// Where tagged particles are timed.
+    pub outlet: Region,
+    /// The CSV file.
+    pub path: PathBuf,
+}
+
+impl ResidenceConfig {
+    /// Checks the regions; errors name `<at>.inlet` or `<at>.outlet`.
+    pub fn validate(&self, at: &str) -> Result<(), SimError> {
+        self.inlet.validate(&format!("{at}.inlet"))?;
+        self.outlet.validate(&format!("{at}.outlet"))
+    }
+}
+
+/// One exit: particle id, tagging time and exit time, s.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Exit {
+    /// `ParticleId`.
+    pub id: u64,
+    /// Time it was tagged in the inlet, s.
+    pub t_in: f64,
+    /// Time it reached the outlet, s.
+    pub t_out: f64,
+}
+
+/// The state of one recorder, on its own entity.
+#[derive(Component, Clone, Debug)]
+pub struct ResidenceRecorder {
+    /// The configuration.
+    pub config: ResidenceConfig,
+    /// Tagged particles: id → tagging time, s.
+    pub tagged: BTreeMap<u64, f64>,
+    /// Exits not yet written.
+    pub pending: Vec<Exit>,
+    /// Exits so far.
+    pub exits: u64,
+    /// Sum of the residence times so far, s.
+    pub total_time: f64,
+    rows_written: bool,
+    scalars: [usize; 2],
+}
+
+/// Adds one recorder: tagging and timing in `Measure`, the CSV rows in `Output`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ResidencePlugin(pub ResidenceConfig);
+
+impl SimPlugin for ResidencePlugin {
+    fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
+        let c = &self.0;
+        c.validate(&c.id)?;
+        let world = sim.world_mut();
+        let mut scalars = world.resource_mut::<GlobalScalars>();
+        let ids = [
+            scalars.register(format!("{}.exits", c.id)),
+            scalars.register(format!("{}.mean_residence_time", c.id)),
+        ];
+        let owner = world
+            .spawn(ResidenceRecorder {
+                config: c.clone(),
+                tagged: BTreeMap::new(),
+                pending: Vec::new(),
+                exits: 0,
+                total_time: 0.0,
+                rows_written: false,
+                scalars: ids,
+            })
+            .id();
+        sim.add_systems_in(
+            SimStep,
+            StepSystems::Measure,
+            (move || owner).pipe(record_residence),
+        );
+        add_output_system(sim, move |world: &mut World| write_exits(world, owner));
+        Ok(())
+    }
+}
+
+/// The tagging and timing of the recorder `owner`.
+pub fn record_residence(
+    In(owner): In<Entity>,
+    clock: Res<SimClock>,
+    particles: Query<(&ParticleId, &Position, Option<&Group>)>,
+    mut recorders: Query<&mut ResidenceRecorder>,
+    mut scalars: ResMut<GlobalScalars>,
+) {
+    let Ok(mut r) = recorders.get_mut(owner) else {
+        return;
+    };
+    let r = &mut *r;
+    let t = clock.time();
+    let start = r.pending.len();
+    for (id, x, g) in &particles {
+        if r.config
+            .group
+            .is_some_and(|want| g.copied().unwrap_or_default() != want)
+        {
+            continue;
+        }
+        match r.tagged.get(&id.0) {
+            Some(&t_in) if r.config.outlet.contains(x.0) => {
+                r.tagged.remove(&id.0);
+                r.pending.push(Exit {
+                    id: id.0,
+                    t_in,
+                    t_out: t,
+                });
+            }
+            None if r.config.inlet.contains(x.0) => {
+                r.tagged.insert(id.0, t);
+            }
+            _ => {}
+        }
+    }
+    // Rows of one step in id order, whatever the order of the query.
+    r.pending[start..].sort_by_key(|e| e.id);
+    for e in &r.pending[start..] {
+        r.exits += 1;
+        r.total_time += e.t_out - e.t_in;
+    }
+    scalars.set(r.scalars[0], r.exits as f64);
+    if r.exits > 0 {
+        scalars.set(r.scalars[1], r.total_time / r.exits as f64);
+    }
+}
+
+/// Appends the pending exits of `owner` (and, the first time, the header) with one write.
+fn write_exits(world: &mut World, owner: Entity) {
+    if world.resource::<SimStatus>().error.is_some() {
+        return;
+    }
+    let Some(mut r) = world.get_mut::<ResidenceRecorder>(owner) else {
+        return;
+    };
+    if r.rows_written && r.pending.is_empty() {
+        return;
+    }
+    let mut text = String::new();
+    if !r.rows_written {
+        text.push_str("id,t_in,t_out,residence_time\n");
+    }
+    for e in &r.pending {
+        text.push_str(&format!(
+            "{},{:e},{:e},{:e}\n",
+            e.id,
+            e.t_in,
+            e.t_out,
+            e.t_out - e.t_in
+        ));
+    }
+    let path = r.config.path.clone();
+    match append_whole(&path, !r.rows_written, text.as_bytes()) {
+        Ok(()) => {
+            r.pending.clear();
+            r.rows_written = true;
+            world.resource_mut::<OutputFiles>().record(&path);
+        }
+        Err(e) => world.resource_mut::<SimStatus>().fail(e),
+    }
+}
