@@ -22,6 +22,7 @@ fn uniform(u: DVec3, var: DVec3) -> TargetField {
         vf: vec![0.5; n],
         vel: vec![u; n],
         vel_var: vec![var; n],
+        reference: None,
     }
 }
 
@@ -30,11 +31,12 @@ fn config(field: TargetField, fvf: f64, random_walk: bool) -> AddForceConfig {
         id: "force".into(),
         group: None,
         region: None,
-        state_0: StateSource::Field(field),
+        state_0: StateSource::Field(Box::new(field)),
         force_vel_factor: fvf,
         random_walk,
         interpolate: false,
         boundary: None,
+        averaging: None,
     }
 }
 
@@ -210,6 +212,7 @@ fn boundary_force_on_a_hand_built_block_matches_the_formula() {
         vf: vf.clone(),
         vel: vec![DVec3::ZERO; n],
         vel_var: vec![DVec3::ZERO; n],
+        reference: None,
     };
     let b = BoundaryForce {
         limit: 0.3,
@@ -248,6 +251,7 @@ fn launched_through_interface(boundary: Option<BoundaryForce>, steps: u64) -> (f
         vf: below.iter().map(|&b| if b { 0.5 } else { 0.0 }).collect(),
         vel: vec![DVec3::ZERO; n],
         vel_var: vec![DVec3::splat(1e-4); n],
+        reference: None,
     };
     let mut c = config(field, 1e-3, true);
     c.boundary = boundary;
@@ -336,6 +340,7 @@ fn rotated_disc(interpolate: bool) -> (f64, f64) {
         vf: vec![0.5; n],
         vel: centres.iter().map(|c| omega.cross(*c)).collect(),
         vel_var: vec![DVec3::ZERO; n],
+        reference: None,
     };
     let mut c = config(field, 1.0, false);
     c.interpolate = interpolate;
@@ -386,4 +391,124 @@ fn a_sampled_rigid_rotation_carries_particles_round_without_contracting_them() {
         println!("interpolate {interpolate}: mean radius {before:.6} -> {after:.6} m ({rel:+.2e})");
         assert!(rel.abs() < 0.01, "interpolate {interpolate}: {rel:+.3e}");
     }
+}
+
+/// A 10×10×10 lattice of spheres 1 mm apart at rest, the `z < top` part of it.
+fn lattice(top: f64) -> Vec<ParticleSpec> {
+    let (_, bead) = common::materials(common::bead(0.5, 0.5));
+    let mut list = Vec::new();
+    for k in 0..10 {
+        for j in 0..10 {
+            for i in 0..10 {
+                let x = (DVec3::new(i as f64, j as f64, k as f64) + 0.5) * 1e-3;
+                if x.z < top {
+                    list.push(ParticleSpec::new(x, 4e-4, bead));
+                }
+            }
+        }
+    }
+    list
+}
+
+fn lattice_sim(list: Vec<ParticleSpec>, plugin: impl SimPlugin + 'static) -> Simulation {
+    let (materials, _) = common::materials(common::bead(0.5, 0.5));
+    Simulation::builder()
+        .dt(1e-5)
+        .domain(Domain::new(DVec3::ZERO, DVec3::splat(0.01), [false; 3]))
+        .plugin(DemPlugin {
+            materials,
+            walls: vec![],
+            insert: vec![Insert::Particles(list)],
+        })
+        .plugin(plugin)
+        .build()
+        .unwrap()
+}
+
+#[test]
+fn the_own_averaging_converges_where_the_live_state_matches_state_0_and_not_elsewhere() {
+    use grist::euler::{
+        CellSize, Deposition, EulerConfig, EulerField, EulerPlugin, Property, SteadyConfig,
+        TemporalConfig, VolumeCorrection,
+    };
+    use grist::steady::OwnAveraging;
+    let cells = CellSize::Absolute(2e-3);
+    // state_0: the time averages of the full lattice at rest.
+    let mut sample = lattice_sim(
+        lattice(1.0),
+        EulerPlugin(EulerConfig {
+            id: "ss".into(),
+            nevery: 1,
+            cell_size: cells,
+            region: None,
+            properties: vec![Property::Vf, Property::Vel],
+            deposition: Deposition::Center,
+            cell_volume_correction: VolumeCorrection::Off,
+            temporal: Some(TemporalConfig {
+                weighting_factor: 0.1,
+                favre: None,
+            }),
+            steady: None,
+            display_proposed_values: false,
+        }),
+    );
+    sample.run(20).unwrap();
+    let world = sample.world_mut();
+    let f = world.query::<&EulerField>().single(world).unwrap();
+    let state = TargetField::from_temporal(&f.grid, &f.layout, f.temporal.as_ref().unwrap(), false)
+        .unwrap();
+    let forced = |top: f64, cells: CellSize| {
+        let mut c = config(state.clone(), 1.0, false);
+        c.averaging = Some(OwnAveraging {
+            nevery: 2,
+            cell_size: cells,
+            properties: vec![Property::Vf, Property::Vel],
+            deposition: Deposition::Center,
+            cell_volume_correction: VolumeCorrection::Off,
+            test: SteadyConfig {
+                convergence_ratios: vec![0.9, 0.9],
+                variances: vec![2.0, 2.0],
+                nconverged: 3,
+                window_size: 1,
+            },
+        });
+        let mut sim = Simulation::builder()
+            .dt(1e-5)
+            .domain(Domain::new(DVec3::ZERO, DVec3::splat(0.01), [false; 3]))
+            .plugin(DemPlugin {
+                materials: common::materials(common::bead(0.5, 0.5)).0,
+                walls: vec![],
+                insert: vec![Insert::Particles(lattice(top))],
+            })
+            .plugin(AddForcePlugin(c))
+            .build();
+        if let Err(e) = &sim {
+            return Err(e.to_string());
+        }
+        let sim = sim.as_mut().unwrap();
+        let mut converged_at = None;
+        for _ in 0..10 {
+            sim.step().unwrap();
+            let s = sim.world().resource::<GlobalScalars>();
+            if converged_at.is_none() && s.get("force.converged") == Some(1.0) {
+                converged_at = Some(sim.clock().step);
+            }
+        }
+        let s = sim.world().resource::<GlobalScalars>();
+        Ok((converged_at, s.get("force.vf.ratio").unwrap()))
+    };
+    // The same lattice: every cell equals its mean (σ = 0, deviation 0); converged at the
+    // third evaluation (steps 2, 4, 6).
+    assert_eq!(forced(1.0, cells), Ok((Some(6), 1.0)));
+    // The lower 6 mm only: the top two of five cell layers are empty, against vf > 0 there.
+    let (at, ratio) = forced(6e-3, cells).unwrap();
+    assert_eq!(at, None);
+    assert!((ratio - 0.6).abs() < 1e-12, "vf ratio {ratio}");
+    // A grid that differs from state_0's is refused, saying how.
+    let e = forced(1.0, CellSize::Absolute(2.5e-3)).unwrap_err();
+    assert!(
+        e.contains("force.cell_size_absolute") && e.contains("spacing") && e.contains("dims"),
+        "{e}"
+    );
+    assert!(!e.contains("origin"), "{e}");
 }

@@ -137,43 +137,7 @@ impl EulerConfig {
                     "steady-state detection needs a temporal average",
                 ));
             }
-            let n = self.properties.len();
-            for (key, list) in [
-                ("convergence_ratios", &st.convergence_ratios),
-                ("variances", &st.variances),
-            ] {
-                if list.len() != n {
-                    return Err(SimError::config(
-                        format!("{at}.{key}"),
-                        format!("needs one value per property ({n}), got {}", list.len()),
-                    ));
-                }
-            }
-            if let Some(r) = st
-                .convergence_ratios
-                .iter()
-                .find(|r| !(**r > 0.0 && **r <= 1.0))
-            {
-                return Err(SimError::config(
-                    format!("{at}.convergence_ratios"),
-                    format!("each must be in (0, 1], got {r}"),
-                ));
-            }
-            if let Some(k) = st.variances.iter().find(|k| !(k.is_finite() && **k > 0.0)) {
-                return Err(SimError::config(
-                    format!("{at}.variances"),
-                    format!("each must be > 0 (a multiple of σ), got {k}"),
-                ));
-            }
-            if st.nconverged == 0 {
-                return Err(SimError::config(format!("{at}.nconverged"), "must be >= 1"));
-            }
-            if st.window_size == 0 {
-                return Err(SimError::config(
-                    format!("{at}.window_size"),
-                    "must be >= 1",
-                ));
-            }
+            st.validate(at, self.properties.len())?;
         }
         Ok(())
     }
@@ -263,10 +227,22 @@ fn region_fractions(grid: &EulerGrid, region: &Region) -> Vec<f64> {
 
 impl SimPlugin for EulerPlugin {
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
-        let c = &self.0;
+        let owner = EulerField::spawn(sim.world_mut(), &self.0)?;
+        sim.add_systems_in(
+            SimStep,
+            StepSystems::Measure,
+            (move || owner).pipe(average_cells),
+        );
+        Ok(())
+    }
+}
+
+impl EulerField {
+    /// Spawns the grid entity of the averaging system `c` (with its cell entities and its
+    /// published scalars) and returns it; the caller schedules [`average_cells`] for it.
+    pub fn spawn(world: &mut World, c: &EulerConfig) -> Result<Entity, SimError> {
         let at = c.id.clone();
         c.validate(&at)?;
-        let world = sim.world_mut();
         let grid = EulerGrid::for_world(world, c.cell_size, c.region.as_ref(), &at)?;
         let layout = Layout::new(&c.properties)
             .map_err(|m| SimError::config(format!("{at}.properties"), m))?;
@@ -375,12 +351,7 @@ impl SimPlugin for EulerPlugin {
             },
         };
         world.entity_mut(owner).insert(published);
-        sim.add_systems_in(
-            SimStep,
-            StepSystems::Measure,
-            (move || owner).pipe(average_cells),
-        );
-        Ok(())
+        Ok(owner)
     }
 }
 
@@ -458,8 +429,8 @@ pub fn average_cells(
         scalars.set(k, t.samples as f64);
     }
     if let (Some(k), Some(st)) = (published.converged, &field.steady) {
-        scalars.set(k, if st.converged { 1.0 } else { 0.0 });
-        for (k, r) in published.ratios.iter().zip(&st.ratios) {
+        scalars.set(k, if st.convergence.converged { 1.0 } else { 0.0 });
+        for (k, r) in published.ratios.iter().zip(&st.convergence.ratios) {
             scalars.set(*k, *r);
         }
         for (k, r) in published.proposed.iter().zip(&st.proposed) {

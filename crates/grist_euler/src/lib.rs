@@ -18,5 +18,5 @@ pub use average::{
 pub use grid::EulerGrid;
 pub use mixing::{MixingConfig, MixingIndex, MixingPlugin};
 pub use property::{Layout, Property};
-pub use steady::{Steady, SteadyConfig};
+pub use steady::{Convergence, Steady, SteadyConfig};
 pub use temporal::Temporal;

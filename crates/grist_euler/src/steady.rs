@@ -13,6 +13,8 @@
 
 use std::collections::VecDeque;
 
+use grist_core::SimError;
+
 use crate::{property::Layout, temporal::Temporal};
 
 /// The convergence keywords.
@@ -28,6 +30,51 @@ pub struct SteadyConfig {
     pub window_size: usize,
 }
 
+/// The counting of successful evaluations from per-property pass ratios, shared by the
+/// steady-state detection and the forcing's comparison with its `state_0`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Convergence {
+    /// Pass ratios of the last `window_size` evaluations, per property.
+    pub window: VecDeque<Vec<f64>>,
+    /// Successive successful evaluations.
+    pub successes: u32,
+    /// Whether the last evaluation left the system converged.
+    pub converged: bool,
+    /// Per property: the window-averaged pass ratio.
+    pub ratios: Vec<f64>,
+}
+
+impl Convergence {
+    /// The counting for `properties` properties, before any evaluation.
+    pub fn new(properties: usize) -> Self {
+        Self {
+            ratios: vec![0.0; properties],
+            ..Self::default()
+        }
+    }
+
+    /// Adds one evaluation's pass ratios: it succeeds when `allowed` and every
+    /// window-averaged ratio meets its `convergence_ratios` target; a failure resets the count.
+    pub fn update(&mut self, ratios: Vec<f64>, config: &SteadyConfig, allowed: bool) {
+        self.window.push_back(ratios);
+        while self.window.len() > config.window_size {
+            self.window.pop_front();
+        }
+        let n = self.window.len() as f64;
+        for (pi, r) in self.ratios.iter_mut().enumerate() {
+            *r = self.window.iter().map(|w| w[pi]).sum::<f64>() / n;
+        }
+        let success = allowed
+            && self
+                .ratios
+                .iter()
+                .zip(&config.convergence_ratios)
+                .all(|(r, t)| r >= t);
+        self.successes = if success { self.successes + 1 } else { 0 };
+        self.converged = self.successes >= config.nconverged;
+    }
+}
+
 /// The state of the detection.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Steady {
@@ -40,17 +87,61 @@ pub struct Steady {
     pub half_msd: Vec<f64>,
     /// Per cell and component: differences averaged so far.
     pub differences: Vec<u32>,
-    /// Pass ratios of the last `window_size` evaluations, per property.
-    pub window: VecDeque<Vec<f64>>,
-    /// Successive successful evaluations.
-    pub successes: u32,
-    /// Whether the last evaluation left the system converged.
-    pub converged: bool,
-    /// Per property: the window-averaged pass ratio.
-    pub ratios: Vec<f64>,
+    /// The pass ratios and the converged flag.
+    pub convergence: Convergence,
     /// Per property: the `k` at which the last evaluation's ratio would meet its target.
     pub proposed: Vec<f64>,
     needed: Vec<f64>,
+}
+
+impl SteadyConfig {
+    /// Checks the keywords for `properties` properties; errors name `<at>.<keyword>`.
+    pub fn validate(&self, at: &str, properties: usize) -> Result<(), SimError> {
+        for (key, list) in [
+            ("convergence_ratios", &self.convergence_ratios),
+            ("variances", &self.variances),
+        ] {
+            if list.len() != properties {
+                return Err(SimError::config(
+                    format!("{at}.{key}"),
+                    format!(
+                        "needs one value per property ({properties}), got {}",
+                        list.len()
+                    ),
+                ));
+            }
+        }
+        if let Some(r) = self
+            .convergence_ratios
+            .iter()
+            .find(|r| !(**r > 0.0 && **r <= 1.0))
+        {
+            return Err(SimError::config(
+                format!("{at}.convergence_ratios"),
+                format!("each must be in (0, 1], got {r}"),
+            ));
+        }
+        if let Some(k) = self
+            .variances
+            .iter()
+            .find(|k| !(k.is_finite() && **k > 0.0))
+        {
+            return Err(SimError::config(
+                format!("{at}.variances"),
+                format!("each must be > 0 (a multiple of σ), got {k}"),
+            ));
+        }
+        if self.nconverged == 0 {
+            return Err(SimError::config(format!("{at}.nconverged"), "must be >= 1"));
+        }
+        if self.window_size == 0 {
+            return Err(SimError::config(
+                format!("{at}.window_size"),
+                "must be >= 1",
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl Default for SteadyConfig {
@@ -74,10 +165,7 @@ impl Steady {
             previous: vec![f64::NAN; n],
             half_msd: vec![0.0; n],
             differences: vec![0; n],
-            window: VecDeque::new(),
-            successes: 0,
-            converged: false,
-            ratios: vec![0.0; props],
+            convergence: Convergence::new(props),
             proposed: vec![f64::NAN; props],
             needed: Vec::new(),
         }
@@ -141,25 +229,10 @@ impl Steady {
                 self.needed[at - 1]
             };
         }
-        self.window.push_back(ratios);
-        while self.window.len() > self.config.window_size {
-            self.window.pop_front();
-        }
-        let n = self.window.len() as f64;
-        for (pi, r) in self.ratios.iter_mut().enumerate() {
-            *r = self.window.iter().map(|w| w[pi]).sum::<f64>() / n;
-        }
         // No success before the average has filled its memory (1/w samples, this one
         // included): an average of a few samples of a slow start is not a steady state.
         let filled = (temporal.samples + 1) as f64 * temporal.weighting_factor >= 1.0 - 1e-12;
-        let success = filled
-            && self
-                .ratios
-                .iter()
-                .zip(&self.config.convergence_ratios)
-                .all(|(r, t)| r >= t);
-        self.successes = if success { self.successes + 1 } else { 0 };
-        self.converged = self.successes >= self.config.nconverged;
+        self.convergence.update(ratios, &self.config, filled);
     }
 }
 
@@ -197,7 +270,7 @@ mod tests {
                 .collect();
             s.check(&layout, &t, &cur, &mass);
             t.add(&cur, &mass);
-            if s.converged {
+            if s.convergence.converged {
                 return Some(n + 1);
             }
         }

@@ -64,7 +64,10 @@ impl SteadyStateFile {
             grid: field.grid,
             layout: field.layout.clone(),
             temporal: field.temporal.clone()?,
-            converged: field.steady.as_ref().is_some_and(|s| s.converged),
+            converged: field
+                .steady
+                .as_ref()
+                .is_some_and(|s| s.convergence.converged),
         })
     }
 

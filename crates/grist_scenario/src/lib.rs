@@ -125,6 +125,23 @@ impl Loaded {
     pub fn locate(&self, e: SimError) -> ScenarioError {
         let e = match e {
             SimError::TimestepTooLarge { .. } => SimError::config("dt", e.to_string()),
+            // A plugin names its fields after its system's id: the scenario path is
+            // `systems[k]`.
+            SimError::Config { field, message } => {
+                let (head, rest) = field.split_once('.').unwrap_or((field.as_str(), ""));
+                let k = self
+                    .plan
+                    .scenario
+                    .systems
+                    .iter()
+                    .position(|d| d.spec().id() == Some(head));
+                let field = match k {
+                    Some(k) if rest.is_empty() => format!("systems[{k}]"),
+                    Some(k) => format!("systems[{k}].{rest}"),
+                    None => field,
+                };
+                SimError::Config { field, message }
+            }
             e => e,
         };
         ScenarioError::located(&self.file, &self.locator, vec![compile::problem_of(e)])

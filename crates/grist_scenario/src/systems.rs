@@ -12,7 +12,9 @@ use grist_euler::{
     SteadyConfig, TemporalConfig, VolumeCorrection,
 };
 use grist_io::{DumpEulerPlugin, DumpParticlesPlugin, ResidenceConfig, ResidencePlugin};
-use grist_steady::{AddForceConfig, AddForcePlugin, BoundaryForce, StateSource, TargetField};
+use grist_steady::{
+    AddForceConfig, AddForcePlugin, BoundaryForce, OwnAveraging, StateSource, TargetField,
+};
 use serde::Deserialize;
 
 use crate::compile::Context;
@@ -409,8 +411,11 @@ pub enum BoundaryDef {
 }
 
 /// `AddForceSteadyState(id, group, region, state_0, force_vel_factor [1.0], random_walk
-/// [false], interpolate [false], force_boundary_vf [No])` (`addforce/steadystate`). Its own
-/// averaging keywords (the reference's "minor feature") are not accepted yet.
+/// [false], interpolate [false], force_boundary_vf [No])` (`addforce/steadystate`), with the
+/// optional own averaging (the reference's "minor feature"): `nevery`, `cell_size_relative` |
+/// `cell_size_absolute`, `properties` [`[Vf, Vel]`], `deposition`, `cell_volume_correction`,
+/// and its comparison with `state_0`: `convergence_ratios` [0.9 each], `variances` [2.0
+/// each], `nconverged` [1], `window_size` [1].
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct AddForceSteadyStateDef {
@@ -436,6 +441,82 @@ pub struct AddForceSteadyStateDef {
     /// The boundary force. Default `No`.
     #[serde(default)]
     pub force_boundary_vf: BoundaryDef,
+    /// Own averaging interval, steps (≥ 1); the own averaging is off without it.
+    #[serde(default)]
+    pub nevery: Option<u64>,
+    /// Own averaging cell edge as a multiple of the largest diameter.
+    #[serde(default)]
+    pub cell_size_relative: Option<f64>,
+    /// Own averaging cell edge, m.
+    #[serde(default)]
+    pub cell_size_absolute: Option<f64>,
+    /// What the own averaging computes. Default `[Vf, Vel]`.
+    #[serde(default)]
+    pub properties: Option<Vec<Property>>,
+    /// `Center` (default) or `Trilinear`.
+    #[serde(default)]
+    pub deposition: Deposition,
+    /// `Off` (default) or `ByRegion`.
+    #[serde(default)]
+    pub cell_volume_correction: VolumeCorrection,
+    /// Per property: the pass ratio an evaluation needs, in (0, 1]. Default 0.9 each.
+    #[serde(default)]
+    pub convergence_ratios: Option<Vec<f64>>,
+    /// Per property: the allowed deviation from `state_0`'s mean in its σ. Default 2.0 each.
+    #[serde(default)]
+    pub variances: Option<Vec<f64>>,
+    /// Successive passing evaluations for `<id>.converged` (≥ 1). Default 1.
+    #[serde(default)]
+    pub nconverged: Option<u32>,
+    /// Evaluations the pass ratios are averaged over (≥ 1). Default 1.
+    #[serde(default)]
+    pub window_size: Option<usize>,
+}
+
+impl AddForceSteadyStateDef {
+    /// The own averaging, `None` without `nevery`; a problem when averaging keywords come
+    /// without it.
+    fn averaging(&self, at: &str, cx: &mut Context) -> Result<Option<OwnAveraging>, ()> {
+        let Some(nevery) = self.nevery else {
+            let stray = [
+                ("cell_size_relative", self.cell_size_relative.is_some()),
+                ("cell_size_absolute", self.cell_size_absolute.is_some()),
+                ("properties", self.properties.is_some()),
+                ("convergence_ratios", self.convergence_ratios.is_some()),
+                ("variances", self.variances.is_some()),
+                ("nconverged", self.nconverged.is_some()),
+                ("window_size", self.window_size.is_some()),
+            ];
+            if let Some((key, _)) = stray.iter().find(|(_, given)| *given) {
+                cx.problem(
+                    format!("{at}.{key}"),
+                    "belongs to the own averaging, which needs `nevery`",
+                );
+                return Err(());
+            }
+            return Ok(None);
+        };
+        let cell_size =
+            cell_size(self.cell_size_relative, self.cell_size_absolute, at, cx).ok_or(())?;
+        let properties = self
+            .properties
+            .clone()
+            .unwrap_or(vec![Property::Vf, Property::Vel]);
+        let n = properties.len();
+        Ok(Some(OwnAveraging {
+            nevery,
+            cell_size,
+            test: SteadyConfig {
+                convergence_ratios: self.convergence_ratios.clone().unwrap_or(vec![0.9; n]),
+                variances: self.variances.clone().unwrap_or(vec![2.0; n]),
+                nconverged: self.nconverged.unwrap_or(1),
+                window_size: self.window_size.unwrap_or(1),
+            },
+            properties,
+            deposition: self.deposition,
+            cell_volume_correction: self.cell_volume_correction,
+        }))
+    }
 }
 
 fn one() -> f64 {
@@ -447,9 +528,13 @@ impl SystemKind for AddForceSteadyStateDef {
         Some(&self.id)
     }
     fn phases(&self) -> &'static [StepSystems] {
-        &[StepSystems::PostForce]
+        match self.nevery {
+            None => &[StepSystems::PostForce],
+            Some(_) => &[StepSystems::PostForce, StepSystems::Measure],
+        }
     }
     fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
+        let averaging = self.averaging(at, cx).ok()?;
         let mut needed = vec![Property::Vf, Property::Vel];
         if self.random_walk {
             needed.push(Property::VelMsq);
@@ -474,7 +559,7 @@ impl SystemKind for AddForceSteadyStateDef {
                     &state.temporal,
                     self.random_walk,
                 ) {
-                    Ok(t) => StateSource::Field(t),
+                    Ok(t) => StateSource::Field(Box::new(t)),
                     Err(p) => {
                         cx.problem(
                             format!("{at}.state_0"),
@@ -504,6 +589,7 @@ impl SystemKind for AddForceSteadyStateDef {
                 BoundaryDef::No => None,
                 BoundaryDef::Yes(limit, factor) => Some(BoundaryForce { limit, factor }),
             },
+            averaging,
         };
         cx.check(config.validate(at))?;
         Some(Arc::new(AddForcePlugin(config)))

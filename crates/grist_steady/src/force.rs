@@ -5,14 +5,19 @@
 use bevy_ecs::prelude::*;
 use glam::{DVec3, IVec3, UVec3};
 use grist_core::{
-    CounterRng, Force, Group, Mass, ParticleId, Position, RngStream, SimClock, SimError, SimPlugin,
-    SimSeed, SimStatus, SimStep, Simulation, StepSystems, Velocity,
+    CounterRng, Force, GlobalScalars, Group, Mass, ParticleId, Position, RngStream, SimClock,
+    SimError, SimPlugin, SimSeed, SimStatus, SimStep, Simulation, StepSystems, Velocity,
 };
 use grist_dem::Region;
-use grist_euler::EulerField;
+use grist_euler::{
+    CellSize, Convergence, EulerConfig, EulerField, EulerGrid, average::average_cells,
+};
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::target::TargetField;
+use crate::{
+    compare::{Comparison, OwnAveraging, compare_with_state_0, grid_difference},
+    target::TargetField,
+};
 
 /// Where `state_0` comes from.
 #[derive(Clone, Debug, PartialEq)]
@@ -21,7 +26,7 @@ pub enum StateSource {
     /// live: the field is refreshed whenever that system evaluates.
     System(String),
     /// A fixed field (from a state file).
-    Field(TargetField),
+    Field(Box<TargetField>),
 }
 
 /// `force_boundary_vf: Yes(limit, factor)`.
@@ -53,6 +58,8 @@ pub struct AddForceConfig {
     pub interpolate: bool,
     /// The boundary force, if on.
     pub boundary: Option<BoundaryForce>,
+    /// The own averaging on `state_0`'s grid and its comparison with `state_0`, if on.
+    pub averaging: Option<OwnAveraging>,
 }
 
 impl AddForceConfig {
@@ -82,7 +89,28 @@ impl AddForceConfig {
         if let Some(r) = &self.region {
             r.validate(&format!("{at}.region"))?;
         }
+        if let Some(a) = &self.averaging {
+            self.own_euler_config(a).validate(at)?;
+            a.test.validate(at, a.properties.len())?;
+        }
         Ok(())
+    }
+
+    /// The averaging system of the own averaging `a`: instantaneous cell averages with this
+    /// system's id and region.
+    fn own_euler_config(&self, a: &OwnAveraging) -> EulerConfig {
+        EulerConfig {
+            id: self.id.clone(),
+            nevery: a.nevery,
+            cell_size: a.cell_size,
+            region: self.region.clone(),
+            properties: a.properties.clone(),
+            deposition: a.deposition,
+            cell_volume_correction: a.cell_volume_correction,
+            temporal: None,
+            steady: None,
+            display_proposed_values: false,
+        }
     }
 }
 
@@ -105,7 +133,7 @@ impl SimPlugin for AddForcePlugin {
         let c = &self.0;
         c.validate(&c.id)?;
         let field = match &c.state_0 {
-            StateSource::Field(t) => Some(t.clone()),
+            StateSource::Field(t) => Some((**t).clone()),
             StateSource::System(_) => None,
         };
         let owner = sim
@@ -121,7 +149,79 @@ impl SimPlugin for AddForcePlugin {
             StepSystems::PostForce,
             (move || owner).pipe(apply_steady_force),
         );
+        if let Some(a) = &c.averaging {
+            let own = self.spawn_own_averaging(sim.world_mut(), a, owner)?;
+            sim.add_systems_in(
+                SimStep,
+                StepSystems::Measure,
+                (
+                    (move || own).pipe(average_cells),
+                    (move || owner).pipe(compare_with_state_0),
+                )
+                    .chain(),
+            );
+        }
         Ok(())
+    }
+}
+
+impl AddForcePlugin {
+    /// Spawns the own averaging's grid, checked against `state_0`'s grid and properties,
+    /// and the comparison's scalars on `owner`; returns the grid entity.
+    fn spawn_own_averaging(
+        &self,
+        world: &mut World,
+        a: &OwnAveraging,
+        owner: Entity,
+    ) -> Result<Entity, SimError> {
+        let c = &self.0;
+        let (grid, layout) = match &c.state_0 {
+            StateSource::Field(t) => (t.grid, t.reference.as_ref().map(|r| r.layout.clone())),
+            StateSource::System(id) => {
+                let mut q = world.query::<&EulerField>();
+                let f = q.iter(world).find(|f| f.config.id == *id).ok_or_else(|| {
+                    SimError::config(
+                        format!("{}.state_0", c.id),
+                        format!(
+                            "`{id}` must come before `{}` in the systems list when it averages its own properties",
+                            c.id
+                        ),
+                    )
+                })?;
+                (f.grid, Some(f.layout.clone()))
+            }
+        };
+        if let Some(layout) = &layout
+            && let Some(p) = a.properties.iter().find(|p| layout.offset(**p).is_none())
+        {
+            return Err(SimError::config(
+                format!("{}.properties", c.id),
+                format!("`{p:?}` is not averaged by state_0, so it cannot be compared"),
+            ));
+        }
+        let own_config = c.own_euler_config(a);
+        let key = match a.cell_size {
+            CellSize::Relative(_) => "cell_size_relative",
+            CellSize::Absolute(_) => "cell_size_absolute",
+        };
+        let own_grid = EulerGrid::for_world(world, a.cell_size, c.region.as_ref(), &c.id)?;
+        if let Some(why) = grid_difference(&own_grid, &grid) {
+            return Err(SimError::config(format!("{}.{key}", c.id), why));
+        }
+        let own = EulerField::spawn(world, &own_config)?;
+        let mut scalars = world.resource_mut::<GlobalScalars>();
+        let converged = scalars.register(format!("{}.converged", c.id));
+        let ratios = a
+            .properties
+            .iter()
+            .map(|p| scalars.register(format!("{}.{}.ratio", c.id, p.name())))
+            .collect();
+        world.entity_mut(owner).insert(Comparison {
+            field: Some(own),
+            convergence: Convergence::new(a.properties.len()),
+            scalars: (converged, ratios),
+        });
+        Ok(own)
     }
 }
 

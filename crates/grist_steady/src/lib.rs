@@ -2,8 +2,10 @@
 //! steady state by a velocity force, a random walk from the velocity variance and a boundary
 //! force, in the `PostForce` phase.
 
+pub mod compare;
 pub mod force;
 pub mod target;
 
+pub use compare::OwnAveraging;
 pub use force::{AddForceConfig, AddForcePlugin, BoundaryForce, StateSource, SteadyTarget};
-pub use target::TargetField;
+pub use target::{Reference, TargetField};

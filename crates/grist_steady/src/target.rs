@@ -1,5 +1,6 @@
 //! The steady state a forcing system drives particles towards: per cell the volume fraction,
-//! the Favre mean velocity and its variance, from a sampling system's time averages.
+//! the Favre mean velocity and its variance, from a sampling system's time averages, and the
+//! time averages themselves, against which the forcing's own averages are compared.
 
 use glam::DVec3;
 use grist_euler::{EulerGrid, Layout, Property, Temporal};
@@ -18,6 +19,17 @@ pub struct TargetField {
     /// Per-component velocity variance `max(0, vel_msq − vel²)`, m²/s² (zero without
     /// `VelMsq`).
     pub vel_var: Vec<DVec3>,
+    /// The time averages the field was taken from (`None` for a field built by hand).
+    pub reference: Option<Reference>,
+}
+
+/// The time averages of every property of a steady state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reference {
+    /// The properties and their row layout.
+    pub layout: Layout,
+    /// Means and mean squares per cell.
+    pub temporal: Temporal,
 }
 
 impl TargetField {
@@ -50,6 +62,10 @@ impl TargetField {
                     None => DVec3::ZERO,
                 })
                 .collect(),
+            reference: Some(Reference {
+                layout: layout.clone(),
+                temporal: t.clone(),
+            }),
         })
     }
 }
