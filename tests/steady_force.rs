@@ -37,6 +37,7 @@ fn config(field: TargetField, fvf: f64, random_walk: bool) -> AddForceConfig {
         interpolate: false,
         boundary: None,
         averaging: None,
+        density: None,
     }
 }
 
@@ -511,4 +512,64 @@ fn the_own_averaging_converges_where_the_live_state_matches_state_0_and_not_else
         "{e}"
     );
     assert!(!e.contains("origin"), "{e}");
+}
+
+/// Fraction of 4,000 particles, placed at random in the lower half of a periodic 1 cm box
+/// (vf ≈ 0.5 there), still in that half after 2,000 steps of 1 ms through a steady state at
+/// rest with `vf_ss` = 0.1 everywhere; the density correction with diffusivity `d` (m²/s).
+fn lower_half_after(d: Option<f64>) -> f64 {
+    use grist::steady::DensityCorrection;
+    let grid = EulerGrid::new(DVec3::ZERO, DVec3::splat(0.01), 1e-3, "g").unwrap();
+    let n = grid.len();
+    let field = TargetField {
+        grid,
+        filled: vec![true; n],
+        vf: vec![0.1; n],
+        vel: vec![DVec3::ZERO; n],
+        vel_var: vec![DVec3::ZERO; n],
+        reference: None,
+    };
+    let mut c = config(field, 1.0, false);
+    c.density = d.map(|diffusivity| DensityCorrection {
+        diffusivity,
+        time: 0.01,
+    });
+    let (materials, bead) = common::materials(common::bead(0.5, 0.5));
+    let mut rng = CounterRng::new(4, 0, 0, RngStream::User);
+    let list = (0..4000)
+        .map(|_| {
+            let x = DVec3::new(rng.uniform(), rng.uniform(), 0.5 * rng.uniform()) * 0.01;
+            ParticleSpec::new(x, 1e-4 * 2.5, bead)
+        })
+        .collect();
+    let mut sim = Simulation::builder()
+        .dt(1e-3)
+        .domain(Domain::new(DVec3::ZERO, DVec3::splat(0.01), [true; 3]))
+        .plugin(DemPlugin {
+            materials,
+            walls: vec![],
+            insert: vec![Insert::Particles(list)],
+        })
+        .plugin(AddForcePlugin(c))
+        .build()
+        .unwrap();
+    sim.run(2000).unwrap();
+    let world = sim.world_mut();
+    let z: Vec<f64> = world
+        .query::<&Position>()
+        .iter(world)
+        .map(|x| x.0.z)
+        .collect();
+    z.iter().filter(|z| **z < 0.005).count() as f64 / z.len() as f64
+}
+
+#[test]
+fn the_density_correction_spreads_an_overpacked_half_towards_the_steady_volume_fraction() {
+    // Without it nothing moves the particles (u = 0); with it the lower half's excess flows
+    // up: the slowest mode across the box relaxes in about (L/π)²/(D·φ) < 0.1 s (φ = vf/vf_ss
+    // ≥ 2.6 here), much less than the 2 s run.
+    assert_eq!(lower_half_after(None), 1.0);
+    let spread = lower_half_after(Some(1e-4));
+    println!("fraction in the lower half after 2 s: {spread:.3} (uniform: 0.5)");
+    assert!((spread - 0.5).abs() < 0.05, "{spread}");
 }

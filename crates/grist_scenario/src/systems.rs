@@ -13,7 +13,8 @@ use grist_euler::{
 };
 use grist_io::{DumpEulerPlugin, DumpParticlesPlugin, ResidenceConfig, ResidencePlugin};
 use grist_steady::{
-    AddForceConfig, AddForcePlugin, BoundaryForce, OwnAveraging, StateSource, TargetField,
+    AddForceConfig, AddForcePlugin, BoundaryForce, DensityCorrection, OwnAveraging, StateSource,
+    TargetField,
 };
 use serde::Deserialize;
 
@@ -400,14 +401,25 @@ pub enum StateZeroDef {
     File(String),
 }
 
-/// `force_boundary_vf: No | Yes(limit, factor)`.
+/// A switched pair of values, `No | Yes(a, b)`: `force_boundary_vf: Yes(limit, factor)`,
+/// `force_density_vf: Yes(diffusivity, time)`.
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
-pub enum BoundaryDef {
+pub enum Switch2 {
     /// Off.
     #[default]
     No,
-    /// `Yes(limit, factor)`: volume fraction limit in [0, 1], acceleration in m/s².
+    /// On, with its two values.
     Yes(f64, f64),
+}
+
+impl Switch2 {
+    /// The two values when on.
+    fn values(self) -> Option<(f64, f64)> {
+        match self {
+            Switch2::No => None,
+            Switch2::Yes(a, b) => Some((a, b)),
+        }
+    }
 }
 
 /// `AddForceSteadyState(id, group, region, state_0, force_vel_factor [1.0], random_walk
@@ -438,9 +450,14 @@ pub struct AddForceSteadyStateDef {
     /// Trilinear interpolation of the cell fields. Default false.
     #[serde(default)]
     pub interpolate: bool,
-    /// The boundary force. Default `No`.
+    /// The boundary force: `Yes(limit, factor)`, volume fraction limit in [0, 1] and
+    /// acceleration in m/s². Default `No`.
     #[serde(default)]
-    pub force_boundary_vf: BoundaryDef,
+    pub force_boundary_vf: Switch2,
+    /// The density correction: `Yes(diffusivity, time)`, m²/s and s (Grist's addition, see
+    /// the book). Default `No`.
+    #[serde(default)]
+    pub force_density_vf: Switch2,
     /// Own averaging interval, steps (≥ 1); the own averaging is off without it.
     #[serde(default)]
     pub nevery: Option<u64>,
@@ -585,11 +602,15 @@ impl SystemKind for AddForceSteadyStateDef {
             force_vel_factor: self.force_vel_factor,
             random_walk: self.random_walk,
             interpolate: self.interpolate,
-            boundary: match self.force_boundary_vf {
-                BoundaryDef::No => None,
-                BoundaryDef::Yes(limit, factor) => Some(BoundaryForce { limit, factor }),
-            },
+            boundary: self
+                .force_boundary_vf
+                .values()
+                .map(|(limit, factor)| BoundaryForce { limit, factor }),
             averaging,
+            density: self
+                .force_density_vf
+                .values()
+                .map(|(diffusivity, time)| DensityCorrection { diffusivity, time }),
         };
         cx.check(config.validate(at))?;
         Some(Arc::new(AddForcePlugin(config)))

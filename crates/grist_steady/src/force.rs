@@ -5,8 +5,8 @@
 use bevy_ecs::prelude::*;
 use glam::{DVec3, IVec3, UVec3};
 use grist_core::{
-    CounterRng, Force, GlobalScalars, Group, Mass, ParticleId, Position, RngStream, SimClock,
-    SimError, SimPlugin, SimSeed, SimStatus, SimStep, Simulation, StepSystems, Velocity,
+    CounterRng, Force, GlobalScalars, Group, Mass, ParticleId, Position, Radius, RngStream,
+    SimClock, SimError, SimPlugin, SimSeed, SimStatus, SimStep, Simulation, StepSystems, Velocity,
 };
 use grist_dem::Region;
 use grist_euler::{
@@ -16,6 +16,7 @@ use rand_distr::{Distribution, StandardNormal};
 
 use crate::{
     compare::{Comparison, OwnAveraging, compare_with_state_0, grid_difference},
+    density::{DensityCorrection, DensityField},
     target::TargetField,
 };
 
@@ -60,6 +61,8 @@ pub struct AddForceConfig {
     pub boundary: Option<BoundaryForce>,
     /// The own averaging on `state_0`'s grid and its comparison with `state_0`, if on.
     pub averaging: Option<OwnAveraging>,
+    /// The density correction, if on.
+    pub density: Option<DensityCorrection>,
 }
 
 impl AddForceConfig {
@@ -88,6 +91,20 @@ impl AddForceConfig {
         }
         if let Some(r) = &self.region {
             r.validate(&format!("{at}.region"))?;
+        }
+        if let Some(d) = self.density {
+            if !(d.diffusivity.is_finite() && d.diffusivity >= 0.0) {
+                return Err(SimError::config(
+                    format!("{at}.force_density_vf.diffusivity"),
+                    format!("must be >= 0 m²/s, got {}", d.diffusivity),
+                ));
+            }
+            if !(d.time.is_finite() && d.time > 0.0) {
+                return Err(SimError::config(
+                    format!("{at}.force_density_vf.time"),
+                    format!("must be > 0 s, got {}", d.time),
+                ));
+            }
         }
         if let Some(a) = &self.averaging {
             self.own_euler_config(a).validate(at)?;
@@ -121,6 +138,8 @@ pub struct SteadyTarget {
     pub config: AddForceConfig,
     /// The field in use (`None` until a live source has evaluated).
     pub field: Option<TargetField>,
+    /// The live volume fraction and drift of the density correction.
+    pub density: DensityField,
     seen: Option<u64>,
 }
 
@@ -141,6 +160,7 @@ impl SimPlugin for AddForcePlugin {
             .spawn(SteadyTarget {
                 config: c.clone(),
                 field,
+                density: DensityField::default(),
                 seen: None,
             })
             .id();
@@ -231,6 +251,7 @@ pub type Forced = (
     &'static Position,
     &'static Velocity,
     &'static Mass,
+    &'static Radius,
     &'static mut Force,
     Option<&'static Group>,
 );
@@ -273,22 +294,44 @@ pub fn apply_steady_force(
             target.seen = Some(f.evaluations);
         }
     }
-    let target = &*target;
+    let target = &mut *target;
     let Some(field) = &target.field else {
         return;
     };
     let c = &target.config;
     let dt = clock.dt;
-    for (id, x, v, m, mut f, g) in &mut particles {
-        if c.group
-            .is_some_and(|want| g.copied().unwrap_or_default() != want)
-        {
-            continue;
+    let selected = |x: DVec3, g: Option<&Group>| {
+        c.group
+            .is_none_or(|want| g.copied().unwrap_or_default() == want)
+            && c.region.as_ref().is_none_or(|r| r.contains(x))
+    };
+    let finder = field.grid.finder();
+    if let Some(d) = c.density {
+        let density = &mut target.density;
+        if density.vf.len() != field.grid.len() {
+            *density = DensityField::new(&field.grid);
         }
-        if c.region.as_ref().is_some_and(|r| !r.contains(x.0)) {
+        density.clear();
+        for (_, x, _, _, r, _, g) in &particles {
+            if selected(x.0, g)
+                && let Some(k) = finder.cell_of(x.0)
+            {
+                density.count(k, r.0);
+            }
+        }
+        density.update(&field.grid, &field.filled, &field.vf, d, dt);
+    }
+    let drift = c.density.map(|_| &target.density.drift);
+    for (id, x, v, m, _, mut f, g) in &mut particles {
+        if !selected(x.0, g) {
             continue;
         }
         f.0 += steady_force(field, c, seed.0, clock.step, id.0, x.0, v.0, m.0, dt);
+        if let Some(drift) = drift
+            && let Some(k) = finder.cell_of(x.0).filter(|&k| field.filled[k])
+        {
+            f.0 += c.force_vel_factor * drift[k] * m.0 / dt;
+        }
     }
 }
 

@@ -3,9 +3,11 @@
 //! force, in the `PostForce` phase.
 
 pub mod compare;
+pub mod density;
 pub mod force;
 pub mod target;
 
 pub use compare::OwnAveraging;
+pub use density::DensityCorrection;
 pub use force::{AddForceConfig, AddForcePlugin, BoundaryForce, StateSource, SteadyTarget};
 pub use target::{Reference, TargetField};
