@@ -1,8 +1,12 @@
 //! Runs the examples the book includes, so that the book's code cannot rot: `custom_force`
-//! checks its own result against the terminal velocity, `settle` must run to the end.
+//! checks its own result against the terminal velocity, `settle` must run to the end,
+//! `mixing_plot`'s reading and interpolation are checked on a known table.
 
 #[path = "../examples/custom_force.rs"]
 mod custom_force;
+#[path = "../examples/mixing_plot.rs"]
+#[allow(dead_code)] // its `main` is the example's, not the test's
+mod mixing_plot;
 #[path = "../examples/settle.rs"]
 mod settle;
 
@@ -14,4 +18,25 @@ fn custom_force_example_reaches_terminal_velocity() {
 #[test]
 fn settle_example_runs() {
     settle::main().unwrap();
+}
+
+#[test]
+fn mixing_plot_reads_thermo_columns_and_interpolates_the_crossing() {
+    let csv = "step,time,particles,mixing.lacey,wall_time\n\
+               0,0e0,10,NaN,0.0\n\
+               10,1e0,10,5e-1,0.1\n\
+               20,2e0,10,9e-1,0.2\n";
+    let c = mixing_plot::curve(csv, "mixing.lacey").unwrap();
+    assert_eq!(c, vec![(1.0, 0.5), (2.0, 0.9)]);
+    // 0.8 lies three quarters of the way from 0.5 to 0.9.
+    let t = mixing_plot::time_to_reach(&c, 0.8).unwrap();
+    assert!((t - 1.75).abs() < 1e-12, "{t}");
+    assert_eq!(mixing_plot::time_to_reach(&c, 0.95), None);
+    let e = mixing_plot::curve(csv, "other.lacey").unwrap_err();
+    assert!(e.contains("no column `other.lacey`"), "{e}");
+    let svg = mixing_plot::svg(&[("a", "red", &c)]);
+    assert!(
+        svg.starts_with("<svg") && svg.contains("0.8 at 1.75 s"),
+        "{svg}"
+    );
 }
