@@ -49,6 +49,10 @@ fn gas(
     walk: bool,
     threads: usize,
 ) -> Simulation {
+    gas_with(n, v0, config(field, fvf, walk), threads)
+}
+
+fn gas_with(n: usize, v0: DVec3, c: AddForceConfig, threads: usize) -> Simulation {
     let (materials, bead) = common::materials(common::bead(0.5, 0.5));
     let mut rng = CounterRng::new(3, 0, 0, RngStream::User);
     let list = (0..n)
@@ -67,7 +71,7 @@ fn gas(
             walls: vec![],
             insert: vec![Insert::Particles(list)],
         })
-        .plugin(AddForcePlugin(config(field, fvf, walk)))
+        .plugin(AddForcePlugin(c))
         .build()
         .unwrap()
 }
@@ -144,10 +148,26 @@ fn random_walk_moves_particles_with_the_stored_mean_and_variance() {
 }
 
 #[test]
-fn one_and_two_threads_give_the_same_bits_with_the_random_walk() {
-    let field = uniform(DVec3::new(0.1, 0.0, 0.0), DVec3::splat(1e-3));
-    let mut a = gas(3000, DVec3::ZERO, field.clone(), 0.7, true, 1);
-    let mut b = gas(3000, DVec3::ZERO, field, 0.7, true, 2);
+fn one_and_two_threads_give_the_same_bits_with_random_walk_boundary_and_density() {
+    let mut field = uniform(DVec3::new(0.1, 0.0, 0.0), DVec3::splat(1e-3));
+    // Half the cells empty, so the boundary force and the density drift both act.
+    for k in 0..field.grid.len() {
+        if field.grid.coords(k).z >= 3 {
+            field.filled[k] = false;
+            field.vf[k] = 0.0;
+        }
+    }
+    let mut c = config(field, 0.7, true);
+    c.boundary = Some(BoundaryForce {
+        limit: 0.1,
+        factor: 20.0,
+    });
+    c.density = Some(grist::steady::DensityCorrection {
+        diffusivity: 1e-5,
+        time: 1e-4,
+    });
+    let mut a = gas_with(3000, DVec3::ZERO, c.clone(), 1);
+    let mut b = gas_with(3000, DVec3::ZERO, c, 2);
     a.run(50).unwrap();
     b.run(50).unwrap();
     assert_eq!(a.state_hash(), b.state_hash());

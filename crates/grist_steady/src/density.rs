@@ -14,7 +14,8 @@
 //! live bed matches the steady state (`φ = 1`) there is no drift; where it is denser than the
 //! steady state particles move out, where it is looser they move in: a Fickian flux
 //! `−D·vf_ss·∇φ` that relaxes `vf` towards `vf_ss` over about `h²/D` (`h` the cell size).
-//! Volumes are summed in fixed point, so the counts do not depend on particle order.
+//! Volume fractions are summed in fixed point (units of 1e-15), so the counts do not depend
+//! on particle order.
 
 use glam::DVec3;
 use grist_euler::EulerGrid;
@@ -28,14 +29,14 @@ pub struct DensityCorrection {
     pub time: f64,
 }
 
-/// Fixed-point unit of the summed particle volumes, m³.
-const VOLUME_UNIT: f64 = 1e-30;
+/// Fixed-point unit of the summed volume fractions.
+const UNIT: f64 = 1e-15;
 
 /// The live state of the correction.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct DensityField {
-    /// Per cell: the particle volume counted this step, in units of 1e-30 m³.
-    pub volume: Vec<u128>,
+    /// Per cell: the volume fraction counted this step, in units of 1e-15.
+    pub volume: Vec<u64>,
     /// Per cell: the smoothed live volume fraction (`NaN` before the first step).
     pub vf: Vec<f64>,
     /// Per cell: the drift velocity `−D·∇φ`, m/s.
@@ -57,10 +58,11 @@ impl DensityField {
         self.volume.iter_mut().for_each(|v| *v = 0);
     }
 
-    /// Counts a particle of radius `r` (m) in cell `k`.
-    pub fn count(&mut self, k: usize, r: f64) {
-        let v = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
-        self.volume[k] += (v / VOLUME_UNIT).round() as u128;
+    /// Counts a particle of radius `r` (m) in cell `k` of volume `cell` (m³).
+    #[inline]
+    pub fn count(&mut self, k: usize, r: f64, cell: f64) {
+        let vf = 4.0 / 3.0 * std::f64::consts::PI * r * r * r / cell;
+        self.volume[k] = self.volume[k].saturating_add((vf / UNIT + 0.5) as u64);
     }
 
     /// Smooths the count into `vf` (weight `dt/time` per step, the first count taken as
@@ -74,9 +76,8 @@ impl DensityField {
         dt: f64,
     ) {
         let w = (dt / c.time).min(1.0);
-        let cell = grid.cell_volume();
         for (s, &v) in self.vf.iter_mut().zip(&self.volume) {
-            let now = v as f64 * VOLUME_UNIT / cell;
+            let now = v as f64 * UNIT;
             *s = if s.is_nan() { now } else { *s + w * (now - *s) };
         }
         let valid = |k: usize| filled[k] && vf_ss[k] > 0.0;

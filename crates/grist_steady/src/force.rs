@@ -6,7 +6,8 @@ use bevy_ecs::prelude::*;
 use glam::{DVec3, IVec3, UVec3};
 use grist_core::{
     CounterRng, Force, GlobalScalars, Group, Mass, ParticleId, Position, Radius, RngStream,
-    SimClock, SimError, SimPlugin, SimSeed, SimStatus, SimStep, Simulation, StepSystems, Velocity,
+    SimClock, SimError, SimPlugin, SimSeed, SimStatus, SimStep, Simulation, StepSystems, Threads,
+    Velocity, parallel::one_batch_per_thread,
 };
 use grist_dem::Region;
 use grist_euler::{
@@ -265,6 +266,7 @@ pub fn apply_steady_force(
     mut targets: Query<&mut SteadyTarget>,
     fields: Query<&EulerField>,
     mut status: ResMut<SimStatus>,
+    threads: Res<Threads>,
 ) {
     let Ok(mut target) = targets.get_mut(owner) else {
         return;
@@ -312,28 +314,51 @@ pub fn apply_steady_force(
             *density = DensityField::new(&field.grid);
         }
         density.clear();
+        let cell = field.grid.cell_volume();
         for (_, x, _, _, r, _, g) in &particles {
             if selected(x.0, g)
                 && let Some(k) = finder.cell_of(x.0)
             {
-                density.count(k, r.0);
+                density.count(k, r.0, cell);
             }
         }
         density.update(&field.grid, &field.filled, &field.vf, d, dt);
     }
     let drift = c.density.map(|_| &target.density.drift);
-    for (id, x, v, m, _, mut f, g) in &mut particles {
+    let (seed, step) = (seed.0, clock.step);
+    // Each particle's force depends on that particle alone: any split over threads gives
+    // the same bits.
+    let force = |(id, x, v, m, _, mut f, g): ForcedItem| {
         if !selected(x.0, g) {
-            continue;
+            return;
         }
-        f.0 += steady_force(field, c, seed.0, clock.step, id.0, x.0, v.0, m.0, dt);
+        f.0 += steady_force(field, c, seed, step, id.0, x.0, v.0, m.0, dt);
         if let Some(drift) = drift
             && let Some(k) = finder.cell_of(x.0).filter(|&k| field.filled[k])
         {
             f.0 += c.force_vel_factor * drift[k] * m.0 / dt;
         }
+    };
+    if threads.parallel_pass(particles.iter().len()) {
+        particles
+            .par_iter_mut()
+            .batching_strategy(one_batch_per_thread())
+            .for_each(force);
+    } else {
+        particles.iter_mut().for_each(force);
     }
 }
+
+/// One item of the [`Forced`] query.
+type ForcedItem<'a> = (
+    &'a ParticleId,
+    &'a Position,
+    &'a Velocity,
+    &'a Mass,
+    &'a Radius,
+    Mut<'a, Force>,
+    Option<&'a Group>,
+);
 
 /// The force of SPEC section 5 on one particle (N): the velocity force towards `u` (with the
 /// random walk) and the boundary force.
