@@ -101,17 +101,27 @@ fn main() -> anyhow::Result<()> {
     let world = sim.world_mut();
     let builds0 = world.resource::<ContactState>().builds();
     let mut seconds = vec![0.0f64; systems.len()];
+    // Per kind of step: the DEM step's systems, and the averaging system.
+    let mut half_seconds = [vec![0.0f64; systems.len()], vec![0.0f64; systems.len()]];
     let mut euler_seconds = [0.0f64; 2];
-    // Half the steps with one averaging system, half with the other, so that neither runs
-    // on caches the other has just emptied.
+    // Alternate steps with one averaging system and with the other; on the steps of the
+    // stress system the contact kernel also tallies the virials, as it does when a stress
+    // system asks for them, so the difference between the two kinds of step is its cost.
     for step in 0..steps {
+        let k = (step % 2) as usize;
+        world.insert_resource(contact::VirialRequests(if k == 1 {
+            vec![1]
+        } else {
+            vec![]
+        }));
         world.resource_mut::<SimClock>().step += 1;
-        for (k, (_, id)) in systems.iter().enumerate() {
+        for (s, (_, id)) in systems.iter().enumerate() {
             let t = Instant::now();
             world.run_system(*id)?;
-            seconds[k] += t.elapsed().as_secs_f64();
+            let dt = t.elapsed().as_secs_f64();
+            seconds[s] += dt;
+            half_seconds[k][s] += 2.0 * dt;
         }
-        let k = (2 * step / steps) as usize;
         let t = Instant::now();
         world.run_system(euler[k].1)?;
         euler_seconds[k] += 2.0 * t.elapsed().as_secs_f64();
@@ -133,11 +143,30 @@ fn main() -> anyhow::Result<()> {
         per(total),
         world.resource::<ContactState>().builds() - builds0
     );
+    // The DEM step without the virial is the reference; the stress costs its averaging plus
+    // what the virial adds to the contact kernel.
+    let dem: f64 = half_seconds[0].iter().sum();
+    let contacts = systems
+        .iter()
+        .position(|(name, _)| *name == "compute_contacts")
+        .unwrap_or_default();
+    let kernel_extra = half_seconds[1][contacts] - half_seconds[0][contacts];
+    println!(
+        "{:>18}: {:7.1} ns/particle-step (DEM step without the virial: {:.1})",
+        "virial in kernel",
+        per(kernel_extra),
+        per(dem)
+    );
     for ((name, _), s) in euler.iter().zip(euler_seconds) {
+        let cost = if *name == "euler_with_stress" {
+            s + kernel_extra
+        } else {
+            s
+        };
         println!(
             "{name:>18}: {:7.1} ns/particle-step ({:.1} % of the DEM step)",
-            per(s),
-            100.0 * s / total
+            per(cost),
+            100.0 * cost / dem
         );
     }
     Ok(())

@@ -260,3 +260,91 @@ fn random_settled_bed_carries_its_weight_layer_by_layer() {
     assert!(tested >= 6, "only {tested} layers below the top two");
     assert!(worst < 0.10, "worst layer error {worst}");
 }
+
+/// The contact virials the kernel tallies (on the steps an averaging system with stress asks
+/// for) after `steps` steps of a random bed falling into a box, on `threads` threads, with
+/// the post-pass recomputation of the same state.
+fn kernel_and_post_pass_virials(threads: usize, steps: u64) -> (Vec<[f64; 6]>, Vec<[f64; 6]>) {
+    let (materials, bead) = common::materials(common::bead(0.5, 0.5));
+    let mut sim = Simulation::builder()
+        .dt(5e-6)
+        .seed(3)
+        .threads(threads)
+        .domain(Domain::new(
+            DVec3::ZERO,
+            DVec3::new(0.01, 0.01, 0.02),
+            [false; 3],
+        ))
+        .plugin(DemPlugin {
+            materials,
+            walls: Wall::cuboid("box", DVec3::ZERO, DVec3::new(0.01, 0.01, 0.02), bead),
+            insert: vec![Insert::Pack {
+                region: Region::Box {
+                    lo: DVec3::ZERO,
+                    hi: DVec3::new(0.01, 0.01, 0.01),
+                },
+                target: PackTarget::Count(4000),
+                template: Template::new(RadiusDistribution::Uniform(2e-4, 3e-4), bead),
+                max_attempts: 200,
+            }],
+        })
+        .plugin(ContactPlugin::default())
+        .plugin(GravityPlugin {
+            g: DVec3::new(0.0, 0.0, -9.81),
+        })
+        .plugin(EulerPlugin(EulerConfig {
+            id: "cells".into(),
+            nevery: 10,
+            cell_size: CellSize::Absolute(2.5e-3),
+            region: None,
+            properties: vec![Property::Stress],
+            deposition: Deposition::Center,
+            cell_volume_correction: VolumeCorrection::Off,
+            temporal: None,
+            steady: None,
+            display_proposed_values: false,
+        }))
+        .build()
+        .unwrap();
+    sim.run(steps).unwrap();
+    let step = sim.clock().step;
+    let world = sim.world();
+    let state = world.resource::<grist::dem::ContactState>();
+    let kernel = state
+        .virials_at(step)
+        .expect("the kernel tallies the virial on the averaging steps")
+        .to_vec();
+    let mut post = Vec::new();
+    grist::dem::contact::virial::contact_virials(
+        state,
+        world.resource::<Domain>(),
+        world.resource::<grist::dem::Materials>(),
+        &world.resource::<grist::dem::Walls>().0,
+        world.resource::<grist::dem::ContactConfig>().model,
+        &mut post,
+    );
+    (kernel, post)
+}
+
+#[test]
+fn the_kernel_virial_equals_the_recomputed_one_and_is_the_same_for_one_and_two_threads() {
+    let (one, post) = kernel_and_post_pass_virials(1, 2000);
+    let scale = post
+        .iter()
+        .flat_map(|w| w.iter())
+        .fold(0.0f64, |m, x| m.max(x.abs()));
+    assert!(scale > 0.0);
+    let worst = one
+        .iter()
+        .zip(&post)
+        .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+        .fold(0.0f64, f64::max);
+    println!(
+        "kernel vs post-pass virial: largest difference {:.1e} of {scale:.1e} N·m",
+        worst
+    );
+    assert!(worst <= 1e-12 * scale, "{worst:e} vs {scale:e}");
+    let (two, _) = kernel_and_post_pass_virials(2, 2000);
+    let bits = |v: &[[f64; 6]]| -> Vec<u64> { v.iter().flatten().map(|x| x.to_bits()).collect() };
+    assert_eq!(bits(&one), bits(&two));
+}

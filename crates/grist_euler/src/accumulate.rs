@@ -1,13 +1,14 @@
-//! Cell averaging of particle fields (SPEC section 2): particles are deposited into cells,
-//! summed in (cell, particle id) order — so that the sums do not depend on the order the
-//! particles are stored in, nor on the thread count — and turned into the requested
-//! properties.
+//! Cell averaging of particle fields (SPEC section 2): particles are deposited into cells and
+//! summed in ascending particle id, so that the sums do not depend on the order the particles
+//! are stored in nor on the thread count, and turned into the requested properties. Samples
+//! are streamed in: when they come in id order (the usual order of the particle table) each
+//! is added where it lands, in one pass with no buffer; otherwise they are sorted first.
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::{
-    grid::EulerGrid,
+    grid::{CellFinder, EulerGrid},
     property::{Layout, Property},
 };
 
@@ -41,46 +42,29 @@ pub struct Sample {
 
 /// Sums per cell: count, mass, volume, m·v (3), m·v⊙v (3), r, m·ω (3), then, for the stress,
 /// m·v⊗v (6, symmetric) and the virial (6).
+/// Sums per cell: count, mass, particle volume, momentum (3), Σm·v² per component (3),
+/// Σradius, Σm·ω (3); with the stress also Σm·v⊗v (6) and Σvirial (6).
 const SUMS: usize = 25;
 
-/// One deposit of one particle: its cell, weight and what the sums need.
-#[derive(Clone, Copy, Debug, Default)]
-struct Row {
-    cell: u32,
-    corner: u8,
-    id: u64,
-    w: f64,
-    m: f64,
-    r: f64,
-    v: DVec3,
-    om: DVec3,
-}
+/// Sums per cell without the stress.
+const SUMS_NO_STRESS: usize = 13;
 
-/// Reusable buffers of the cell averaging.
-///
-/// The deposits are counting-sorted by cell, carrying what the sums need so that the sums run
-/// over memory in order, then sorted by (particle id, corner) within each cell. The key is
-/// unique, so the order — and every sum — does not depend on the order the particles came in.
-/// Particles usually come in id order (the order they were created), so the sorts within
-/// cells find sorted runs and cost little.
+/// The running sums of one evaluation.
 #[derive(Clone, Debug, Default)]
 pub struct Accumulator {
-    /// Per deposit (sample order): its cell (`u32::MAX` outside) and weight.
-    home: Vec<u32>,
-    weight: Vec<f64>,
-    /// Deposits by cell.
-    sorted: Vec<Row>,
-    /// Their contact virials, when the stress is asked for.
-    sorted_virial: Vec<[f64; 6]>,
-    /// Reused for sorting a bucket together with its virials.
-    scratch: Vec<(Row, [f64; 6])>,
-    starts: Vec<u32>,
-    next: Vec<u32>,
     sums: Vec<f64>,
+    stride: usize,
+    last_id: Option<u64>,
+    order: Vec<usize>,
 }
 
-/// The pressure tensor `P = (Σ m·v⊗v − M·u⊗u − Σ W) / V` of one cell's sums (xx, yy, zz,
-/// xy, xz, yz), positive in compression; zero for an empty cell or a zero volume.
+/// A sample came with an id not above the previous one: the sums so far are not in id order,
+/// and the evaluation must be redone from sorted samples ([`Accumulator::average`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct OutOfOrder;
+
+/// The pressure tensor `(Σm·v⊗v − M·u⊗u − Σvirial)/V` of one cell's sums (xx yy zz xy xz
+/// yz), Pa; zero for an empty cell.
 fn pressure_tensor(s: &[f64], volume: f64) -> [f64; 6] {
     if !(s[1] > 0.0 && volume > 0.0) {
         return [0.0; 6];
@@ -94,57 +78,89 @@ fn pressure_tensor(s: &[f64], volume: f64) -> [f64; 6] {
     p
 }
 
+/// Where a sample lands: the grid, how it deposits, and whether the stress sums are kept.
+#[derive(Clone, Copy, Debug)]
+pub struct Deposit<'a> {
+    /// The grid.
+    pub grid: &'a EulerGrid,
+    /// `Center` or `Trilinear`.
+    pub deposition: Deposition,
+    /// Whether the kinetic tensor and the virial are summed.
+    pub stress: bool,
+    finder: CellFinder,
+    inv_h: glam::DVec3,
+}
+
+impl<'a> Deposit<'a> {
+    /// The deposition of samples into `grid`.
+    pub fn new(grid: &'a EulerGrid, deposition: Deposition, stress: bool) -> Self {
+        Self {
+            grid,
+            deposition,
+            stress,
+            finder: grid.finder(),
+            inv_h: grid.h.recip(),
+        }
+    }
+}
+
 impl Accumulator {
-    /// Averages `samples` on `grid` into `out` (`grid.len()` rows of `layout.width`).
-    /// `fraction[c]` is the part of cell `c` that counts as its volume (1 without a region
-    /// correction). `virials[k]` is the contact virial `Σ_k b_k⊗f_k` of sample `k` (xx, yy,
-    /// zz, xy, xz, yz; N·m), read only for the stress (empty: no contacts).
-    pub fn average(
-        &mut self,
-        grid: &EulerGrid,
-        samples: &[Sample],
-        virials: &[[f64; 6]],
-        deposition: Deposition,
-        fraction: &[f64],
-        layout: &Layout,
-        out: &mut [f64],
-    ) {
-        let cells = grid.len();
-        let stress = layout.needs_stress();
-        self.deposit(grid, samples, deposition, stress.then_some(virials));
+    /// Starts an evaluation on `cells` cells, with the stress sums or without.
+    pub fn begin(&mut self, cells: usize, stress: bool) {
+        self.stride = if stress { SUMS } else { SUMS_NO_STRESS };
         self.sums.clear();
-        self.sums.resize(cells * SUMS, 0.0);
-        for (at, r) in self.sorted.iter().enumerate() {
-            let s = &mut self.sums[r.cell as usize * SUMS..(r.cell as usize + 1) * SUMS];
-            let m = r.w * r.m;
-            s[0] += r.w;
-            s[1] += m;
-            s[2] += r.w * 4.0 / 3.0 * std::f64::consts::PI * r.r * r.r * r.r;
-            for a in 0..3 {
-                s[3 + a] += m * r.v[a];
-                s[6 + a] += m * r.v[a] * r.v[a];
-                s[10 + a] += m * r.om[a];
-            }
-            s[9] += r.w * r.r;
-            if stress {
-                let v = r.v;
-                let kin = [
-                    v.x * v.x,
-                    v.y * v.y,
-                    v.z * v.z,
-                    v.x * v.y,
-                    v.x * v.z,
-                    v.y * v.z,
-                ];
-                for c in 0..6 {
-                    s[13 + c] += m * kin[c];
-                    s[19 + c] += r.w * self.sorted_virial[at][c];
+        self.sums.resize(cells * self.stride, 0.0);
+        self.last_id = None;
+    }
+
+    /// Adds one sample with its contact virial (J, zero without contacts); samples must come
+    /// in ascending id.
+    #[inline]
+    pub fn add(&mut self, to: Deposit, p: &Sample, virial: &[f64; 6]) -> Result<(), OutOfOrder> {
+        if self.last_id.is_some_and(|l| l >= p.id) {
+            return Err(OutOfOrder);
+        }
+        self.last_id = Some(p.id);
+        self.sum(to, p, virial);
+        Ok(())
+    }
+
+    /// Deposits one sample into the sums.
+    #[inline(always)]
+    fn sum(&mut self, to: Deposit, p: &Sample, virial: &[f64; 6]) {
+        let grid = to.grid;
+        let Some(home) = to.finder.cell_of(p.x) else {
+            return;
+        };
+        match to.deposition {
+            Deposition::Center => add_to(&mut self.sums, self.stride, home, 1.0, p, virial),
+            Deposition::Trilinear => {
+                let top = grid.n.as_ivec3() - 1;
+                // Shifted by one cell so that truncation is the floor (s ≥ -0.5).
+                let s = (p.x - grid.lo) * to.inv_h + 0.5;
+                let b = s.as_ivec3() - 1;
+                let f = s - (b + 1).as_dvec3();
+                for corner in 0..8usize {
+                    let mut w = 1.0;
+                    let mut c = [0u32; 3];
+                    for a in 0..3 {
+                        let up = (corner >> a) & 1 == 1;
+                        w *= if up { f[a] } else { 1.0 - f[a] };
+                        c[a] = (b[a] + up as i32).clamp(0, top[a]) as u32;
+                    }
+                    let k = grid.index(glam::UVec3::from_array(c));
+                    add_to(&mut self.sums, self.stride, k, w, p, virial);
                 }
             }
         }
-        let volume = grid.cell_volume();
-        for c in 0..cells {
-            let s = &self.sums[c * SUMS..(c + 1) * SUMS];
+    }
+
+    /// Ends the evaluation: writes the properties of `layout` per cell into `out`
+    /// (`fraction`: the part of each cell's volume that counts).
+    pub fn finish(&self, to: Deposit, fraction: &[f64], layout: &Layout, out: &mut [f64]) {
+        let volume = to.grid.cell_volume();
+        for c in 0..to.grid.len() {
+            let s = &self.sums[c * self.stride..(c + 1) * self.stride];
             let row = &mut out[c * layout.width..(c + 1) * layout.width];
             let v = volume * fraction[c];
             let filled = s[1] > 0.0;
@@ -172,132 +188,81 @@ impl Accumulator {
         }
     }
 
-    /// Mass of cell `c` in the last average, kg.
-    pub fn mass(&self, c: usize) -> f64 {
-        self.sums[c * SUMS + 1]
-    }
-
-    /// Deposition-weighted particle count of cell `c` in the last average.
-    pub fn count(&self, c: usize) -> f64 {
-        self.sums[c * SUMS]
-    }
-
-    /// Deposits every sample and sorts the deposits by (cell, id, corner): the cells are
-    /// found in one pass, then the deposits are written straight into their cell's bucket.
-    fn deposit(
+    /// Averages `samples` in any order (with `virials[k]` the contact virial of sample `k`,
+    /// J; ignored unless the layout needs the stress) into `out`, one row of `layout` per
+    /// cell.
+    #[allow(clippy::too_many_arguments)]
+    pub fn average(
         &mut self,
         grid: &EulerGrid,
         samples: &[Sample],
+        virials: &[[f64; 6]],
         deposition: Deposition,
-        virials: Option<&[[f64; 6]]>,
+        fraction: &[f64],
+        layout: &Layout,
+        out: &mut [f64],
     ) {
-        let cells = grid.len();
-        let corners = match deposition {
-            Deposition::Center => 1,
-            Deposition::Trilinear => 8,
-        };
-        // Pass 1: the cell (and weight) of every deposit; u32::MAX outside the grid.
-        self.home.clear();
-        self.weight.clear();
-        let top = grid.n.as_ivec3() - 1;
-        let finder = grid.finder();
-        let inv_h = grid.h.recip();
-        for p in samples {
-            let home = finder.cell_of(p.x);
-            match (deposition, home) {
-                (_, None) => {
-                    self.home.extend(std::iter::repeat_n(u32::MAX, corners));
-                    self.weight.extend(std::iter::repeat_n(0.0, corners));
-                }
-                (Deposition::Center, Some(c)) => {
-                    self.home.push(c as u32);
-                    self.weight.push(1.0);
-                }
-                (Deposition::Trilinear, Some(_)) => {
-                    // Shifted by one cell so that truncation is the floor (s ≥ -0.5).
-                    let s = (p.x - grid.lo) * inv_h + 0.5;
-                    let b = s.as_ivec3() - 1;
-                    let f = s - (b + 1).as_dvec3();
-                    for corner in 0..8usize {
-                        let mut w = 1.0;
-                        let mut c = [0u32; 3];
-                        for a in 0..3 {
-                            let up = (corner >> a) & 1 == 1;
-                            w *= if up { f[a] } else { 1.0 - f[a] };
-                            c[a] = (b[a] + up as i32).clamp(0, top[a]) as u32;
-                        }
-                        self.home
-                            .push(grid.index(glam::UVec3::from_array(c)) as u32);
-                        self.weight.push(w);
-                    }
-                }
-            }
+        let to = Deposit::new(grid, deposition, layout.needs_stress());
+        let mut order = std::mem::take(&mut self.order);
+        order.clear();
+        order.extend(0..samples.len());
+        if !samples.is_sorted_by_key(|p| p.id) {
+            order.sort_unstable_by_key(|&k| samples[k].id);
         }
-        self.starts.clear();
-        self.starts.resize(cells + 1, 0);
-        for &c in &self.home {
-            if c != u32::MAX {
-                self.starts[c as usize + 1] += 1;
-            }
-        }
-        for c in 0..cells {
-            self.starts[c + 1] += self.starts[c];
-        }
-        // Pass 2: each deposit into its bucket.
-        self.sorted.clear();
-        self.sorted
-            .resize(self.starts[cells] as usize, Row::default());
-        self.sorted_virial.clear();
-        if virials.is_some() {
-            self.sorted_virial.resize(self.sorted.len(), [0.0; 6]);
-        }
-        self.next.clear();
-        self.next.extend_from_slice(&self.starts[..cells]);
-        for (k, p) in samples.iter().enumerate() {
-            for corner in 0..corners {
-                let d = k * corners + corner;
-                let c = self.home[d];
-                if c == u32::MAX {
-                    continue;
-                }
-                let at = &mut self.next[c as usize];
-                self.sorted[*at as usize] = Row {
-                    cell: c,
-                    corner: corner as u8,
-                    id: p.id,
-                    w: self.weight[d],
-                    m: p.m,
-                    r: p.r,
-                    v: p.v,
-                    om: p.w,
-                };
-                if let Some(v) = virials {
-                    self.sorted_virial[*at as usize] = v.get(k).copied().unwrap_or_default();
-                }
-                *at += 1;
-            }
-        }
-        for c in 0..cells {
-            let (a, b) = (self.starts[c] as usize, self.starts[c + 1] as usize);
-            if self.sorted[a..b].is_sorted_by_key(|r| (r.id, r.corner)) {
-                continue;
-            }
-            if self.sorted_virial.is_empty() {
-                self.sorted[a..b].sort_unstable_by_key(|r| (r.id, r.corner));
+        self.begin(grid.len(), to.stress);
+        for &k in &order {
+            let v = if to.stress {
+                virials.get(k).copied().unwrap_or_default()
             } else {
-                self.scratch.clear();
-                self.scratch.extend(
-                    self.sorted[a..b]
-                        .iter()
-                        .copied()
-                        .zip(self.sorted_virial[a..b].iter().copied()),
-                );
-                self.scratch.sort_unstable_by_key(|(r, _)| (r.id, r.corner));
-                for (p, &(r, v)) in self.scratch.iter().enumerate() {
-                    self.sorted[a + p] = r;
-                    self.sorted_virial[a + p] = v;
-                }
-            }
+                [0.0; 6]
+            };
+            // Sorted, so in order unless two samples share an id; those go in list order.
+            self.last_id = None;
+            let _ = self.add(to, &samples[k], &v);
+        }
+        self.order = order;
+        self.finish(to, fraction, layout, out);
+    }
+
+    /// Deposit-weighted mass of cell `c` after [`Accumulator::finish`], kg.
+    pub fn mass(&self, c: usize) -> f64 {
+        self.sums[c * self.stride + 1]
+    }
+
+    /// Deposit-weighted particle count of cell `c` after [`Accumulator::finish`].
+    pub fn count(&self, c: usize) -> f64 {
+        self.sums[c * self.stride]
+    }
+}
+
+/// Adds sample `p` with weight `w` (and, when the rows are `SUMS` wide, its kinetic tensor
+/// and virial) to the `stride` sums of cell `k`.
+#[inline(always)]
+fn add_to(sums: &mut [f64], stride: usize, k: usize, w: f64, p: &Sample, virial: &[f64; 6]) {
+    let s = &mut sums[k * stride..(k + 1) * stride];
+    let m = w * p.m;
+    s[0] += w;
+    s[1] += m;
+    s[2] += w * 4.0 / 3.0 * std::f64::consts::PI * p.r * p.r * p.r;
+    for a in 0..3 {
+        s[3 + a] += m * p.v[a];
+        s[6 + a] += m * p.v[a] * p.v[a];
+        s[10 + a] += m * p.w[a];
+    }
+    s[9] += w * p.r;
+    if stride == SUMS {
+        let v = p.v;
+        let kin = [
+            v.x * v.x,
+            v.y * v.y,
+            v.z * v.z,
+            v.x * v.y,
+            v.x * v.z,
+            v.y * v.z,
+        ];
+        for c in 0..6 {
+            s[13 + c] += m * kin[c];
+            s[19 + c] += w * virial[c];
         }
     }
 }

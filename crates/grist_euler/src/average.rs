@@ -15,7 +15,7 @@ use grist_dem::{
 use serde::{Deserialize, Serialize};
 
 use crate::{
-    accumulate::{Accumulator, Deposition, Sample},
+    accumulate::{Accumulator, Deposit, Deposition, Sample},
     cells::*,
     grid::EulerGrid,
     property::{Layout, Property},
@@ -351,6 +351,15 @@ impl EulerField {
             },
         };
         world.entity_mut(owner).insert(published);
+        if c.properties
+            .iter()
+            .any(|p| matches!(p, Property::Stress | Property::Pressure))
+        {
+            world
+                .get_resource_or_init::<grist_dem::contact::VirialRequests>()
+                .0
+                .push(c.nevery);
+        }
         Ok(owner)
     }
 }
@@ -403,6 +412,9 @@ pub fn average_cells(
     if !clock.step.is_multiple_of(field.config.nevery) {
         return;
     }
+    // The stress needs each particle's contact virial: tallied by the contact kernel on the
+    // steps this system evaluates (it asked for them), else recomputed from the contact state.
+    let mut kernel_virials = None;
     if field.layout.needs_stress() {
         let f = &mut *field;
         match (
@@ -411,6 +423,9 @@ pub fn average_cells(
             &contacts.materials,
             &contacts.walls,
         ) {
+            (Some(state), _, _, _) if state.virials_at(clock.step).is_some() => {
+                kernel_virials = state.virials_at(clock.step);
+            }
             (Some(state), Some(config), Some(materials), Some(walls)) => contact_virials(
                 state,
                 &contacts.domain,
@@ -422,7 +437,7 @@ pub fn average_cells(
             _ => f.slot_virials.clear(),
         }
     }
-    evaluate(&mut field, &particles);
+    evaluate(&mut field, &particles, kernel_virials);
     field.last_step = Some(clock.step);
     write_cells(&field, owner, &mut cells);
     if let (Some(k), Some(t)) = (published.samples, &field.temporal) {
@@ -439,45 +454,81 @@ pub fn average_cells(
     }
 }
 
-/// One evaluation: gather, average, and (temporal systems) add the sample.
-fn evaluate(field: &mut EulerField, particles: &Query<Particle>) {
+/// One evaluation: average (streamed from the query when it yields particles in id order,
+/// gathered and sorted otherwise), and (temporal systems) add the sample.
+fn evaluate(
+    field: &mut EulerField,
+    particles: &Query<Particle>,
+    kernel_virials: Option<&[[f64; 6]]>,
+) {
     let f = &mut *field;
+    let slot_virials = kernel_virials.unwrap_or(&f.slot_virials);
     let stress = f.layout.needs_stress();
-    f.samples.clear();
-    f.virials.clear();
-    for (id, x, v, w, r, m, slot) in particles {
-        if f.config
-            .region
-            .as_ref()
-            .is_some_and(|reg| !reg.contains(x.0))
-        {
-            continue;
-        }
-        if stress {
-            let virial = slot
-                .and_then(|s| f.slot_virials.get(s.0 as usize))
+    let to = Deposit::new(&f.grid, f.config.deposition, stress);
+    let sample = |(id, x, v, w, r, m, slot): (
+        &ParticleId,
+        &Position,
+        &Velocity,
+        &Omega,
+        &Radius,
+        &Mass,
+        Option<&ContactSlot>,
+    ),
+                  slot_virials: &[[f64; 6]]| {
+        let virial = if stress {
+            slot.and_then(|s| slot_virials.get(s.0 as usize))
                 .copied()
-                .unwrap_or_default();
-            f.virials.push(virial);
-        }
-        f.samples.push(Sample {
+                .unwrap_or_default()
+        } else {
+            [0.0; 6]
+        };
+        let p = Sample {
             id: id.0,
             x: x.0,
             v: v.0,
             w: w.0,
             r: r.0,
             m: m.0,
-        });
+        };
+        (p, virial)
+    };
+    let region = f.config.region.as_ref();
+    let inside = |x: &Position| region.is_none_or(|reg| reg.contains(x.0));
+    f.accumulator.begin(f.grid.len(), stress);
+    let mut streamed = true;
+    for item in particles {
+        if !inside(item.1) {
+            continue;
+        }
+        let (p, virial) = sample(item, slot_virials);
+        if f.accumulator.add(to, &p, &virial).is_err() {
+            streamed = false;
+            break;
+        }
     }
-    f.accumulator.average(
-        &f.grid,
-        &f.samples,
-        &f.virials,
-        f.config.deposition,
-        &f.fraction,
-        &f.layout,
-        &mut f.current,
-    );
+    if streamed {
+        f.accumulator
+            .finish(to, &f.fraction, &f.layout, &mut f.current);
+    } else {
+        f.samples.clear();
+        f.virials.clear();
+        for item in particles {
+            if inside(item.1) {
+                let (p, virial) = sample(item, slot_virials);
+                f.samples.push(p);
+                f.virials.push(virial);
+            }
+        }
+        f.accumulator.average(
+            &f.grid,
+            &f.samples,
+            &f.virials,
+            f.config.deposition,
+            &f.fraction,
+            &f.layout,
+            &mut f.current,
+        );
+    }
     for (c, (m, n)) in f
         .current_mass
         .iter_mut()

@@ -12,6 +12,7 @@
 use glam::DVec3;
 use grist_core::{Domain, MinimumImage, Threads};
 
+use super::virial::{Sym6, sym_outer};
 use super::{
     law::{ContactInput, ContactModel, Roots},
     state::{Body, ContactState},
@@ -42,13 +43,36 @@ pub(crate) struct ChunkPlan {
     cross_out: Vec<PairResult>,
 }
 
-/// Force and torque on both particles of one pair.
+/// Force and torque on both particles of one pair, and the contact geometry the virial needs.
 #[derive(Clone, Copy, Debug, Default)]
 struct PairResult {
     fi: DVec3,
     ti: DVec3,
     fj: DVec3,
     tj: DVec3,
+    /// Unit normal from `j` to `i`.
+    normal: DVec3,
+    /// Overlap, m.
+    overlap: f64,
+}
+
+impl PairResult {
+    /// The virial terms `b ⊗ f` of the pair for `i` (radius `ri`) and for `j` (radius `rj`),
+    /// the contact point in the middle of the overlap.
+    #[inline(always)]
+    fn virials(&self, ri: f64, rj: f64) -> (Sym6, Sym6) {
+        let bi = -(ri - 0.5 * self.overlap) * self.normal;
+        let bj = (rj - 0.5 * self.overlap) * self.normal;
+        (sym_outer(bi, self.fi), sym_outer(bj, self.fj))
+    }
+}
+
+/// `acc += t`, componentwise.
+#[inline(always)]
+fn add6(acc: &mut Sym6, t: Sym6) {
+    for (a, b) in acc.iter_mut().zip(t) {
+        *a += b;
+    }
 }
 
 impl ChunkPlan {
@@ -207,6 +231,8 @@ impl Shared<'_> {
             ti: -bi.r * nxt + out.rolling_torque,
             fj: -out.force,
             tj: -bj.r * nxt - out.rolling_torque,
+            normal,
+            overlap: q.overlap,
         }
     }
 
@@ -226,9 +252,17 @@ impl Shared<'_> {
         }
     }
 
-    /// Adds the wall contacts of slot `i` to `f`, `t`; `shear` is its row of wall histories.
+    /// Adds the wall contacts of slot `i` to `f`, `t` (and their virial to `vir` when
+    /// `VIRIAL`); `shear` is its row of wall histories.
     #[inline]
-    fn walls(&self, i: usize, f: &mut DVec3, t: &mut DVec3, shear: &mut [DVec3]) {
+    fn walls<const VIRIAL: bool>(
+        &self,
+        i: usize,
+        f: &mut DVec3,
+        t: &mut DVec3,
+        vir: &mut Sym6,
+        shear: &mut [DVec3],
+    ) {
         let Body { x, v, w, r, m, mat } = self.b[i];
         for (wall, sh) in self.walls.iter().zip(shear.iter_mut()) {
             let Some(touch) = wall.touch(x, r) else {
@@ -248,6 +282,10 @@ impl Shared<'_> {
             let out = self.model.force(coeff, &input, sh, self.dt);
             *f += out.force;
             *t += -r * touch.normal.cross(out.tangential) + out.rolling_torque;
+            if VIRIAL {
+                let b = -(r - 0.5 * touch.overlap) * touch.normal;
+                add6(vir, sym_outer(b, out.force));
+            }
         }
     }
 }
@@ -321,6 +359,8 @@ struct SlotChunk<'a> {
     start: usize,
     f: &'a mut [DVec3],
     t: &'a mut [DVec3],
+    /// Virials (empty unless computed).
+    w: &'a mut [Sym6],
     shear: &'a mut [DVec3],
     wall_shear: &'a mut [DVec3],
     /// Crossing pairs owned by this chunk (pair indices and results).
@@ -328,8 +368,10 @@ struct SlotChunk<'a> {
     cross_base: usize,
 }
 
-/// Computes every contact force and torque into `state.f` and `state.t`.
-pub(crate) fn compute_forces(
+/// Computes every contact force and torque into `state.f` and `state.t`, and with `VIRIAL`
+/// the contact virial of every slot into `state.virial`, in the same order as the forces (so
+/// its bits do not depend on the thread count either).
+pub(crate) fn compute_forces<const VIRIAL: bool>(
     state: &mut ContactState,
     domain: &Domain,
     materials: &Materials,
@@ -391,12 +433,23 @@ pub(crate) fn compute_forces(
     // Phase 2: every chunk in slot order.
     let nw = walls.len();
     let mut chunks = Vec::with_capacity(plan.ranges.len());
+    if VIRIAL {
+        state.virial.clear();
+        state.virial.resize(n, [0.0; 6]);
+    }
     {
         let (mut f, mut t) = (&mut state.f[..], &mut state.t[..]);
+        let mut w = &mut state.virial[..];
         let (mut sh, mut ws) = (&mut state.shear[..], &mut state.wall_shear[..]);
         for (c, &(a, b)) in plan.ranges.iter().enumerate() {
             let (f0, f1) = f.split_at_mut(b - a);
             let (t0, t1) = t.split_at_mut(b - a);
+            let (v0, v1) = if VIRIAL {
+                w.split_at_mut(b - a)
+            } else {
+                (&mut [][..], w)
+            };
+            w = v1;
             let np = (shared.first[b] - shared.first[a]) as usize;
             let (s0, s1) = sh.split_at_mut(np);
             let (w0, w1) = ws.split_at_mut((b - a) * nw);
@@ -408,6 +461,7 @@ pub(crate) fn compute_forces(
                 start: a,
                 f: f0,
                 t: t0,
+                w: v0,
                 shear: s0,
                 wall_shear: w0,
                 cross_k: &plan.cross_k[p0..p1],
@@ -417,25 +471,36 @@ pub(crate) fn compute_forces(
         }
     }
     let (cross_out, xrev_first, xrev) = (&plan.cross_out[..], &plan.xrev_first[..], &plan.xrev[..]);
+    let plan_cross_i = &plan.cross_i[..];
+    let plan_cross_k = &plan.cross_k[..];
     threads.run_chunks(chunks, |c| {
         let a = c.start;
         let pair_base = shared.first[a] as usize;
         // Reactions from crossing pairs of earlier chunks come first (lowest slots).
         for (lj, (f, t)) in c.f.iter_mut().zip(c.t.iter_mut()).enumerate() {
-            let (mut fj, mut tj) = (DVec3::ZERO, DVec3::ZERO);
+            let (mut fj, mut tj, mut wj) = (DVec3::ZERO, DVec3::ZERO, [0.0; 6]);
             for &p in &xrev[xrev_first[a + lj] as usize..xrev_first[a + lj + 1] as usize] {
                 let o = &cross_out[p as usize];
                 fj += o.fj;
                 tj += o.tj;
+                if VIRIAL {
+                    let i = plan_cross_i[p as usize] as usize;
+                    add6(&mut wj, o.virials(shared.b[i].r, shared.b[a + lj].r).1);
+                }
             }
             *f = fj;
             *t = tj;
+            if VIRIAL {
+                c.w[lj] = wj;
+            }
         }
         let mut cursor = 0usize;
         let mut batch = Batch::default();
         for li in 0..c.f.len() {
             let i = a + li;
             let (mut fi, mut ti) = (c.f[li], c.t[li]);
+            let mut wi = if VIRIAL { c.w[li] } else { [0.0; 6] };
+            let ri = shared.b[i].r;
             let (k0, k1) = (shared.first[i] as usize, shared.first[i + 1] as usize);
             let mut k = k0;
             while k < k1 {
@@ -471,23 +536,40 @@ pub(crate) fn compute_forces(
                             );
                             c.f[j - a] += o.fj;
                             c.t[j - a] += o.tj;
+                            if VIRIAL {
+                                add6(&mut c.w[j - a], o.virials(ri, shared.b[j].r).1);
+                            }
                             o
                         }
                     };
                     fi += o.fi;
                     ti += o.ti;
+                    if VIRIAL {
+                        let rj = match batch.kind[e] {
+                            Entry::Pair(_, j) => shared.b[j].r,
+                            Entry::Cross(p) => {
+                                shared.b[shared.nbr[plan_cross_k[p] as usize] as usize].r
+                            }
+                            Entry::Empty => 0.0,
+                        };
+                        add6(&mut wi, o.virials(ri, rj).0);
+                    }
                 }
             }
             if nw > 0 {
-                shared.walls(
+                shared.walls::<VIRIAL>(
                     i,
                     &mut fi,
                     &mut ti,
+                    &mut wi,
                     &mut c.wall_shear[li * nw..(li + 1) * nw],
                 );
             }
             c.f[li] = fi;
             c.t[li] = ti;
+            if VIRIAL {
+                c.w[li] = wi;
+            }
         }
     });
 }

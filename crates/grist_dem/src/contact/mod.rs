@@ -175,9 +175,17 @@ fn gather(
     moved
 }
 
-/// Computes contact forces and torques and adds them to the particles' `Force` and `Torque`.
+/// The intervals (steps) of the systems that need the contact virial (the cell stress): on a
+/// step one of them divides, the contact kernel also tallies each particle's virial.
+#[derive(Resource, Clone, Debug, Default, PartialEq, Eq)]
+pub struct VirialRequests(pub Vec<u64>);
+
+/// Computes contact forces and torques and adds them to the particles' `Force` and `Torque`
+/// (and the contact virials, on the steps [`VirialRequests`] asks for).
+#[allow(clippy::too_many_arguments)]
 pub fn compute_contacts(
     mut state: ResMut<ContactState>,
+    requests: Option<Res<VirialRequests>>,
     mut particles: Query<(&ContactSlot, &mut Force, &mut Torque)>,
     config: Res<ContactConfig>,
     domain: Res<Domain>,
@@ -186,7 +194,13 @@ pub fn compute_contacts(
     clock: Res<SimClock>,
     threads: Res<Threads>,
 ) {
-    kernel::compute_forces(
+    let virial = requests.is_some_and(|r| r.0.iter().any(|&n| clock.step.is_multiple_of(n)));
+    let compute = if virial {
+        kernel::compute_forces::<true>
+    } else {
+        kernel::compute_forces::<false>
+    };
+    compute(
         &mut state,
         &domain,
         &materials,
@@ -195,6 +209,7 @@ pub fn compute_contacts(
         clock.dt,
         *threads,
     );
+    state.virial_step = virial.then_some(clock.step);
     let state = &*state;
     let apply = |(slot, mut f, mut t): (&ContactSlot, Mut<Force>, Mut<Torque>)| {
         if let (Some(df), Some(dt)) = (state.f.get(slot.0 as usize), state.t.get(slot.0 as usize)) {

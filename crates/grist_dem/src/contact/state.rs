@@ -58,6 +58,9 @@ pub struct ContactState {
     pub(crate) n_walls: usize,
     pub(crate) grid: Option<CellGrid>,
     pub(crate) builds: u64,
+    /// Contact virial per slot, N·m, when the force phase of `virial_step` computed it.
+    pub(crate) virial: Vec<super::virial::Sym6>,
+    pub(crate) virial_step: Option<u64>,
 }
 
 impl ContactState {
@@ -69,6 +72,12 @@ impl ContactState {
     /// Whether the working set is empty.
     pub fn is_empty(&self) -> bool {
         self.ids.is_empty()
+    }
+
+    /// The contact virial per slot (`Σ_k b_ik ⊗ f_ik`, N·m, walls included) if the force
+    /// phase of `step` computed it (a [`super::VirialRequests`] interval divides `step`).
+    pub fn virials_at(&self, step: u64) -> Option<&[super::virial::Sym6]> {
+        (self.virial_step == Some(step)).then_some(&self.virial[..])
     }
 
     /// Number of neighbour-list builds so far.
