@@ -115,7 +115,7 @@ impl Accumulator {
 
     /// Adds one sample with its contact virial (J, zero without contacts); samples must come
     /// in ascending id.
-    #[inline]
+    #[inline(always)]
     pub fn add(&mut self, to: Deposit, p: &Sample, virial: &[f64; 6]) -> Result<(), OutOfOrder> {
         if self.last_id.is_some_and(|l| l >= p.id) {
             return Err(OutOfOrder);

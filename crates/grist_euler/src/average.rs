@@ -494,14 +494,15 @@ fn evaluate(
     };
     let region = f.config.region.as_ref();
     let inside = |x: &Position| region.is_none_or(|reg| reg.contains(x.0));
-    f.accumulator.begin(f.grid.len(), stress);
+    let acc = &mut f.accumulator;
+    acc.begin(f.grid.len(), stress);
     let mut streamed = true;
     for item in particles {
         if !inside(item.1) {
             continue;
         }
         let (p, virial) = sample(item, slot_virials);
-        if f.accumulator.add(to, &p, &virial).is_err() {
+        if acc.add(to, &p, &virial).is_err() {
             streamed = false;
             break;
         }

@@ -58,12 +58,13 @@ struct PairResult {
 
 impl PairResult {
     /// The virial terms `b ⊗ f` of the pair for `i` (radius `ri`) and for `j` (radius `rj`),
-    /// the contact point in the middle of the overlap.
+    /// the contact point in the middle of the overlap: with `b_i = −(r_i − δ/2)·n`,
+    /// `b_j = (r_j − δ/2)·n` and `f_j = −f_i`, both are multiples of `sym(−n ⊗ f_i)`.
     #[inline(always)]
     fn virials(&self, ri: f64, rj: f64) -> (Sym6, Sym6) {
-        let bi = -(ri - 0.5 * self.overlap) * self.normal;
-        let bj = (rj - 0.5 * self.overlap) * self.normal;
-        (sym_outer(bi, self.fi), sym_outer(bj, self.fj))
+        let s = sym_outer(-self.normal, self.fi);
+        let (a, b) = (ri - 0.5 * self.overlap, rj - 0.5 * self.overlap);
+        (s.map(|x| a * x), s.map(|x| b * x))
     }
 }
 
@@ -500,7 +501,7 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
             let i = a + li;
             let (mut fi, mut ti) = (c.f[li], c.t[li]);
             let mut wi = if VIRIAL { c.w[li] } else { [0.0; 6] };
-            let ri = shared.b[i].r;
+            let ri = if VIRIAL { shared.b[i].r } else { 0.0 };
             let (k0, k1) = (shared.first[i] as usize, shared.first[i + 1] as usize);
             let mut k = k0;
             while k < k1 {
@@ -523,9 +524,16 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
                 batch.derive();
                 // Stage 3: forces, in list order.
                 for e in 0..batch.len {
-                    let o = match batch.kind[e] {
+                    let (o, rj) = match batch.kind[e] {
                         Entry::Empty => continue,
-                        Entry::Cross(p) => cross_out[p],
+                        Entry::Cross(p) => {
+                            let rj = if VIRIAL {
+                                shared.b[shared.nbr[plan_cross_k[p] as usize] as usize].r
+                            } else {
+                                0.0
+                            };
+                            (cross_out[p], rj)
+                        }
                         Entry::Pair(kk, j) => {
                             let o = shared.finish(
                                 i,
@@ -536,23 +544,17 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
                             );
                             c.f[j - a] += o.fj;
                             c.t[j - a] += o.tj;
-                            if VIRIAL {
-                                add6(&mut c.w[j - a], o.virials(ri, shared.b[j].r).1);
-                            }
-                            o
+                            (o, if VIRIAL { shared.b[j].r } else { 0.0 })
                         }
                     };
                     fi += o.fi;
                     ti += o.ti;
                     if VIRIAL {
-                        let rj = match batch.kind[e] {
-                            Entry::Pair(_, j) => shared.b[j].r,
-                            Entry::Cross(p) => {
-                                shared.b[shared.nbr[plan_cross_k[p] as usize] as usize].r
-                            }
-                            Entry::Empty => 0.0,
-                        };
-                        add6(&mut wi, o.virials(ri, rj).0);
+                        let (w_i, w_j) = o.virials(ri, rj);
+                        add6(&mut wi, w_i);
+                        if let Entry::Pair(_, j) = batch.kind[e] {
+                            add6(&mut c.w[j - a], w_j);
+                        }
                     }
                 }
             }
