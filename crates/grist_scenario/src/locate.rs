@@ -184,9 +184,19 @@ impl Scanner {
         s
     }
 
-    /// One value at `path`.
+    /// One value at `path`; always consumes at least one character when any is left, so that
+    /// the lists and maps that call it end on any input, however malformed.
     fn value(&mut self, path: String) {
         self.skip_space();
+        let before = self.at;
+        self.value_here(path);
+        if self.at == before && self.peek().is_some() {
+            self.bump();
+        }
+    }
+
+    /// [`Scanner::value`] without the progress guarantee.
+    fn value_here(&mut self, path: String) {
         let start = self.pos();
         self.out.entry(path.clone()).or_insert(start);
         match self.peek() {

@@ -1,0 +1,190 @@
+//! Hostile input for the loaders: mutated scenario files (and the CSV and state files they
+//! read) and mutated state files are fed to the scenario loader and validator and to the
+//! state-file reader for a bounded time. None may panic, and none may ask for an allocation
+//! without bound: a counting allocator fails the run on any single request above 1 GiB.
+//!
+//! The time is `GRIST_FUZZ_SECONDS` (default 10; `.ci/run` gives 60). Mutations are drawn
+//! from a counter-based generator, so a failure is reproduced by its printed round number.
+
+// A global allocator cannot be written without `unsafe`; this test binary is the only place
+// in the workspace that needs it.
+#![allow(unsafe_code)]
+
+use std::{
+    alloc::{GlobalAlloc, Layout, System},
+    panic::{AssertUnwindSafe, catch_unwind},
+    path::{Path, PathBuf},
+    sync::atomic::{AtomicUsize, Ordering},
+    time::{Duration, Instant},
+};
+
+use grist::core::{CounterRng, RngStream};
+
+/// Largest single allocation a loader may ask for on any input, bytes.
+const LIMIT: usize = 1 << 30;
+
+/// The system allocator, refusing (and counting) requests above [`LIMIT`].
+struct Bounded;
+
+static REFUSED: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Bounded {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if layout.size() > LIMIT {
+            REFUSED.fetch_add(1, Ordering::SeqCst);
+            return std::ptr::null_mut();
+        }
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: `ptr` came from `System.alloc` with this layout.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if new_size > LIMIT {
+            REFUSED.fetch_add(1, Ordering::SeqCst);
+            return std::ptr::null_mut();
+        }
+        // SAFETY: as `alloc`; `ptr` came from this allocator with `layout`.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Bounded = Bounded;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn seconds() -> f64 {
+    std::env::var("GRIST_FUZZ_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10.0)
+}
+
+/// Extreme values a mutation may put in place of a number.
+const NUMBERS: &[&str] = &[
+    "0",
+    "-1",
+    "1e300",
+    "-1e300",
+    "1e12",
+    "4294967296",
+    "18446744073709551615",
+    "NaN",
+    "inf",
+    "1e-300",
+    "0.0",
+    "99999999999",
+    "-0",
+    "1e9",
+];
+
+/// `text` with one to four random edits: a byte flipped, a span deleted or duplicated, a
+/// number replaced by an extreme one, the tail cut off.
+fn mutate(text: &[u8], rng: &mut CounterRng) -> Vec<u8> {
+    let mut t = text.to_vec();
+    let edits = 1 + (rng.uniform() * 4.0) as usize;
+    for _ in 0..edits {
+        if t.is_empty() {
+            break;
+        }
+        let at = (rng.uniform() * t.len() as f64) as usize % t.len();
+        match (rng.uniform() * 5.0) as usize {
+            0 => t[at] ^= 1 << ((rng.uniform() * 8.0) as u32 % 8),
+            1 => {
+                let end = (at + 1 + (rng.uniform() * 40.0) as usize).min(t.len());
+                t.drain(at..end);
+            }
+            2 => {
+                let end = (at + 1 + (rng.uniform() * 40.0) as usize).min(t.len());
+                let span: Vec<u8> = t[at..end].to_vec();
+                t.splice(at..at, span);
+            }
+            3 => {
+                // The number starting at or after `at`, if any.
+                if let Some(s) = (at..t.len()).find(|&k| t[k].is_ascii_digit()) {
+                    let e = (s..t.len())
+                        .find(|&k| !(t[k].is_ascii_alphanumeric() || b".-+".contains(&t[k])))
+                        .unwrap_or(t.len());
+                    let n =
+                        NUMBERS[(rng.uniform() * NUMBERS.len() as f64) as usize % NUMBERS.len()];
+                    t.splice(s..e, n.bytes());
+                }
+            }
+            _ => t.truncate(at),
+        }
+    }
+    t
+}
+
+fn ron_files(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "ron"))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn mutated_scenario_and_state_files_never_panic_nor_allocate_without_bound() {
+    let scenarios: Vec<(PathBuf, Vec<u8>)> = ron_files(&root().join("assets/scenarios"))
+        .into_iter()
+        .chain(ron_files(&root().join("tests/scenarios/good")))
+        .map(|p| {
+            let text = std::fs::read(&p).unwrap();
+            (p, text)
+        })
+        .collect();
+    let state =
+        std::fs::read(root().join("assets/scenarios/data/drum_sample/drum_steady.state")).unwrap();
+    let out = std::env::temp_dir().join(format!("grist_fuzz_{}", std::process::id()));
+    let budget = Duration::from_secs_f64(seconds());
+    let start = Instant::now();
+    let (mut rounds, mut accepted, mut states_read) = (0u64, 0u64, 0u64);
+    while start.elapsed() < budget {
+        let mut rng = CounterRng::new(2026, rounds, 0, RngStream::User);
+        // A scenario, mutated, through the loader and the validator (which also reads the
+        // CSV and state files it names).
+        let (file, text) = &scenarios[rounds as usize % scenarios.len()];
+        let bad = mutate(text, &mut rng);
+        let text = String::from_utf8_lossy(&bad).into_owned();
+        let result = catch_unwind(AssertUnwindSafe(|| {
+            grist::scenario::load_str(file, &text, Some(&out)).is_ok()
+        }));
+        match result {
+            Ok(ok) => accepted += ok as u64,
+            Err(_) => panic!(
+                "round {rounds}: the scenario loader panicked on a mutation of {}:\n{text}",
+                file.display()
+            ),
+        }
+        // A state file, mutated, through its reader.
+        let bad = mutate(&state, &mut rng);
+        let result = catch_unwind(AssertUnwindSafe(|| {
+            grist::io::state::SteadyStateFile::from_bytes(&bad).is_ok()
+        }));
+        match result {
+            Ok(ok) => states_read += ok as u64,
+            Err(_) => panic!("round {rounds}: the state reader panicked"),
+        }
+        assert_eq!(
+            REFUSED.load(Ordering::SeqCst),
+            0,
+            "round {rounds}: an allocation above {LIMIT} bytes was asked for (scenario {})",
+            file.display()
+        );
+        rounds += 1;
+    }
+    let _ = std::fs::remove_dir_all(&out);
+    println!(
+        "{rounds} rounds in {:.0} s: {accepted} mutated scenarios still valid, {states_read} mutated state files still readable",
+        start.elapsed().as_secs_f64()
+    );
+    assert!(rounds > 0);
+}
