@@ -1,14 +1,11 @@
 //! The `DumpParticles` output system and the bookkeeping shared by every output system.
 
-use std::{
-    path::{Path, PathBuf},
-    sync::{Arc, Mutex},
-};
+use std::path::{Path, PathBuf};
 
 use bevy_ecs::{prelude::*, schedule::ScheduleLabel};
 use grist_core::{SimClock, SimError, SimPlugin, SimStatus, SimStep, Simulation, StepSystems};
 
-use crate::{pvd::Collection, vtu::ParticleSnapshot};
+use crate::{pvd::Collections, vtu::ParticleSnapshot};
 
 /// Runs the output systems once on the initial state (step 0), after the simulation is built
 /// and before the first step; `grist check` never runs it, so it writes nothing.
@@ -55,24 +52,36 @@ pub fn add_output_system<M>(
         .add_systems_in(InitialOutput, StepSystems::Output, system);
 }
 
-/// Writes one dataset with `write`, adds it to `collection` at the current time and records
-/// both files in [`OutputFiles`]; a failure stops the run with the error naming the path.
+/// Writes one dataset with `write`, adds it to collection number `collection` of
+/// [`Collections`] at the current time and records both files in [`OutputFiles`]; a failure
+/// stops the run with the error naming the path.
 pub fn write_indexed(
     world: &mut World,
-    collection: &Mutex<Collection>,
+    collection: usize,
     file: &Path,
     write: impl FnOnce(&mut World) -> Result<(), SimError>,
 ) {
     let time = world.resource::<SimClock>().time();
-    let mut pvd = collection.lock().unwrap_or_else(|p| p.into_inner());
-    match write(world).and_then(|()| pvd.push(time, file)) {
-        Ok(()) => {
+    let result = write(world).and_then(|()| {
+        let mut all = world.resource_mut::<Collections>();
+        let pvd = &mut all.0[collection];
+        pvd.push(time, file).map(|()| pvd.path.clone())
+    });
+    match result {
+        Ok(pvd) => {
             let mut files = world.resource_mut::<OutputFiles>();
             files.record(file);
-            files.record(&pvd.path);
+            files.record(&pvd);
         }
         Err(e) => world.resource_mut::<SimStatus>().fail(e),
     }
+}
+
+/// Registers a collection written to `path` and returns its index.
+pub fn add_collection(sim: &mut Simulation, path: PathBuf) -> usize {
+    sim.world_mut()
+        .get_resource_or_init::<Collections>()
+        .add(path)
 }
 
 /// Writes every particle to `<dir>/<name>/<name>_<step>.vtu` every `every` steps (and at step
@@ -115,9 +124,7 @@ impl SimPlugin for DumpParticlesPlugin {
         let every = self.every;
         let folder = self.dir.join(&self.name);
         let name = self.name.clone();
-        let collection = Arc::new(Mutex::new(Collection::new(
-            self.dir.join(format!("{}.pvd", self.name)),
-        )));
+        let collection = add_collection(sim, self.dir.join(format!("{}.pvd", self.name)));
         let dump = move |world: &mut World| {
             let clock = *world.resource::<SimClock>();
             if !clock.step.is_multiple_of(every) || world.resource::<SimStatus>().error.is_some() {
@@ -129,7 +136,7 @@ impl SimPlugin for DumpParticlesPlugin {
                 clock.step,
                 clock.time()
             );
-            write_indexed(world, &collection, &file, |world| {
+            write_indexed(world, collection, &file, |world| {
                 ParticleSnapshot::gather(world).write_vtu(&file, &title)
             });
         };

@@ -16,7 +16,7 @@ pub mod vtu;
 
 pub use atomic::write_atomic;
 pub use dump::{DumpParticlesPlugin, InitialOutput, OutputFiles};
-pub use pvd::Collection;
+pub use pvd::{Collection, Collections};
 pub use residence::{ResidenceConfig, ResidencePlugin, ResidenceRecorder};
 pub use summary::Summary;
 pub use thermo::{ThermoPlugin, ThermoTable};

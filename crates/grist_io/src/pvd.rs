@@ -2,6 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
+use bevy_ecs::resource::Resource;
 use grist_core::SimError;
 
 use crate::atomic::write_atomic;
@@ -46,6 +47,20 @@ impl Collection {
         }
         s.push_str("  </Collection>\n</VTKFile>\n");
         s
+    }
+}
+
+/// Every collection the output systems write, in the world (so that a run's state holds the
+/// entries written so far); a dump system addresses its own by the index
+/// [`Collections::add`] returned.
+#[derive(Resource, Clone, Debug, Default, PartialEq)]
+pub struct Collections(pub Vec<Collection>);
+
+impl Collections {
+    /// Registers a new, empty collection written to `path`; returns its index.
+    pub fn add(&mut self, path: impl Into<PathBuf>) -> usize {
+        self.0.push(Collection::new(path));
+        self.0.len() - 1
     }
 }
 

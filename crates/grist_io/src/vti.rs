@@ -2,10 +2,7 @@
 //! property (temporal systems: the mean, and the variance as `<name>_var`) plus `count`, in
 //! base64 f64 (full precision), indexed by a `.pvd` collection.
 
-use std::{
-    path::{Path, PathBuf},
-    sync::{Arc, Mutex},
-};
+use std::path::{Path, PathBuf};
 
 use bevy_ecs::prelude::*;
 use grist_core::{SimClock, SimError, SimPlugin, SimStatus, Simulation};
@@ -16,8 +13,7 @@ use vtkio::model::{
 
 use crate::{
     atomic::{output_error, write_atomic},
-    dump::{add_output_system, check_folder_name, write_indexed},
-    pvd::Collection,
+    dump::{add_collection, add_output_system, check_folder_name, write_indexed},
 };
 
 /// The VTK model of a field's current output: its grid as image data with cell arrays.
@@ -110,9 +106,7 @@ impl SimPlugin for DumpEulerPlugin {
         self.validate("dump_euler")?;
         let (every, source) = (self.every, self.source.clone());
         let folder = self.dir.join(&self.name);
-        let collection = Arc::new(Mutex::new(Collection::new(
-            self.dir.join(format!("{}.pvd", self.source)),
-        )));
+        let collection = add_collection(sim, self.dir.join(format!("{}.pvd", self.source)));
         add_output_system(sim, move |world: &mut World| {
             let clock = *world.resource::<SimClock>();
             if !clock.step.is_multiple_of(every) || world.resource::<SimStatus>().error.is_some() {
@@ -127,7 +121,7 @@ impl SimPlugin for DumpEulerPlugin {
                 return;
             }
             let title = format!("grist euler {source} step {}", clock.step);
-            write_indexed(world, &collection, &file, |world| {
+            write_indexed(world, collection, &file, |world| {
                 let mut q = world.query::<&EulerField>();
                 match q.iter(world).find(|f| f.config.id == source) {
                     Some(field) => write_vti(field, &file, &title),
