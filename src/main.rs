@@ -35,6 +35,20 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Continues a run from a restart file, exactly as if it had never stopped.
+    Resume {
+        /// The restart file (`WriteRestart` or `Restart`).
+        restart: PathBuf,
+        /// Output folder. Default: the folder the original run wrote into.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Threads of the inner loops (results do not depend on it). Default: all cores.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Plain log lines instead of a progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Parses and validates a scenario, prints its ordered schedule, runs nothing.
     Check {
         /// The scenario file (RON).
@@ -51,7 +65,17 @@ fn main() -> ExitCode {
             out,
             threads,
             quiet,
-        } => run(&scenario, out, threads, quiet),
+        } => threads_of(threads).and_then(|t| {
+            let loaded = grist_scenario::load(&scenario, out.as_deref())?;
+            run(Runner::new(loaded, t)?, quiet)
+        }),
+        Command::Resume {
+            restart,
+            out,
+            threads,
+            quiet,
+        } => threads_of(threads)
+            .and_then(|t| run(Runner::resume(&restart, out.as_deref(), t)?, quiet)),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -80,17 +104,15 @@ fn check(file: &std::path::Path) -> Result<(), RunError> {
     Ok(())
 }
 
-fn run(
-    file: &std::path::Path,
-    out: Option<PathBuf>,
-    threads: Option<usize>,
-    quiet: bool,
-) -> Result<(), RunError> {
-    let threads = threads
+/// The thread count asked for, or every core.
+fn threads_of(threads: Option<usize>) -> Result<usize, RunError> {
+    Ok(threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .max(1);
-    let loaded = grist_scenario::load(file, out.as_deref())?;
-    let mut runner = Runner::new(loaded, threads)?;
+        .max(1))
+}
+
+/// Runs the stages of `runner` with progress on the terminal or in log lines.
+fn run(mut runner: Runner, quiet: bool) -> Result<(), RunError> {
     for w in runner.sim.warnings() {
         eprintln!("warning: {w}");
     }

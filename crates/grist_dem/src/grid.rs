@@ -6,7 +6,7 @@ use grist_core::Domain;
 /// Uniform cells of edge at least `min_size` covering the domain. Along non-periodic axes a
 /// point outside the domain falls into the nearest edge cell, which keeps every pair closer
 /// than one cell edge in the same or an adjacent cell.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct CellGrid {
     lo: DVec3,
     inv_h: DVec3,

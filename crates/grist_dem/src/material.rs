@@ -86,7 +86,18 @@ impl Material {
 }
 
 /// Index of a particle's or wall's material in [`Materials`].
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[derive(
+    Component,
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    Hash,
+    serde::Serialize,
+    serde::Deserialize,
+)]
 pub struct MaterialId(pub u16);
 
 /// Coefficients of the contact law for one pair of materials (LIGGGHTS `hertz` formulas).

@@ -30,7 +30,7 @@ impl Axis {
 }
 
 /// The shape of a wall primitive.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum WallShape {
     /// An infinite plane through `point` (m); particles live on the side `normal` points to.
     Plane {
@@ -59,7 +59,7 @@ pub enum WallShape {
 /// wall's reference point (the cylinder axis, or the plane point) without moving its geometry:
 /// a rotating drum. Both enter the tangential contact through the surface velocity
 /// `u = velocity + angular_velocity × (p - reference)`.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Wall {
     /// Identifier (a box's six faces share it, with suffixes `.xlo` … `.zhi`).
     pub id: String,
@@ -235,7 +235,7 @@ impl Wall {
 
 /// Every wall primitive of the simulation, in a fixed order (contact history is kept per
 /// particle and primitive index).
-#[derive(Resource, Clone, Debug, Default)]
+#[derive(Resource, Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Walls(pub Vec<Wall>);
 
 /// Moves translating walls by `velocity·dt` (post-integrate phase).

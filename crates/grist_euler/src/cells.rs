@@ -137,3 +137,18 @@ pub(crate) fn write_cells(field: &EulerField, owner: Entity, cells: &mut Query<C
         }
     }
 }
+
+/// Writes the cell entities of every averaging system from its field (after the fields were
+/// set from a restart file).
+pub fn refresh_cells(world: &mut World) {
+    let mut state = bevy_ecs::system::SystemState::<(
+        Query<(Entity, &EulerField)>,
+        Query<CellValues>,
+    )>::new(world);
+    let Ok((fields, mut cells)) = state.get_mut(world) else {
+        return;
+    };
+    for (owner, field) in &fields {
+        write_cells(field, owner, &mut cells);
+    }
+}

@@ -8,7 +8,7 @@ use grist_dem::{Region, insert::Insertions};
 use crate::average::CellSize;
 
 /// A grid over the box `[lo, lo + n·h]`: `n` cells per axis of edge `h`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EulerGrid {
     /// Lower corner, m.
     pub lo: DVec3,

@@ -88,7 +88,7 @@ impl Property {
 
 /// The layout of a set of properties in a per-cell row: offsets of each property's
 /// components.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Layout {
     /// The properties, in the order given.
     pub properties: Vec<Property>,

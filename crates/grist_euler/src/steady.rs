@@ -18,7 +18,7 @@ use grist_core::SimError;
 use crate::{property::Layout, temporal::Temporal};
 
 /// The convergence keywords.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SteadyConfig {
     /// Per property: the pass ratio an evaluation needs, in (0, 1].
     pub convergence_ratios: Vec<f64>,
@@ -32,7 +32,7 @@ pub struct SteadyConfig {
 
 /// The counting of successful evaluations from per-property pass ratios, shared by the
 /// steady-state detection and the forcing's comparison with its `state_0`.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Convergence {
     /// Pass ratios of the last `window_size` evaluations, per property.
     pub window: VecDeque<Vec<f64>>,
@@ -76,7 +76,7 @@ impl Convergence {
 }
 
 /// The state of the detection.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Steady {
     /// The keywords.
     pub config: SteadyConfig,
@@ -91,6 +91,7 @@ pub struct Steady {
     pub convergence: Convergence,
     /// Per property: the `k` at which the last evaluation's ratio would meet its target.
     pub proposed: Vec<f64>,
+    #[serde(skip)]
     needed: Vec<f64>,
 }
 

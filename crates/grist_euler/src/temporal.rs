@@ -4,7 +4,7 @@
 use crate::property::Layout;
 
 /// The running time averages of one grid's fields.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Temporal {
     /// Weight `w` of a new sample once more than `1/w` samples were taken, in (0, 1].
     pub weighting_factor: f64,

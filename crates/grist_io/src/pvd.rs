@@ -8,7 +8,7 @@ use grist_core::SimError;
 use crate::atomic::write_atomic;
 
 /// A `.pvd` collection: `(time, file relative to the collection)` entries.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Collection {
     /// The `.pvd` file.
     pub path: PathBuf,

@@ -42,7 +42,7 @@ impl ResidenceConfig {
 }
 
 /// One exit: particle id, tagging time and exit time, s.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Exit {
     /// `ParticleId`.
     pub id: u64,
@@ -65,7 +65,8 @@ pub struct ResidenceRecorder {
     pub exits: u64,
     /// Sum of the residence times so far, s.
     pub total_time: f64,
-    rows_written: bool,
+    /// Whether the CSV's header is written.
+    pub rows_written: bool,
     scalars: [usize; 2],
 }
 

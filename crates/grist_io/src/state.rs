@@ -91,13 +91,7 @@ impl SteadyStateFile {
         f64s(&mut p, &self.temporal.mass);
         f64s(&mut p, &self.temporal.acc);
         f64s(&mut p, &self.temporal.acc_sq);
-        let mut out = Vec::with_capacity(p.len() + 28);
-        out.extend(MAGIC);
-        out.extend(VERSION.to_le_bytes());
-        out.extend((p.len() as u64).to_le_bytes());
-        out.extend(&p);
-        out.extend(fnv1a(&p).to_le_bytes());
-        out
+        seal_envelope(MAGIC, VERSION, &p)
     }
 
     /// Writes the file atomically.
@@ -120,28 +114,8 @@ impl SteadyStateFile {
     /// Parses the bytes of a state file; the error says what is wrong. Never allocates more
     /// than the input's size.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, String> {
-        if bytes.len() < 20 || &bytes[..8] != MAGIC {
-            return Err("not a Grist state file (bad magic)".into());
-        }
-        let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap_or_default());
-        if version != VERSION {
-            return Err(format!(
-                "of layout version {version}; this build reads version {VERSION}"
-            ));
-        }
-        let len = u64::from_le_bytes(bytes[12..20].try_into().unwrap_or_default());
-        let rest = bytes.len() as u64 - 20;
-        if len.checked_add(8) != Some(rest) {
-            return Err(format!(
-                "truncated or padded: the header announces {len} payload bytes, the file has {}",
-                rest.saturating_sub(8)
-            ));
-        }
-        let payload = &bytes[20..20 + len as usize];
-        let sum = u64::from_le_bytes(bytes[20 + len as usize..].try_into().unwrap_or_default());
-        if fnv1a(payload) != sum {
-            return Err("corrupt (checksum mismatch)".into());
-        }
+        let payload = open_envelope(bytes, MAGIC, VERSION, "state")?;
+        let len = payload.len() as u64;
         let mut r = Reader { b: payload, at: 0 };
         let lo = DVec3::new(r.f64()?, r.f64()?, r.f64()?);
         let h = DVec3::new(r.f64()?, r.f64()?, r.f64()?);
@@ -247,4 +221,50 @@ pub fn save_state(field: &EulerField, path: &Path) -> Result<(), SimError> {
         )
     })?;
     state.write(path)
+}
+
+/// The envelope of Grist's binary files: `magic`, the layout `version` (u32), the payload
+/// length (u64), the payload and its FNV-1a checksum (u64), little-endian.
+pub fn seal_envelope(magic: &[u8; 8], version: u32, payload: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(payload.len() + 28);
+    out.extend(magic);
+    out.extend(version.to_le_bytes());
+    out.extend((payload.len() as u64).to_le_bytes());
+    out.extend(payload);
+    out.extend(fnv1a(payload).to_le_bytes());
+    out
+}
+
+/// The payload of an envelope written by [`seal_envelope`], or what is wrong with it: another
+/// magic (not a Grist `what` file), another version, a length that does not match the file
+/// (truncated or padded), a checksum that does not match (corrupt).
+pub fn open_envelope<'a>(
+    bytes: &'a [u8],
+    magic: &[u8; 8],
+    version: u32,
+    what: &str,
+) -> Result<&'a [u8], String> {
+    if bytes.len() < 20 || &bytes[..8] != magic {
+        return Err(format!("not a Grist {what} file (bad magic)"));
+    }
+    let found = u32::from_le_bytes(bytes[8..12].try_into().unwrap_or_default());
+    if found != version {
+        return Err(format!(
+            "of layout version {found}; this build reads version {version}"
+        ));
+    }
+    let len = u64::from_le_bytes(bytes[12..20].try_into().unwrap_or_default());
+    let rest = bytes.len() as u64 - 20;
+    if len.checked_add(8) != Some(rest) {
+        return Err(format!(
+            "truncated or padded: the header announces {len} payload bytes, the file has {}",
+            rest.saturating_sub(8)
+        ));
+    }
+    let payload = &bytes[20..20 + len as usize];
+    let sum = u64::from_le_bytes(bytes[20 + len as usize..].try_into().unwrap_or_default());
+    if fnv1a(payload) != sum {
+        return Err("corrupt (checksum mismatch)".into());
+    }
+    Ok(payload)
 }

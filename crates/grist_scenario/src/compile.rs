@@ -368,7 +368,10 @@ pub fn compile(scenario: Scenario, base_dir: &Path, out_dir: &Path) -> Result<Pl
                     Resolved::SaveState { source, .. } => {
                         cx.refer(format!("stages[{k}].source"), source, 1);
                     }
-                    Resolved::Run(_) | Resolved::WriteParticles(_) | Resolved::SetGroup { .. } => {}
+                    Resolved::Run(_)
+                    | Resolved::WriteParticles(_)
+                    | Resolved::WriteRestart(_)
+                    | Resolved::SetGroup { .. } => {}
                 }
                 stages.push(r);
             }

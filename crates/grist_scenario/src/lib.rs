@@ -13,6 +13,7 @@ mod entries;
 pub mod error;
 pub mod from_file;
 pub mod locate;
+pub mod restart;
 pub mod run;
 pub mod schema;
 pub mod stage;

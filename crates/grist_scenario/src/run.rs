@@ -5,7 +5,9 @@ use std::{path::PathBuf, time::Instant};
 use grist_core::{GlobalScalars, SimError, Simulation};
 use grist_io::{InitialOutput, OutputFiles, Summary, ThermoTable};
 
-use crate::{Loaded, ScenarioError, stage::Resolved};
+use std::path::Path;
+
+use crate::{Loaded, ScenarioError, restart, stage::Resolved};
 
 /// Why a run stopped early.
 #[derive(Debug, thiserror::Error)]
@@ -63,13 +65,72 @@ pub struct Runner {
     pub loaded: Loaded,
     /// The simulation.
     pub sim: Simulation,
+    /// The scenario's text (saved in restart files).
+    text: String,
+    /// Where the stages start: stage index and steps of it already done (a resumed run).
+    start: Option<(usize, u64)>,
 }
 
 impl Runner {
     /// Builds the simulation of `loaded` on `threads` threads; nothing is written yet.
     pub fn new(loaded: Loaded, threads: usize) -> Result<Self, RunError> {
         let sim = loaded.build(threads)?;
-        Ok(Self { loaded, sim })
+        let text = std::fs::read_to_string(&loaded.file).unwrap_or_default();
+        Ok(Self {
+            loaded,
+            sim,
+            text,
+            start: None,
+        })
+    }
+
+    /// The run saved in the restart file `file`, rebuilt from its scenario on `threads`
+    /// threads and set to the saved state; it writes into `out` (default: the folder the
+    /// original run wrote into), where it first rewrites the CSVs as they were.
+    pub fn resume(file: &Path, out: Option<&Path>, threads: usize) -> Result<Self, RunError> {
+        let saved = restart::read(file).map_err(|m| {
+            RunError::Invalid(ScenarioError::located(
+                file,
+                &crate::locate::Locator::default(),
+                vec![crate::compile::Problem {
+                    file: Some(file.to_path_buf()),
+                    path: None,
+                    position: None,
+                    message: m,
+                }],
+            ))
+        })?;
+        let out = out.map_or_else(|| saved.out_dir.clone(), Path::to_path_buf);
+        let loaded = crate::load_str(&saved.scenario_file, &saved.scenario_text, Some(&out))?;
+        let sim = loaded.build(threads)?;
+        let mut runner = Self {
+            loaded,
+            sim,
+            text: saved.scenario_text.clone(),
+            start: Some((saved.stage, saved.done)),
+        };
+        std::fs::create_dir_all(&out).map_err(|e| grist_io::atomic::output_error(&out, e))?;
+        let world = runner.sim.world_mut();
+        world.resource_mut::<OutputFiles>().root = out;
+        restart::apply(world, &saved.world)?;
+        Ok(runner)
+    }
+
+    /// Writes a restart file at `path` that continues at stage `stage` with `done` of its
+    /// steps done.
+    fn write_restart(&mut self, path: &Path, stage: usize, done: u64) -> Result<(), SimError> {
+        let world = self.sim.world_mut();
+        let saved = restart::Restart {
+            scenario_file: self.loaded.file.clone(),
+            scenario_text: self.text.clone(),
+            out_dir: self.loaded.plan.out_dir.clone(),
+            stage,
+            done,
+            world: restart::capture(world),
+        };
+        grist_io::write_atomic(path, &restart::to_bytes(&saved)?)?;
+        world.resource_mut::<OutputFiles>().record(path);
+        Ok(())
     }
 
     /// Creates the output folder, writes the step-0 output, runs every stage in order and
@@ -92,6 +153,7 @@ impl Runner {
                 Resolved::RunUntil { max_steps, .. } => *max_steps,
                 Resolved::SaveState { .. }
                 | Resolved::WriteParticles(_)
+                | Resolved::WriteRestart(_)
                 | Resolved::SetGroup { .. } => 0,
             })
             .sum();
@@ -116,9 +178,11 @@ impl Runner {
 
     fn stages(&mut self, progress: &mut dyn Progress) -> Result<(), SimError> {
         let world = self.sim.world_mut();
-        if world
-            .resource::<bevy_ecs::schedule::Schedules>()
-            .contains(InitialOutput)
+        // A resumed run already wrote its step-0 output.
+        if self.start.is_none()
+            && world
+                .resource::<bevy_ecs::schedule::Schedules>()
+                .contains(InitialOutput)
         {
             world.run_schedule(InitialOutput);
         }
@@ -128,17 +192,19 @@ impl Runner {
         let stages = self.loaded.plan.stages.clone();
         let mut done = 0u64;
         let mut particle_steps = 0.0;
-        for stage in &stages {
+        let (first, mut already) = self.start.unwrap_or((0, 0));
+        for (index, stage) in stages.iter().enumerate().skip(first) {
+            let skip = std::mem::take(&mut already);
             match stage {
                 Resolved::Run(n) => {
-                    for _ in 0..*n {
+                    for _ in skip..*n {
                         self.one_step(&mut done, &mut particle_steps, progress)?;
                     }
                 }
                 Resolved::RunUntil { system, max_steps } => {
                     let name = format!("{system}.converged");
                     let mut converged = false;
-                    for _ in 0..*max_steps {
+                    for _ in skip..*max_steps {
                         self.one_step(&mut done, &mut particle_steps, progress)?;
                         let scalars = self.sim.world().resource::<GlobalScalars>();
                         if scalars.get(&name) == Some(1.0) {
@@ -175,6 +241,7 @@ impl Runner {
                     grist_io::particles_csv::write_particles_csv(world, groups, path)?;
                     world.resource_mut::<OutputFiles>().record(path);
                 }
+                Resolved::WriteRestart(path) => self.write_restart(path, index + 1, 0)?,
                 Resolved::SetGroup { group, region } => {
                     let k = self.loaded.plan.groups.iter().position(|g| g == group);
                     // The compiler created every stage's group.

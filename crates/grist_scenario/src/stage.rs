@@ -3,7 +3,8 @@
 use serde::Deserialize;
 
 /// One stage: `Run(steps: N)`, `Run(time: T)`, `RunUntil(converged: "id", max_steps: N)`,
-/// `SaveState(source: "id", path)`, `WriteParticles(path)` or `SetGroup(group, region)`.
+/// `SaveState(source: "id", path)`, `WriteParticles(path)`, `WriteRestart(path)` or
+/// `SetGroup(group, region)`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub enum Stage {
@@ -39,6 +40,12 @@ pub enum Stage {
         /// The file.
         path: String,
     },
+    /// Writes a restart file at `path` (relative to the output folder): the whole state and
+    /// the position in the stages, for `grist resume`.
+    WriteRestart {
+        /// The file.
+        path: String,
+    },
     /// Puts every particle inside `region` into `group` (LIGGGHTS `group ID region` with
     /// `set group`): colours a bed before a mixing run.
     SetGroup {
@@ -70,6 +77,8 @@ pub enum Resolved {
     },
     /// Write the particles to the CSV file `path`.
     WriteParticles(std::path::PathBuf),
+    /// Write a restart file at `path`.
+    WriteRestart(std::path::PathBuf),
     /// Put the particles inside `region` into the group named `group`.
     SetGroup {
         /// The group's name.
@@ -109,6 +118,7 @@ impl Stage {
             Stage::WriteParticles { ref path } => {
                 Ok(Resolved::WriteParticles(inside(out_dir, path)?))
             }
+            Stage::WriteRestart { ref path } => Ok(Resolved::WriteRestart(inside(out_dir, path)?)),
             Stage::SetGroup {
                 ref group,
                 ref region,

@@ -33,7 +33,7 @@ pub struct DensityCorrection {
 const UNIT: f64 = 1e-15;
 
 /// The live state of the correction.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DensityField {
     /// Per cell: the volume fraction counted this step, in units of 1e-15.
     pub volume: Vec<u64>,

@@ -141,7 +141,8 @@ pub struct SteadyTarget {
     pub field: Option<TargetField>,
     /// The live volume fraction and drift of the density correction.
     pub density: DensityField,
-    seen: Option<u64>,
+    /// The evaluation count of a live source when the field was last taken from it.
+    pub seen: Option<u64>,
 }
 
 /// Adds one forcing system to the `PostForce` phase.

@@ -6,7 +6,7 @@ use glam::DVec3;
 use grist_euler::{EulerGrid, Layout, Property, Temporal};
 
 /// What `addforce/steadystate` reads of `state_0`, per cell.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TargetField {
     /// The grid.
     pub grid: EulerGrid,
@@ -24,7 +24,7 @@ pub struct TargetField {
 }
 
 /// The time averages of every property of a steady state.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Reference {
     /// The properties and their row layout.
     pub layout: Layout,

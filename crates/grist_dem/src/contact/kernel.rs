@@ -23,7 +23,7 @@ use crate::{material::Materials, wall::Wall};
 const CHUNKS_PER_THREAD: usize = 1;
 
 /// The chunking of the slots and the pairs that cross chunk boundaries.
-#[derive(Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub(crate) struct ChunkPlan {
     /// Thread count and neighbour build this plan was made for.
     made_for: Option<(usize, u64)>,

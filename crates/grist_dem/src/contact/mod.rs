@@ -87,7 +87,10 @@ impl SimPlugin for ContactPlugin {
 
 /// Gathers positions and velocities into the dense buffers;
 /// rebuilds the neighbour list when particles were added or removed or any particle moved more
-/// than half the skin since the last build.
+/// than half the skin since the last build. A new particle is seen by its slot
+/// (`ContactSlot::NEW`) and by the count, not by change detection: particles respawned from a
+/// restart file keep their slots and must not trigger a rebuild the uninterrupted run did not
+/// have.
 pub fn update_neighbors(
     mut state: ResMut<ContactState>,
     mut particles: ParamSet<(
@@ -103,7 +106,6 @@ pub fn update_neighbors(
             &MaterialId,
             &mut ContactSlot,
         )>,
-        Query<(), Added<ContactSlot>>,
     )>,
     config: Res<ContactConfig>,
     domain: Res<Domain>,
@@ -114,7 +116,6 @@ pub fn update_neighbors(
     let state = &mut *state;
     let mut rebuild = walls.0.len() != state.n_walls
         || state.grid.is_none()
-        || !particles.p2().is_empty()
         || particles.p0().iter().len() != state.len();
     if !rebuild {
         rebuild = gather(state, &particles.p0(), &domain, config.skin);

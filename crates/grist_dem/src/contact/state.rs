@@ -24,7 +24,7 @@ impl Default for ContactSlot {
 
 /// One particle as the contact loop reads it (positions and radius first: most listed pairs
 /// only need those).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub(crate) struct Body {
     pub x: DVec3,
     pub r: f64,
@@ -37,9 +37,11 @@ pub(crate) struct Body {
 /// The contact working set: particle copies in slot order (sorted by neighbour cell, then id),
 /// the half neighbour list in CSR form (`nbr[first[i]..first[i+1]]` holds the partners `j > i`
 /// of slot `i`), one tangential history per listed pair and per (particle, wall).
-#[derive(Resource, Debug, Default)]
+#[derive(Resource, Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct ContactState {
     pub(crate) ids: Vec<u64>,
+    /// The entity of each slot (not saved: a restored world has new entities).
+    #[serde(skip)]
     pub(crate) entities: Vec<bevy_ecs::entity::Entity>,
     /// Particle copies, one cache-friendly record per slot.
     pub(crate) bodies: Vec<Body>,
@@ -52,6 +54,7 @@ pub struct ContactState {
     /// Tangential history of each listed pair, from the first particle's side, m.
     pub(crate) shear: Vec<DVec3>,
     /// How the slots are split into parallel chunks.
+    #[serde(skip)]
     pub(crate) plan: super::kernel::ChunkPlan,
     /// Tangential history per (slot, wall), row-major with `n_walls` columns, m.
     pub(crate) wall_shear: Vec<DVec3>,
@@ -59,11 +62,24 @@ pub struct ContactState {
     pub(crate) grid: Option<CellGrid>,
     pub(crate) builds: u64,
     /// Contact virial per slot, N·m, when the force phase of `virial_step` computed it.
+    #[serde(skip)]
     pub(crate) virial: Vec<super::virial::Sym6>,
+    #[serde(skip)]
     pub(crate) virial_step: Option<u64>,
 }
 
 impl ContactState {
+    /// The entities of the slots, in slot order.
+    pub fn entities(&self) -> &[bevy_ecs::entity::Entity] {
+        &self.entities
+    }
+
+    /// Replaces the entities of the slots (after the particles were respawned from a restart
+    /// file, in slot order).
+    pub fn set_entities(&mut self, entities: Vec<bevy_ecs::entity::Entity>) {
+        self.entities = entities;
+    }
+
     /// Number of particles in the working set.
     pub fn len(&self) -> usize {
         self.ids.len()

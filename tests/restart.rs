@@ -1,0 +1,180 @@
+//! Restart files: a run resumed from the restart file its `WriteRestart` stage wrote at step
+//! k ends, at step n, with every particle component, the contact state and every output
+//! identical to the bit to the run that never stopped, on one and on two threads; truncated,
+//! bit-flipped, wrong-version and wrong-magic restart files are refused with a clear error.
+
+use std::{
+    path::{Path, PathBuf},
+    process::{Command, Output},
+};
+
+use grist::scenario::restart;
+
+const SCENARIO: &str = "tests/scenarios/good/restart_small.ron";
+
+mod erased {
+    /// Anything serialisable, as RON text (where NaN equals NaN).
+    pub trait Text {
+        fn text(&self) -> String;
+    }
+    impl<T: serde::Serialize> Text for T {
+        fn text(&self) -> String {
+            ron::to_string(self).unwrap()
+        }
+    }
+}
+
+fn grist(args: &[&str], extra: &[&Path]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_grist"));
+    c.args(args);
+    for p in extra {
+        c.arg(p);
+    }
+    c.output().unwrap()
+}
+
+fn temp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("grist_restart_{tag}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// `thermo.csv` without its wall-time column.
+fn thermo(dir: &Path) -> String {
+    std::fs::read_to_string(dir.join("thermo.csv"))
+        .unwrap()
+        .lines()
+        .map(|l| l.rsplit_once(',').map_or(l, |(a, _)| a).to_owned() + "\n")
+        .collect()
+}
+
+fn state_hash(dir: &Path) -> String {
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    s["state_hash"].as_str().unwrap().to_owned()
+}
+
+#[test]
+fn a_resumed_run_is_the_run_that_never_stopped_on_one_and_two_threads() {
+    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join(SCENARIO);
+    let whole = temp("whole");
+    let o = grist(
+        &["run", "--quiet", "--threads", "1", "--out"],
+        &[&whole, &scenario],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let saved = restart::read(&whole.join("restart/r.restart")).unwrap();
+    assert_eq!((saved.world.step, saved.stage, saved.done), (230, 2, 0));
+    let end = restart::read(&whole.join("end.restart")).unwrap();
+    for threads in ["1", "2"] {
+        let resumed = temp(&format!("resumed_{threads}"));
+        let o = grist(
+            &["resume", "--quiet", "--threads", threads, "--out"],
+            &[&resumed, &whole.join("restart/r.restart")],
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        // Every component of every particle, in table order, and the contact state.
+        let again = restart::read(&resumed.join("end.restart")).unwrap();
+        assert_eq!(again.world.step, 460);
+        assert_eq!(
+            again.world.particles, end.world.particles,
+            "{threads} thread(s): particles differ"
+        );
+        assert_eq!(
+            ron::to_string(&again.world.contacts).unwrap(),
+            ron::to_string(&end.world.contacts).unwrap(),
+            "{threads} thread(s): contact state differs"
+        );
+        // Compared as text: the steady-state test holds NaN (no previous sample) in places.
+        let text = |v: &dyn erased::Text| v.text();
+        assert_eq!(
+            text(&again.world.fields),
+            text(&end.world.fields),
+            "averages differ"
+        );
+        assert_eq!(
+            text(&again.world.targets),
+            text(&end.world.targets),
+            "forcing differs"
+        );
+        assert_eq!(
+            text(&again.world.mixing),
+            text(&end.world.mixing),
+            "mixing differs"
+        );
+        assert_eq!(
+            text(&again.world.residence),
+            text(&end.world.residence),
+            "residence differs"
+        );
+        assert_eq!(state_hash(&resumed), state_hash(&whole));
+        assert_eq!(
+            std::fs::read(resumed.join("end.csv")).unwrap(),
+            std::fs::read(whole.join("end.csv")).unwrap()
+        );
+        assert_eq!(thermo(&resumed), thermo(&whole), "thermo.csv differs");
+        assert_eq!(
+            std::fs::read_to_string(resumed.join("particles.pvd")).unwrap(),
+            std::fs::read_to_string(whole.join("particles.pvd")).unwrap()
+        );
+        std::fs::remove_dir_all(&resumed).unwrap();
+    }
+    println!(
+        "resumed at step 230 on 1 and 2 threads: {} particles identical at step 460",
+        end.world.particles.len()
+    );
+    std::fs::remove_dir_all(&whole).unwrap();
+}
+
+#[test]
+fn damaged_restart_files_are_refused_with_a_clear_error() {
+    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join(SCENARIO);
+    let dir = temp("damaged");
+    let o = grist(&["run", "--quiet", "--out"], &[&dir, &scenario]);
+    assert!(o.status.success());
+    let good = std::fs::read(dir.join("restart/r.restart")).unwrap();
+    let mut version = good.clone();
+    version[8] = 2;
+    let mut flipped = good.clone();
+    flipped[good.len() / 2] ^= 0x20;
+    let mut magic = good.clone();
+    magic[0] = b'X';
+    let cases: [(&str, Vec<u8>, &str); 5] = [
+        (
+            "truncated",
+            good[..good.len() / 3].to_vec(),
+            "truncated or padded",
+        ),
+        ("flipped", flipped, "corrupt (checksum mismatch)"),
+        (
+            "version",
+            version,
+            "of layout version 2; this build reads version 1",
+        ),
+        ("magic", magic, "not a Grist restart file (bad magic)"),
+        (
+            "state",
+            std::fs::read(
+                Path::new(env!("CARGO_MANIFEST_DIR"))
+                    .join("assets/scenarios/data/drum_sample/drum_steady.state"),
+            )
+            .unwrap(),
+            "not a Grist restart file (bad magic)",
+        ),
+    ];
+    for (name, bytes, message) in cases {
+        let e = restart::from_bytes(&bytes).unwrap_err();
+        assert!(e.contains(message), "{name}: {e}");
+        let file = dir.join(format!("{name}.restart"));
+        std::fs::write(&file, &bytes).unwrap();
+        let o = grist(&["resume", "--quiet", "--out"], &[&dir.join("x"), &file]);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{name}: {stderr}");
+        assert!(
+            stderr.contains(message) && stderr.contains(&*file.to_string_lossy()),
+            "{name}: {stderr}"
+        );
+        assert!(!dir.join("x").exists(), "{name}: output written");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
