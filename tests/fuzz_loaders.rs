@@ -1,6 +1,6 @@
 //! Hostile input for the loaders: mutated scenario files (and the CSV and state files they
-//! read) and mutated state files are fed to the scenario loader and validator and to the
-//! state-file reader for a bounded time. None may panic, and none may ask for an allocation
+//! read), mutated state files and mutated restart files are fed to the scenario loader and
+//! validator, the state-file reader and the restart reader for a bounded time. None may panic, and none may ask for an allocation
 //! without bound: a counting allocator fails the run on any single request above 1 GiB.
 //!
 //! The time is `GRIST_FUZZ_SECONDS` (default 10; `.ci/run` gives 60). Mutations are drawn
@@ -144,9 +144,21 @@ fn mutated_scenario_and_state_files_never_panic_nor_allocate_without_bound() {
     let state =
         std::fs::read(root().join("assets/scenarios/data/drum_sample/drum_steady.state")).unwrap();
     let out = std::env::temp_dir().join(format!("grist_fuzz_{}", std::process::id()));
+    // A real restart file, from a short run of a small scenario.
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_grist"))
+        .args(["run", "--quiet", "--out"])
+        .arg(out.join("source"))
+        .arg(root().join("tests/scenarios/good/restart_small.ron"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let restart_file = std::fs::read(out.join("source/restart/r.restart")).unwrap();
+    // Its payload alone, re-sealed after mutation, so that the RON reader sees the damage
+    // (a mutated envelope fails its checksum first).
+    let payload = restart_file[20..restart_file.len() - 8].to_vec();
     let budget = Duration::from_secs_f64(seconds());
     let start = Instant::now();
-    let (mut rounds, mut accepted, mut states_read) = (0u64, 0u64, 0u64);
+    let (mut rounds, mut accepted, mut states_read, mut restarts_read) = (0u64, 0u64, 0u64, 0u64);
     while start.elapsed() < budget {
         let mut rng = CounterRng::new(2026, rounds, 0, RngStream::User);
         // A scenario, mutated, through the loader and the validator (which also reads the
@@ -173,6 +185,22 @@ fn mutated_scenario_and_state_files_never_panic_nor_allocate_without_bound() {
             Ok(ok) => states_read += ok as u64,
             Err(_) => panic!("round {rounds}: the state reader panicked"),
         }
+        // A restart file, mutated, and a valid envelope around a mutated payload.
+        let bad = mutate(&restart_file, &mut rng);
+        let sealed = grist::io::state::seal_envelope(
+            &grist::scenario::restart::MAGIC,
+            grist::scenario::restart::VERSION,
+            &mutate(&payload, &mut rng),
+        );
+        for bytes in [&bad, &sealed] {
+            let result = catch_unwind(AssertUnwindSafe(|| {
+                grist::scenario::restart::from_bytes(bytes).is_ok()
+            }));
+            match result {
+                Ok(ok) => restarts_read += ok as u64,
+                Err(_) => panic!("round {rounds}: the restart reader panicked"),
+            }
+        }
         assert_eq!(
             REFUSED.load(Ordering::SeqCst),
             0,
@@ -183,7 +211,7 @@ fn mutated_scenario_and_state_files_never_panic_nor_allocate_without_bound() {
     }
     let _ = std::fs::remove_dir_all(&out);
     println!(
-        "{rounds} rounds in {:.0} s: {accepted} mutated scenarios still valid, {states_read} mutated state files still readable",
+        "{rounds} rounds in {:.0} s: {accepted} mutated scenarios still valid, {states_read} mutated state files and {restarts_read} restart payloads still readable",
         start.elapsed().as_secs_f64()
     );
     assert!(rounds > 0);

@@ -65,12 +65,19 @@ fn a_resumed_run_is_the_run_that_never_stopped_on_one_and_two_threads() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let saved = restart::read(&whole.join("restart/r.restart")).unwrap();
     assert_eq!((saved.world.step, saved.stage, saved.done), (230, 2, 0));
+    // The periodic restart file holds the last multiple of 100 steps, in the middle of the
+    // second Run stage.
+    let periodic = restart::read(&whole.join("restart/periodic.restart")).unwrap();
+    assert_eq!(
+        (periodic.world.step, periodic.stage, periodic.done),
+        (400, 2, 170)
+    );
     let end = restart::read(&whole.join("end.restart")).unwrap();
-    for threads in ["1", "2"] {
-        let resumed = temp(&format!("resumed_{threads}"));
+    for (threads, from) in [("1", "r"), ("2", "r"), ("2", "periodic")] {
+        let resumed = temp(&format!("resumed_{threads}_{from}"));
         let o = grist(
             &["resume", "--quiet", "--threads", threads, "--out"],
-            &[&resumed, &whole.join("restart/r.restart")],
+            &[&resumed, &whole.join(format!("restart/{from}.restart"))],
         );
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         // Every component of every particle, in table order, and the contact state.
@@ -120,7 +127,7 @@ fn a_resumed_run_is_the_run_that_never_stopped_on_one_and_two_threads() {
         std::fs::remove_dir_all(&resumed).unwrap();
     }
     println!(
-        "resumed at step 230 on 1 and 2 threads: {} particles identical at step 460",
+        "resumed at step 230 (1 and 2 threads) and 400 (periodic, 2 threads): {} particles identical at step 460",
         end.world.particles.len()
     );
     std::fs::remove_dir_all(&whole).unwrap();
@@ -162,9 +169,23 @@ fn damaged_restart_files_are_refused_with_a_clear_error() {
             "not a Grist restart file (bad magic)",
         ),
     ];
+    // A file that passes its checksum but does not fit its scenario.
+    let mut unfit = restart::from_bytes(&good).unwrap();
+    unfit.world.particles[0].slot = 1_000_000;
+    let unfit = restart::to_bytes(&unfit).unwrap();
+    let cases: Vec<(&str, Vec<u8>, &str)> = cases
+        .into_iter()
+        .chain([(
+            "unfit",
+            unfit,
+            "does not fit its scenario: a particle slot beyond",
+        )])
+        .collect();
     for (name, bytes, message) in cases {
-        let e = restart::from_bytes(&bytes).unwrap_err();
-        assert!(e.contains(message), "{name}: {e}");
+        if name != "unfit" {
+            let e = restart::from_bytes(&bytes).unwrap_err();
+            assert!(e.contains(message), "{name}: {e}");
+        }
         let file = dir.join(format!("{name}.restart"));
         std::fs::write(&file, &bytes).unwrap();
         let o = grist(&["resume", "--quiet", "--out"], &[&dir.join("x"), &file]);

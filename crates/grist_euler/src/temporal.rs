@@ -18,7 +18,8 @@ pub struct Temporal {
     pub acc_sq: Vec<f64>,
     /// Per cell: the time average of the cell mass, kg.
     pub mass: Vec<f64>,
-    width: usize,
+    /// Values per cell (the layout's width).
+    pub width: usize,
 }
 
 impl Temporal {

@@ -294,6 +294,7 @@ pub fn capture(world: &mut World) -> WorldState {
 /// Sets `world` (built from the same scenario) to the saved state `s`, writing the CSVs it had
 /// written so far into the world's output folder.
 pub fn apply(world: &mut World, s: &WorldState) -> Result<(), SimError> {
+    check(world, s).map_err(|m| SimError::config("restart", m))?;
     world.resource_mut::<SimClock>().step = s.step;
     let old: Vec<Entity> = world
         .query_filtered::<Entity, bevy_ecs::query::With<ParticleId>>()
@@ -409,6 +410,112 @@ pub fn apply(world: &mut World, s: &WorldState) -> Result<(), SimError> {
     Ok(())
 }
 
+/// Whether the saved state `s` fits `world` (built from its scenario): slots and lists in
+/// range, arrays of the sizes the systems use. A restart file that passes its checksum but
+/// does not fit is refused here, before anything is changed.
+pub fn check(world: &mut World, s: &WorldState) -> Result<(), String> {
+    if let Some(c) = &s.contacts {
+        c.check_consistency()?;
+        let n = c.len();
+        if s.particles.len() != n && s.particles.iter().all(|p| p.slot != ContactSlot::NEW.0) {
+            return Err(format!(
+                "{} particles for {n} contact slots",
+                s.particles.len()
+            ));
+        }
+        if s.particles
+            .iter()
+            .any(|p| p.slot != ContactSlot::NEW.0 && p.slot as usize >= n)
+        {
+            return Err("a particle slot beyond the contact slots".into());
+        }
+        let nw = world.get_resource::<Walls>().map_or(0, |w| w.0.len());
+        if s.walls.as_ref().map_or(nw, |w| w.0.len()) != nw {
+            return Err("another number of walls than the scenario's".into());
+        }
+    }
+    let materials = world
+        .get_resource::<grist_dem::Materials>()
+        .map_or(0, |m| m.len());
+    if s.particles.iter().any(|p| p.material as usize >= materials) {
+        return Err("a particle of a material the scenario does not define".into());
+    }
+    let mut q = world.query::<&EulerField>();
+    for f in q.iter(world) {
+        let Some(r) = s.fields.iter().find(|r| r.id == f.config.id) else {
+            continue;
+        };
+        let (cells, width) = (f.grid.len(), f.layout.width);
+        let temporal_ok = r.temporal.as_ref().is_none_or(|t| {
+            t.width == width
+                && t.acc.len() == cells * width
+                && t.acc_sq.len() == cells * width
+                && t.mass.len() == cells
+                && t.favre.len() == width
+        });
+        let steady_ok = r.steady.as_ref().is_none_or(|st| {
+            st.previous.len() == cells * width
+                && st.half_msd.len() == cells * width
+                && st.differences.len() == cells * width
+        });
+        if r.current.len() != cells * width
+            || r.current_mass.len() != cells
+            || r.current_count.len() != cells
+            || !temporal_ok
+            || !steady_ok
+        {
+            return Err(format!("averages of `{}` that do not fit its grid", r.id));
+        }
+    }
+    let mut q = world.query::<&MixingIndex>();
+    for m in q.iter(world) {
+        if let Some((id, counts, _)) = s.mixing.iter().find(|r| r.0 == m.config.id)
+            && counts.len() != m.grid.len()
+        {
+            return Err(format!("mixing counts of `{id}` that do not fit its grid"));
+        }
+    }
+    let grids: Vec<(String, grist_euler::EulerGrid)> = world
+        .query::<&EulerField>()
+        .iter(world)
+        .map(|f| (f.config.id.clone(), f.grid))
+        .collect();
+    let mut q = world.query::<&SteadyTarget>();
+    for t in q.iter(world) {
+        if let Some(r) = s.targets.iter().find(|r| r.id == t.config.id)
+            && let Some(f) = &r.field
+        {
+            let expected = match (&t.field, &t.config.state_0) {
+                (Some(built), _) => Some(built.grid),
+                (None, grist_steady::StateSource::System(id)) => {
+                    grids.iter().find(|g| g.0 == *id).map(|g| g.1)
+                }
+                (None, grist_steady::StateSource::Field(b)) => Some(b.grid),
+            };
+            let n = f.grid.len();
+            let fits = expected == Some(f.grid)
+                && [f.filled.len(), f.vf.len(), f.vel.len(), f.vel_var.len()]
+                    .iter()
+                    .all(|&l| l == n)
+                && f.reference.as_ref().is_none_or(|rf| {
+                    let w = rf.layout.width;
+                    rf.temporal.width == w
+                        && rf.temporal.mass.len() == n
+                        && rf.temporal.acc.len() == n * w
+                        && rf.temporal.acc_sq.len() == n * w
+                        && rf.temporal.favre.len() == w
+                });
+            if !fits {
+                return Err(format!(
+                    "a forcing field of `{}` that does not fit its grid",
+                    r.id
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// The bytes of a restart file.
 pub fn to_bytes(r: &Restart) -> Result<Vec<u8>, SimError> {
     let text = ron::to_string(r).map_err(|e| SimError::Output {
@@ -430,4 +537,25 @@ pub fn read(path: &Path) -> Result<Restart, String> {
     let bytes =
         std::fs::read(path).map_err(|e| format!("cannot read `{}`: {e}", path.display()))?;
     from_bytes(&bytes).map_err(|e| format!("restart file `{}` is {e}", path.display()))
+}
+
+/// The `Restart(every, path)` system: a restart file every `every` steps, replacing the
+/// previous one only once the new one is complete (it is written to a temporary name and
+/// renamed). The runner writes it after the step, where it knows the position in the stages.
+#[derive(bevy_ecs::resource::Resource, Clone, Debug, PartialEq)]
+pub struct PeriodicRestart {
+    /// Interval, steps (≥ 1).
+    pub every: u64,
+    /// The file.
+    pub path: PathBuf,
+}
+
+impl grist_core::SimPlugin for PeriodicRestart {
+    fn build(&self, sim: &mut grist_core::Simulation) -> Result<(), SimError> {
+        if self.every == 0 {
+            return Err(SimError::config("restart.every", "must be >= 1 step"));
+        }
+        sim.world_mut().insert_resource(self.clone());
+        Ok(())
+    }
 }

@@ -88,7 +88,7 @@ impl Runner {
     /// threads and set to the saved state; it writes into `out` (default: the folder the
     /// original run wrote into), where it first rewrites the CSVs as they were.
     pub fn resume(file: &Path, out: Option<&Path>, threads: usize) -> Result<Self, RunError> {
-        let saved = restart::read(file).map_err(|m| {
+        let invalid = |m: String| {
             RunError::Invalid(ScenarioError::located(
                 file,
                 &crate::locate::Locator::default(),
@@ -99,7 +99,8 @@ impl Runner {
                     message: m,
                 }],
             ))
-        })?;
+        };
+        let saved = restart::read(file).map_err(invalid)?;
         let out = out.map_or_else(|| saved.out_dir.clone(), Path::to_path_buf);
         let loaded = crate::load_str(&saved.scenario_file, &saved.scenario_text, Some(&out))?;
         let sim = loaded.build(threads)?;
@@ -109,6 +110,20 @@ impl Runner {
             text: saved.scenario_text.clone(),
             start: Some((saved.stage, saved.done)),
         };
+        if saved.stage > runner.loaded.plan.stages.len() {
+            return Err(invalid(format!(
+                "restart file `{}` continues at stage {} of a scenario with {}",
+                file.display(),
+                saved.stage,
+                runner.loaded.plan.stages.len()
+            )));
+        }
+        restart::check(runner.sim.world_mut(), &saved.world).map_err(|m| {
+            invalid(format!(
+                "restart file `{}` does not fit its scenario: {m}",
+                file.display()
+            ))
+        })?;
         std::fs::create_dir_all(&out).map_err(|e| grist_io::atomic::output_error(&out, e))?;
         let world = runner.sim.world_mut();
         world.resource_mut::<OutputFiles>().root = out;
@@ -197,18 +212,26 @@ impl Runner {
             let skip = std::mem::take(&mut already);
             match stage {
                 Resolved::Run(n) => {
-                    for _ in skip..*n {
+                    for k in skip..*n {
                         self.one_step(&mut done, &mut particle_steps, progress)?;
+                        self.periodic_restart(index, k + 1)?;
                     }
                 }
                 Resolved::RunUntil { system, max_steps } => {
                     let name = format!("{system}.converged");
                     let mut converged = false;
-                    for _ in skip..*max_steps {
+                    for k in skip..*max_steps {
                         self.one_step(&mut done, &mut particle_steps, progress)?;
                         let scalars = self.sim.world().resource::<GlobalScalars>();
-                        if scalars.get(&name) == Some(1.0) {
-                            converged = true;
+                        converged = scalars.get(&name) == Some(1.0);
+                        // A run resumed after the flip goes on with the next stage.
+                        let at = if converged {
+                            (index + 1, 0)
+                        } else {
+                            (index, k + 1)
+                        };
+                        self.periodic_restart(at.0, at.1)?;
+                        if converged {
                             break;
                         }
                     }
@@ -257,6 +280,24 @@ impl Runner {
             }
         }
         Ok(())
+    }
+
+    /// Writes the periodic restart file (a `Restart` system) when its interval divides the
+    /// step just taken; `stage` and `done` say where a resumed run continues.
+    fn periodic_restart(&mut self, stage: usize, done: u64) -> Result<(), SimError> {
+        let world = self.sim.world();
+        let Some(p) = world.get_resource::<restart::PeriodicRestart>() else {
+            return Ok(());
+        };
+        if !world
+            .resource::<grist_core::SimClock>()
+            .step
+            .is_multiple_of(p.every)
+        {
+            return Ok(());
+        }
+        let path = p.path.clone();
+        self.write_restart(&path, stage, done)
     }
 
     fn one_step(

@@ -163,7 +163,7 @@ impl Stage {
 }
 
 /// `path` below `out_dir`: refused unless relative and free of `..`.
-fn inside(
+pub(crate) fn inside(
     out_dir: &std::path::Path,
     path: &str,
 ) -> Result<std::path::PathBuf, (&'static str, String)> {

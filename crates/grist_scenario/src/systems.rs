@@ -81,6 +81,8 @@ system_kinds! {
     Mixing(MixingDef),
     /// Residence times from an inlet to an outlet region, to a CSV (`Measure`, `Output`).
     Residence(ResidenceDef),
+    /// A restart file every `every` steps (`Output`).
+    Restart(RestartDef),
 }
 
 /// `Gravity(g: (x, y, z))`.
@@ -744,5 +746,46 @@ impl SystemKind for ResidenceDef {
         };
         cx.check(config.validate(at))?;
         Some(Arc::new(ResidencePlugin(config)))
+    }
+}
+
+/// `Restart(every, path)`: a restart file at `path` (relative to the output folder) every
+/// `every` steps, for `grist resume`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RestartDef {
+    /// Identifier. Default none.
+    #[serde(default)]
+    pub id: Option<String>,
+    /// Interval, steps (≥ 1).
+    pub every: u64,
+    /// The file.
+    pub path: String,
+}
+
+impl SystemKind for RestartDef {
+    fn id(&self) -> Option<&str> {
+        self.id.as_deref()
+    }
+    fn phases(&self) -> &'static [StepSystems] {
+        &[StepSystems::Output]
+    }
+    fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
+        if self.every == 0 {
+            cx.problem(format!("{at}.every"), "must be >= 1 step");
+            return None;
+        }
+        let path = match crate::stage::inside(&cx.out_dir, &self.path) {
+            Ok(p) => p,
+            Err((key, message)) => {
+                cx.problem(format!("{at}.{key}"), message);
+                return None;
+            }
+        };
+        cx.claim_output(at, &self.path)?;
+        Some(Arc::new(crate::restart::PeriodicRestart {
+            every: self.every,
+            path,
+        }))
     }
 }

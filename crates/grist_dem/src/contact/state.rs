@@ -80,6 +80,40 @@ impl ContactState {
         self.entities = entities;
     }
 
+    /// Checks that the arrays fit together (as a state read from a file must before it is
+    /// used): one body, force, torque and build position per slot, a CSR list over the slots
+    /// with partners in range and one history per pair, one history per (slot, wall).
+    pub fn check_consistency(&self) -> Result<(), String> {
+        let n = self.ids.len();
+        let same = [
+            self.bodies.len(),
+            self.f.len(),
+            self.t.len(),
+            self.x_build.len(),
+        ];
+        if same.iter().any(|&l| l != n) {
+            return Err(format!("contact arrays of lengths {same:?} for {n} slots"));
+        }
+        if n > 0 || !self.first.is_empty() {
+            if self.first.len() != n + 1 || self.first[0] != 0 {
+                return Err("a neighbour list that does not cover the slots".into());
+            }
+            if !self.first.is_sorted() || self.first[n] as usize != self.nbr.len() {
+                return Err("a neighbour list whose offsets do not fit it".into());
+            }
+        }
+        if self.shear.len() != self.nbr.len() {
+            return Err("a tangential history per pair is missing".into());
+        }
+        if self.nbr.iter().any(|&j| j as usize >= n) {
+            return Err("a neighbour beyond the slots".into());
+        }
+        if self.wall_shear.len() != n.saturating_mul(self.n_walls) {
+            return Err("a wall history per (slot, wall) is missing".into());
+        }
+        Ok(())
+    }
+
     /// Number of particles in the working set.
     pub fn len(&self) -> usize {
         self.ids.len()
