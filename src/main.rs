@@ -111,8 +111,15 @@ fn threads_of(threads: Option<usize>) -> Result<usize, RunError> {
         .max(1))
 }
 
-/// Runs the stages of `runner` with progress on the terminal or in log lines.
+/// Runs the stages of `runner` with progress on the terminal or in log lines. SIGINT and
+/// SIGTERM stop it after the current step with a restart file.
 fn run(mut runner: Runner, quiet: bool) -> Result<(), RunError> {
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flag = stop.clone();
+    // Without a handler a signal kills the run as before; the files stay valid either way.
+    if ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::SeqCst)).is_ok() {
+        runner.interrupt_on(stop);
+    }
     for w in runner.sim.warnings() {
         eprintln!("warning: {w}");
     }

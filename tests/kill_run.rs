@@ -1,6 +1,7 @@
 //! Kill `grist run` with SIGKILL at random moments: every file it leaves behind (dumps, their
-//! collections, `thermo.csv`, the residence CSV, state files, bed CSVs, `summary.json`) must
-//! load or parse. Files are written to a temporary name and renamed, and the CSVs grow by
+//! collections, `thermo.csv`, the residence CSV, state files, bed CSVs, restart files,
+//! `summary.json`) must load or parse, and resuming from the newest restart file completes the
+//! run as the one that was never killed. SIGTERM stops a run cleanly with a restart file. Files are written to a temporary name and renamed, and the CSVs grow by
 //! whole rows, so a kill can only leave a `.<name>.tmp` file, which readers never open.
 
 use std::{
@@ -92,6 +93,9 @@ fn check(path: &Path) {
             serde_json::from_str::<serde_json::Value>(&text)
                 .unwrap_or_else(|e| panic!("{}: {e}\n{text}", path.display()));
         }
+        Some("restart") => {
+            grist::scenario::restart::read(path).unwrap_or_else(|e| panic!("{e}"));
+        }
         Some("state") => {
             grist::io::state::SteadyStateFile::read(path)
                 .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -101,6 +105,13 @@ fn check(path: &Path) {
         Some("csv") => check_csv(path, "id,x,y,z", Some(12)),
         _ => panic!("unexpected file {}", path.display()),
     }
+}
+
+/// The final state hash in `dir`'s `summary.json`.
+fn state_hash(dir: &Path) -> String {
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    s["state_hash"].as_str().unwrap().to_owned()
 }
 
 #[test]
@@ -121,8 +132,9 @@ fn files_left_by_a_killed_run_all_load() {
         .unwrap();
     assert!(status.success());
     let whole = t.elapsed().as_secs_f64();
+    let whole_hash = state_hash(&out);
     let mut kinds = std::collections::BTreeSet::new();
-    let mut checked = 0;
+    let (mut checked, mut resumed) = (0, 0);
     for k in 0..24u64 {
         let out = tmp.join(format!("kill_{k}"));
         let mut child = Command::new(env!("CARGO_BIN_EXE_grist"))
@@ -143,11 +155,99 @@ fn files_left_by_a_killed_run_all_load() {
             kinds.insert(f.extension().unwrap().to_string_lossy().into_owned());
             checked += 1;
         }
+        // The newest restart file finishes the run as the one never killed.
+        let newest = out.join("restart/periodic.restart");
+        if newest.is_file() {
+            let o = Command::new(env!("CARGO_BIN_EXE_grist"))
+                .args(["resume", "--quiet"])
+                .arg(&newest)
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            assert_eq!(
+                state_hash(&out),
+                whole_hash,
+                "kill {k}: the resumed run differs"
+            );
+            resumed += 1;
+        }
     }
-    println!("24 kills over a {whole:.2} s run: {checked} files left behind, all load ({kinds:?})");
+    println!(
+        "24 kills over a {whole:.2} s run: {checked} files left behind, all load ({kinds:?}); {resumed} resumed from the newest restart file to the uninterrupted state"
+    );
+    assert!(resumed >= 5, "only {resumed} kills left a restart file");
     assert!(
         kinds.len() >= 5,
         "the kills fell too early to test much: {kinds:?}"
     );
+    std::fs::remove_dir_all(&tmp).unwrap();
+}
+
+#[test]
+fn sigterm_writes_a_restart_file_and_the_resumed_run_completes_as_the_whole_one() {
+    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join(SCENARIO);
+    let tmp = std::env::temp_dir().join(format!("grist_sigterm_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let run = |out: &Path| {
+        Command::new(env!("CARGO_BIN_EXE_grist"))
+            .args(["run", "--quiet", "--out"])
+            .arg(out)
+            .arg(&scenario)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let whole = tmp.join("whole");
+    assert!(run(&whole).wait().unwrap().success());
+    let hash = |dir: &Path| {
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        (
+            s["state_hash"].as_str().unwrap().to_owned(),
+            s["status"].as_str().unwrap().to_owned(),
+        )
+    };
+    // Stop a run part-way (the first delay that lands inside it).
+    let out = tmp.join("stopped");
+    let mut stopped = None;
+    for delay in [0.15, 0.08, 0.25, 0.04] {
+        let _ = std::fs::remove_dir_all(&out);
+        let child = run(&out);
+        std::thread::sleep(Duration::from_secs_f64(delay));
+        let _ = Command::new("kill")
+            .args(["-TERM", &child.id().to_string()])
+            .status();
+        let o = child.wait_with_output().unwrap();
+        if String::from_utf8_lossy(&o.stderr).contains("interrupted by a signal") {
+            stopped = Some(o);
+            break;
+        }
+    }
+    let o = stopped.expect("no SIGTERM landed inside the run");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("interrupted by a signal") && stderr.contains("grist resume"),
+        "{stderr}"
+    );
+    assert!(
+        hash(&out).1.starts_with("failed: interrupted"),
+        "{:?}",
+        hash(&out)
+    );
+    for f in files(&out) {
+        check(&f);
+    }
+    // The scenario's `Restart` system names the file the interrupted run writes.
+    let o = Command::new(env!("CARGO_BIN_EXE_grist"))
+        .args(["resume", "--quiet"])
+        .arg(out.join("restart/periodic.restart"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(hash(&out).0, hash(&whole).0, "the resumed run differs");
+    assert_eq!(hash(&out).1, "completed");
     std::fs::remove_dir_all(&tmp).unwrap();
 }

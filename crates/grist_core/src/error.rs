@@ -39,6 +39,16 @@ pub enum SimError {
         /// What is wrong and what is allowed.
         message: String,
     },
+    /// The run was stopped by a signal (SIGINT, SIGTERM) after a restart file was written.
+    #[error(
+        "interrupted by a signal after step {step}; the state is in `{restart}`: continue with `grist resume {restart}`"
+    )]
+    Interrupted {
+        /// The last completed step.
+        step: u64,
+        /// The restart file written.
+        restart: String,
+    },
     /// Writing an output file failed; files written earlier are intact.
     #[error("cannot write `{path}`: {message}")]
     Output {

@@ -69,6 +69,8 @@ pub struct Runner {
     text: String,
     /// Where the stages start: stage index and steps of it already done (a resumed run).
     start: Option<(usize, u64)>,
+    /// Set (by a signal handler) to stop the run after the current step with a restart file.
+    interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl Runner {
@@ -81,6 +83,7 @@ impl Runner {
             sim,
             text,
             start: None,
+            interrupt: None,
         })
     }
 
@@ -109,6 +112,7 @@ impl Runner {
             sim,
             text: saved.scenario_text.clone(),
             start: Some((saved.stage, saved.done)),
+            interrupt: None,
         };
         if saved.stage > runner.loaded.plan.stages.len() {
             return Err(invalid(format!(
@@ -129,6 +133,35 @@ impl Runner {
         world.resource_mut::<OutputFiles>().root = out;
         restart::apply(world, &saved.world)?;
         Ok(runner)
+    }
+
+    /// Stops the run after the step during which `flag` becomes true, writing a restart file
+    /// first (the `Restart` system's, or `interrupted.restart` in the output folder).
+    pub fn interrupt_on(&mut self, flag: std::sync::Arc<std::sync::atomic::AtomicBool>) {
+        self.interrupt = Some(flag);
+    }
+
+    /// After a step: the interrupted run's restart file and error, if the flag is set.
+    fn check_interrupt(&mut self, stage: usize, done: u64) -> Result<(), SimError> {
+        let Some(flag) = &self.interrupt else {
+            return Ok(());
+        };
+        if !flag.load(std::sync::atomic::Ordering::SeqCst) {
+            return Ok(());
+        }
+        let world = self.sim.world();
+        let path = world
+            .get_resource::<restart::PeriodicRestart>()
+            .map_or_else(
+                || self.loaded.plan.out_dir.join("interrupted.restart"),
+                |p| p.path.clone(),
+            );
+        let step = world.resource::<grist_core::SimClock>().step;
+        self.write_restart(&path, stage, done)?;
+        Err(SimError::Interrupted {
+            step,
+            restart: path.display().to_string(),
+        })
     }
 
     /// Writes a restart file at `path` that continues at stage `stage` with `done` of its
@@ -215,6 +248,7 @@ impl Runner {
                     for k in skip..*n {
                         self.one_step(&mut done, &mut particle_steps, progress)?;
                         self.periodic_restart(index, k + 1)?;
+                        self.check_interrupt(index, k + 1)?;
                     }
                 }
                 Resolved::RunUntil { system, max_steps } => {
@@ -231,6 +265,7 @@ impl Runner {
                             (index, k + 1)
                         };
                         self.periodic_restart(at.0, at.1)?;
+                        self.check_interrupt(at.0, at.1)?;
                         if converged {
                             break;
                         }
