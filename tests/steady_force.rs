@@ -431,7 +431,10 @@ fn lattice(top: f64) -> Vec<ParticleSpec> {
     list
 }
 
-fn lattice_sim(list: Vec<ParticleSpec>, plugin: impl SimPlugin + 'static) -> Simulation {
+fn lattice_sim(
+    list: Vec<ParticleSpec>,
+    plugin: impl SimPlugin + 'static,
+) -> Result<Simulation, SimError> {
     let (materials, _) = common::materials(common::bead(0.5, 0.5));
     Simulation::builder()
         .dt(1e-5)
@@ -443,7 +446,6 @@ fn lattice_sim(list: Vec<ParticleSpec>, plugin: impl SimPlugin + 'static) -> Sim
         })
         .plugin(plugin)
         .build()
-        .unwrap()
 }
 
 #[test]
@@ -472,7 +474,8 @@ fn the_own_averaging_converges_where_the_live_state_matches_state_0_and_not_else
             steady: None,
             display_proposed_values: false,
         }),
-    );
+    )
+    .unwrap();
     sample.run(20).unwrap();
     let world = sample.world_mut();
     let f = world.query::<&EulerField>().single(world).unwrap();
@@ -493,20 +496,8 @@ fn the_own_averaging_converges_where_the_live_state_matches_state_0_and_not_else
                 window_size: 1,
             },
         });
-        let mut sim = Simulation::builder()
-            .dt(1e-5)
-            .domain(Domain::new(DVec3::ZERO, DVec3::splat(0.01), [false; 3]))
-            .plugin(DemPlugin {
-                materials: common::materials(common::bead(0.5, 0.5)).0,
-                walls: vec![],
-                insert: vec![Insert::Particles(lattice(top))],
-            })
-            .plugin(AddForcePlugin(c))
-            .build();
-        if let Err(e) = &sim {
-            return Err(e.to_string());
-        }
-        let sim = sim.as_mut().unwrap();
+        let mut sim = lattice_sim(lattice(top), AddForcePlugin(c)).map_err(|e| e.to_string())?;
+        let sim = &mut sim;
         let mut converged_at = None;
         for _ in 0..10 {
             sim.step().unwrap();
@@ -526,7 +517,7 @@ fn the_own_averaging_converges_where_the_live_state_matches_state_0_and_not_else
     assert_eq!(at, None);
     assert!((ratio - 0.6).abs() < 1e-12, "vf ratio {ratio}");
     // A grid that differs from state_0's is refused, saying how.
-    let e = forced(1.0, CellSize::Absolute(2.5e-3)).unwrap_err();
+    let e: String = forced(1.0, CellSize::Absolute(2.5e-3)).unwrap_err();
     assert!(
         e.contains("force.cell_size_absolute") && e.contains("spacing") && e.contains("dims"),
         "{e}"
