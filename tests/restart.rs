@@ -199,3 +199,77 @@ fn damaged_restart_files_are_refused_with_a_clear_error() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Sets particle 5's velocity to NaN during step `at` (before the non-finite check).
+fn fault_at(
+    at: u64,
+) -> impl FnMut(
+    bevy_ecs::system::Res<grist::core::SimClock>,
+    bevy_ecs::system::Query<(&grist::core::ParticleId, &mut grist::core::Velocity)>,
+) {
+    move |clock, mut particles| {
+        if clock.step == at {
+            for (id, mut v) in &mut particles {
+                if id.0 == 5 {
+                    v.0.y = f64::NAN;
+                }
+            }
+        }
+    }
+}
+
+/// A value that becomes non-finite at step n stops the run with an error that names the
+/// restart file of step n − 1, built by replaying from the newest restart file (or from the
+/// start when there is none yet); resuming it without the fault ends as the run that never
+/// failed.
+#[test]
+fn a_non_finite_value_leaves_a_restart_file_of_the_last_good_step() {
+    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join(SCENARIO);
+    let whole = temp("nan_whole");
+    let o = grist(
+        &["run", "--quiet", "--threads", "2", "--out"],
+        &[&whole, &scenario],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let end = restart::read(&whole.join("end.restart")).unwrap();
+    // Step 57: before any restart file (replayed from the start); step 337: after the
+    // periodic one of step 300.
+    for (at, stage, done) in [(57u64, 0usize, 56u64), (337, 2, 106)] {
+        let dir = temp(&format!("nan_{at}"));
+        let loaded = grist::scenario::load(&scenario, Some(&dir)).unwrap();
+        let mut runner = grist::scenario::Runner::new(loaded, 2).unwrap();
+        runner.sim.add_systems_in(
+            grist::core::SimStep,
+            grist::core::StepSystems::PostForce,
+            fault_at(at),
+        );
+        let e = runner.run(&mut grist::scenario::Silent).unwrap_err();
+        let file = dir.join(grist::scenario::LAST_GOOD_RESTART);
+        let message = e.to_string();
+        assert!(
+            message.contains(&format!(
+                "particle 5: velocity became non-finite at step {at}"
+            )) && message.contains(&format!("last good step {} is saved in", at - 1))
+                && message.contains(&*file.to_string_lossy()),
+            "{message}"
+        );
+        assert_eq!(e.exit_code(), 1);
+        let summary = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+        assert!(summary.contains("last good step"), "{summary}");
+        assert!(!dir.join(".replay").exists(), "scratch folder left behind");
+        let saved = restart::read(&file).unwrap();
+        assert_eq!(
+            (saved.world.step, saved.stage, saved.done),
+            (at - 1, stage, done)
+        );
+        assert_eq!(saved.out_dir, dir);
+        // Resumed without the fault, the run ends as the one that never failed.
+        let o = grist(&["resume", "--quiet", "--threads", "1"], &[&file]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let again = restart::read(&dir.join("end.restart")).unwrap();
+        assert_eq!(again.world.particles, end.world.particles, "fault at {at}");
+        assert_eq!(state_hash(&dir), state_hash(&whole));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+    std::fs::remove_dir_all(&whole).unwrap();
+}

@@ -49,6 +49,17 @@ pub enum SimError {
         /// The restart file written.
         restart: String,
     },
+    /// A run stopped by `cause` (a non-finite value) after writing a restart file of the
+    /// last good step, from which it can be examined or resumed with a smaller timestep.
+    #[error("{cause}; the last good step {step} is saved in `{restart}`")]
+    Saved {
+        /// Why the run stopped.
+        cause: Box<SimError>,
+        /// The step saved in the restart file.
+        step: u64,
+        /// The restart file written.
+        restart: String,
+    },
     /// Writing an output file failed; files written earlier are intact.
     #[error("cannot write `{path}`: {message}")]
     Output {

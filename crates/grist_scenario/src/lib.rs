@@ -26,7 +26,7 @@ use grist_core::{SimError, Simulation};
 pub use compile::{Plan, Problem, ScheduleEntry};
 pub use error::{Diagnostic, ScenarioError};
 pub use locate::Locator;
-pub use run::{Progress, RunError, RunReport, Runner, Silent};
+pub use run::{LAST_GOOD_RESTART, Progress, RunError, RunReport, Runner, Silent};
 pub use schema::Scenario;
 pub use systems::{SYSTEM_KINDS, SystemDef, SystemKind};
 

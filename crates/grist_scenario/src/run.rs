@@ -71,7 +71,17 @@ pub struct Runner {
     start: Option<(usize, u64)>,
     /// Set (by a signal handler) to stop the run after the current step with a restart file.
     interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Threads of the compute pool (a replay uses as many, to reproduce the run's bits).
+    threads: usize,
+    /// The newest restart file of this run (or the one it resumed from): where a replay to
+    /// the last good step starts.
+    last_restart: Option<PathBuf>,
+    /// A replay: stop after this step, writing a restart file at this path.
+    stop_at: Option<(u64, PathBuf)>,
 }
+
+/// The restart file a run that met a non-finite value writes, in its output folder.
+pub const LAST_GOOD_RESTART: &str = "last_good.restart";
 
 impl Runner {
     /// Builds the simulation of `loaded` on `threads` threads; nothing is written yet.
@@ -84,6 +94,9 @@ impl Runner {
             text,
             start: None,
             interrupt: None,
+            threads,
+            last_restart: None,
+            stop_at: None,
         })
     }
 
@@ -113,6 +126,9 @@ impl Runner {
             text: saved.scenario_text.clone(),
             start: Some((saved.stage, saved.done)),
             interrupt: None,
+            threads,
+            last_restart: Some(file.to_path_buf()),
+            stop_at: None,
         };
         if saved.stage > runner.loaded.plan.stages.len() {
             return Err(invalid(format!(
@@ -178,6 +194,102 @@ impl Runner {
         };
         grist_io::write_atomic(path, &restart::to_bytes(&saved)?)?;
         world.resource_mut::<OutputFiles>().record(path);
+        self.last_restart = Some(path.to_path_buf());
+        Ok(())
+    }
+
+    /// After the step that left the run at stage `stage` with `done` of its steps done:
+    /// writes the periodic restart, ends a replay at its step, stops on a signal. `Ok(true)`
+    /// ends the run.
+    fn after_step(&mut self, stage: usize, done: u64) -> Result<bool, SimError> {
+        self.periodic_restart(stage, done)?;
+        if self.replay_done(stage, done)? {
+            return Ok(true);
+        }
+        self.check_interrupt(stage, done)?;
+        Ok(false)
+    }
+
+    /// A replay that has reached its step writes its restart file; `Ok(true)` ends it.
+    fn replay_done(&mut self, stage: usize, done: u64) -> Result<bool, SimError> {
+        let Some((step, path)) = self.stop_at.clone() else {
+            return Ok(false);
+        };
+        if self.sim.clock().step != step {
+            return Ok(false);
+        }
+        self.write_restart(&path, stage, done)?;
+        Ok(true)
+    }
+
+    /// After `cause` (a non-finite value at step `n`): rebuilds the run from its newest
+    /// restart file, or from the start, replays it to step `n − 1` in a scratch folder and
+    /// writes [`LAST_GOOD_RESTART`] of that step into the output folder. A run is
+    /// deterministic, so the replay reproduces the good steps to the bit; it costs the steps
+    /// since the newest restart file (a `Restart` system bounds it). If the replay fails, the
+    /// run's error is returned with the reason as a warning.
+    fn save_last_good(&mut self, cause: SimError) -> SimError {
+        let SimError::NonFinite { step, .. } = cause else {
+            return cause;
+        };
+        let out = self.loaded.plan.out_dir.clone();
+        let path = out.join(LAST_GOOD_RESTART);
+        match self.replay_to(step - 1, &path) {
+            Ok(()) => {
+                self.sim
+                    .world_mut()
+                    .resource_mut::<OutputFiles>()
+                    .record(&path);
+                SimError::Saved {
+                    cause: Box::new(cause),
+                    step: step - 1,
+                    restart: path.display().to_string(),
+                }
+            }
+            Err(e) => {
+                self.sim
+                    .world_mut()
+                    .resource_mut::<grist_core::SimStatus>()
+                    .warnings
+                    .push(format!("the last good step was not saved: {e}"));
+                cause
+            }
+        }
+    }
+
+    /// Replays this run to `step` in a scratch folder and writes the restart file `path`.
+    fn replay_to(&mut self, step: u64, path: &Path) -> Result<(), RunError> {
+        let out = self.loaded.plan.out_dir.clone();
+        let scratch = out.join(".replay");
+        let _ = std::fs::remove_dir_all(&scratch);
+        let mut replay = match &self.last_restart {
+            Some(file) => Self::resume(file, Some(&scratch), self.threads)?,
+            None => {
+                let loaded = crate::load_str(&self.loaded.file, &self.text, Some(&scratch))?;
+                let mut replay = Self::new(loaded, self.threads)?;
+                replay.text = self.text.clone();
+                std::fs::create_dir_all(&scratch)
+                    .map_err(|e| grist_io::atomic::output_error(&scratch, e))?;
+                replay.sim.world_mut().resource_mut::<OutputFiles>().root = scratch.clone();
+                replay
+            }
+        };
+        // The restart file continues in this run's folder, not the scratch one.
+        replay.loaded.plan.out_dir = out;
+        replay.stop_at = Some((step, path.to_path_buf()));
+        let result = replay.stages(&mut Silent);
+        let _ = std::fs::remove_dir_all(&scratch);
+        result?;
+        if replay.sim.clock().step != step {
+            return Err(SimError::config(
+                "restart",
+                format!(
+                    "the replay ended at step {} before step {step}",
+                    replay.sim.clock().step
+                ),
+            )
+            .into());
+        }
         Ok(())
     }
 
@@ -207,7 +319,7 @@ impl Runner {
             .sum();
         let steps_before = self.sim.clock().step;
         progress.start(total, self.sim.particle_count());
-        let result = self.stages(progress);
+        let result = self.stages(progress).map_err(|e| self.save_last_good(e));
         progress.finish();
         let wall = started.elapsed().as_secs_f64();
         let status = match &result {
@@ -241,14 +353,18 @@ impl Runner {
         let mut done = 0u64;
         let mut particle_steps = 0.0;
         let (first, mut already) = self.start.unwrap_or((0, 0));
+        if self.replay_done(first, already)? {
+            return Ok(());
+        }
         for (index, stage) in stages.iter().enumerate().skip(first) {
             let skip = std::mem::take(&mut already);
             match stage {
                 Resolved::Run(n) => {
                     for k in skip..*n {
                         self.one_step(&mut done, &mut particle_steps, progress)?;
-                        self.periodic_restart(index, k + 1)?;
-                        self.check_interrupt(index, k + 1)?;
+                        if self.after_step(index, k + 1)? {
+                            return Ok(());
+                        }
                     }
                 }
                 Resolved::RunUntil { system, max_steps } => {
@@ -264,8 +380,9 @@ impl Runner {
                         } else {
                             (index, k + 1)
                         };
-                        self.periodic_restart(at.0, at.1)?;
-                        self.check_interrupt(at.0, at.1)?;
+                        if self.after_step(at.0, at.1)? {
+                            return Ok(());
+                        }
                         if converged {
                             break;
                         }
