@@ -13,6 +13,10 @@ pub use grist_io as io;
 pub use grist_scenario as scenario;
 pub use grist_steady as steady;
 
+/// Grist inside a `bevy_app` App (the `bevy` feature).
+#[cfg(feature = "bevy")]
+pub use grist_bevy as bevy;
+
 pub use grist_core::{Domain, SimError, SimPlugin, Simulation};
 
 /// Everything a simulation set-up in code usually needs.

@@ -1,5 +1,5 @@
 //! Runs the examples the book includes, so that the book's code cannot rot: `custom_force`
-//! checks its own result against the terminal velocity, `settle` must run to the end,
+//! checks its own result against the terminal velocity, `settle` and `state_cells` must run to the end,
 //! `mixing_plot`'s reading and interpolation are checked on a known table.
 
 #[path = "../examples/custom_force.rs"]
@@ -9,10 +9,23 @@ mod custom_force;
 mod mixing_plot;
 #[path = "../examples/settle.rs"]
 mod settle;
+#[path = "../examples/state_cells.rs"]
+#[allow(dead_code)] // its `main` is the example's, not the test's
+mod state_cells;
 
 #[test]
 fn custom_force_example_reaches_terminal_velocity() {
     custom_force::main().unwrap();
+}
+
+#[test]
+fn state_cells_example_reads_the_bundled_state() {
+    let (full, flowing) = state_cells::summarize(state_cells::BUNDLED).unwrap();
+    // The drum's bed fills about a third of its 21 × 21 cross-section of cells.
+    assert!(
+        full > 300 && flowing > 10 && flowing < full,
+        "{full} {flowing}"
+    );
 }
 
 #[test]

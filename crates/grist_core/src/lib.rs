@@ -17,7 +17,7 @@ pub use parallel::Threads;
 pub use rng::{CounterRng, RngStream};
 pub use scalars::GlobalScalars;
 pub use schedule::{SimClock, SimStartup, SimStep, StartupSystems, StepSystems};
-pub use simulation::{SimPlugin, SimSeed, Simulation, SimulationBuilder};
+pub use simulation::{SimPlugin, SimSeed, Simulation, SimulationBuilder, state_hash, step_world};
 
 /// Re-exports for `use grist_core::prelude::*`.
 pub mod prelude {

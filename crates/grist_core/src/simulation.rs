@@ -83,6 +83,34 @@ impl SimulationBuilder {
 
     /// Builds every plugin, the schedules, and runs [`SimStartup`].
     pub fn build(self) -> Result<Simulation, SimError> {
+        let mut sim = Simulation {
+            world: World::new(),
+            plugin: 0,
+            last_slot: HashMap::new(),
+        };
+        self.build_plugins(&mut sim)?;
+        Ok(sim)
+    }
+
+    /// As [`SimulationBuilder::build`], on an existing `world` (a host application's: its
+    /// resources and schedules stay, the simulation adds its own); step it with
+    /// [`step_world`]. On an error the world keeps what was built before it and the error in
+    /// [`SimStatus`], so [`step_world`] refuses to step.
+    pub fn build_on(self, world: &mut World) -> Result<(), SimError> {
+        let mut sim = Simulation {
+            world: std::mem::take(world),
+            plugin: 0,
+            last_slot: HashMap::new(),
+        };
+        let result = self.build_plugins(&mut sim);
+        *world = sim.world;
+        if let Err(e) = &result {
+            world.get_resource_or_init::<SimStatus>().fail(e.clone());
+        }
+        result
+    }
+
+    fn build_plugins(self, sim: &mut Simulation) -> Result<(), SimError> {
         if !(self.dt.is_finite() && self.dt > 0.0) {
             return Err(SimError::config(
                 "dt",
@@ -98,7 +126,7 @@ impl SimulationBuilder {
         }
         let threads = Threads(self.threads);
         threads.init_pool();
-        let mut world = World::new();
+        let world = &mut sim.world;
         world.insert_resource(SimClock {
             step: 0,
             dt: self.dt,
@@ -110,15 +138,10 @@ impl SimulationBuilder {
         world.init_resource::<GlobalScalars>();
         world.add_schedule(new_step_schedule());
         world.add_schedule(new_startup_schedule());
-        let mut sim = Simulation {
-            world,
-            plugin: 0,
-            last_slot: HashMap::new(),
-        };
         sim.add_systems_in(SimStep, StepSystems::First, advance_clock);
         for (k, plugin) in self.plugins.iter().enumerate() {
             sim.plugin = k + 1;
-            plugin.build(&mut sim)?;
+            plugin.build(sim)?;
         }
         sim.plugin = self.plugins.len() + 1;
         for label in [SimStartup.intern(), SimStep.intern()] {
@@ -130,8 +153,7 @@ impl SimulationBuilder {
             })?;
         }
         sim.world.run_schedule(SimStartup);
-        sim.check_status()?;
-        Ok(sim)
+        sim.check_status()
     }
 }
 
@@ -217,9 +239,7 @@ impl Simulation {
 
     /// Advances one timestep.
     pub fn step(&mut self) -> Result<(), SimError> {
-        self.check_status()?;
-        self.world.run_schedule(SimStep);
-        self.check_status()
+        step_world(&mut self.world)
     }
 
     /// Advances `n` timesteps, stopping at the first error.
@@ -231,10 +251,7 @@ impl Simulation {
     }
 
     fn check_status(&self) -> Result<(), SimError> {
-        match &self.world.resource::<SimStatus>().error {
-            Some(e) => Err(e.clone()),
-            None => Ok(()),
-        }
+        check_status(&self.world)
     }
 
     /// The world: particles are entities, configuration and state are resources.
@@ -265,30 +282,50 @@ impl Simulation {
     /// FNV-1a hash of every particle's id, position, velocity and angular velocity bits, in id
     /// order: equal hashes mean bit-identical states.
     pub fn state_hash(&mut self) -> u64 {
-        let mut rows: Vec<(u64, DVec3, DVec3, DVec3)> = self
-            .world
-            .query::<(&ParticleId, &Position, &Velocity, &Omega)>()
-            .iter(&self.world)
-            .map(|(id, x, v, w)| (id.0, x.0, v.0, w.0))
-            .collect();
-        rows.sort_by_key(|r| r.0);
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        let mut eat = |bits: u64| {
-            for b in bits.to_le_bytes() {
-                h ^= b as u64;
-                h = h.wrapping_mul(0x0100_0000_01b3);
-            }
-        };
-        for (id, x, v, w) in rows {
-            eat(id);
-            for q in [x, v, w] {
-                eat(q.x.to_bits());
-                eat(q.y.to_bits());
-                eat(q.z.to_bits());
-            }
-        }
-        h
+        state_hash(&mut self.world)
     }
+}
+
+/// Advances the simulation in `world` (built by [`SimulationBuilder::build_in`]) by one
+/// timestep: runs [`SimStep`] unless an earlier error stopped it, and returns the first error.
+pub fn step_world(world: &mut World) -> Result<(), SimError> {
+    check_status(world)?;
+    world.run_schedule(SimStep);
+    check_status(world)
+}
+
+fn check_status(world: &World) -> Result<(), SimError> {
+    match &world.resource::<SimStatus>().error {
+        Some(e) => Err(e.clone()),
+        None => Ok(()),
+    }
+}
+
+/// FNV-1a hash of every particle's id, position, velocity and angular velocity bits in
+/// `world`, in id order: equal hashes mean bit-identical states.
+pub fn state_hash(world: &mut World) -> u64 {
+    let mut rows: Vec<(u64, DVec3, DVec3, DVec3)> = world
+        .query::<(&ParticleId, &Position, &Velocity, &Omega)>()
+        .iter(world)
+        .map(|(id, x, v, w)| (id.0, x.0, v.0, w.0))
+        .collect();
+    rows.sort_by_key(|r| r.0);
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bits: u64| {
+        for b in bits.to_le_bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for (id, x, v, w) in rows {
+        eat(id);
+        for q in [x, v, w] {
+            eat(q.x.to_bits());
+            eat(q.y.to_bits());
+            eat(q.z.to_bits());
+        }
+    }
+    h
 }
 
 #[cfg(test)]

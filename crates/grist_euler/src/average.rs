@@ -282,50 +282,9 @@ impl EulerField {
             virials: Vec::new(),
             accumulator: Accumulator::default(),
         };
-        let has = |p: Property| c.properties.contains(&p);
         let temporal_system = c.temporal.is_some();
-        let width = field.layout.width;
         let owner = world.spawn(field).id();
-        for k in 0..grid.len() {
-            let mut e = world.spawn((
-                CellOf(owner),
-                CellIndex(grid.coords(k)),
-                CellCenter(grid.center(k)),
-            ));
-            if has(Property::Count) {
-                e.insert(CellCount::default());
-            }
-            if has(Property::Mass) {
-                e.insert(CellMass::default());
-            }
-            if has(Property::Vf) {
-                e.insert(CellVf::default());
-            }
-            if has(Property::BulkDensity) {
-                e.insert(CellBulkDensity::default());
-            }
-            if has(Property::Vel) {
-                e.insert(CellVel::default());
-            }
-            if has(Property::VelMsq) {
-                e.insert(CellVelMsq::default());
-            }
-            if has(Property::Radius) {
-                e.insert(CellRadius::default());
-            }
-            if has(Property::Omega) {
-                e.insert(CellOmega::default());
-            }
-            if has(Property::Stress) {
-                e.insert(CellStress::default());
-            }
-            if has(Property::Pressure) {
-                e.insert(CellPressure::default());
-            }
-            if temporal_system {
-                e.insert(CellVariances(vec![0.0; width]));
-            }
-        }
+        crate::cells::spawn_cells(world, owner, &grid, &c.properties, temporal_system);
         let mut scalars = world.resource_mut::<GlobalScalars>();
         let published = Published {
             samples: temporal_system.then(|| scalars.register(format!("{at}.samples"))),

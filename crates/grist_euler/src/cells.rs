@@ -5,7 +5,11 @@
 use bevy_ecs::prelude::*;
 use glam::{DVec3, UVec3};
 
-use crate::{average::EulerField, property::Property};
+use crate::{
+    average::EulerField,
+    grid::EulerGrid,
+    property::{Layout, Property},
+};
 
 /// The averaging system (its grid entity) a cell belongs to.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
@@ -81,35 +85,89 @@ pub type CellValues<'a> = (
     Option<&'a mut CellVariances>,
 );
 
+/// Spawns one entity per cell of `grid` for the owner entity `owner`, with [`CellOf`],
+/// [`CellIndex`], [`CellCenter`], one zeroed component per property of `properties` and,
+/// with `variances`, [`CellVariances`].
+pub fn spawn_cells(
+    world: &mut World,
+    owner: Entity,
+    grid: &EulerGrid,
+    properties: &[Property],
+    variances: bool,
+) {
+    let width: usize = properties.iter().map(|p| p.components()).sum();
+    for k in 0..grid.len() {
+        let mut e = world.spawn((
+            CellOf(owner),
+            CellIndex(grid.coords(k)),
+            CellCenter(grid.center(k)),
+        ));
+        for p in properties {
+            match p {
+                Property::Count => e.insert(CellCount::default()),
+                Property::Mass => e.insert(CellMass::default()),
+                Property::Vf => e.insert(CellVf::default()),
+                Property::BulkDensity => e.insert(CellBulkDensity::default()),
+                Property::Vel => e.insert(CellVel::default()),
+                Property::VelMsq => e.insert(CellVelMsq::default()),
+                Property::Radius => e.insert(CellRadius::default()),
+                Property::Omega => e.insert(CellOmega::default()),
+                Property::Stress => e.insert(CellStress::default()),
+                Property::Pressure => e.insert(CellPressure::default()),
+            };
+        }
+        if variances {
+            e.insert(CellVariances(vec![0.0; width]));
+        }
+    }
+}
+
 /// Copies the field's values into its cell entities.
 pub(crate) fn write_cells(field: &EulerField, owner: Entity, cells: &mut Query<CellValues>) {
-    let l = &field.layout;
-    let v3 = |c: usize, o: usize| {
-        DVec3::new(
-            field.value(c, o),
-            field.value(c, o + 1),
-            field.value(c, o + 2),
-        )
-    };
+    let variance = field
+        .temporal
+        .as_ref()
+        .map(|t| move |c: usize, k: usize| t.variance(c, k));
+    write_values(
+        owner,
+        &field.grid,
+        &field.layout,
+        |c, o| field.value(c, o),
+        variance,
+        cells,
+    );
+}
+
+/// Writes the cells of `owner` from `value(cell, offset)` (and, where the cells carry
+/// [`CellVariances`], from `variance(cell, component)`).
+pub fn write_values(
+    owner: Entity,
+    grid: &EulerGrid,
+    l: &Layout,
+    value: impl Fn(usize, usize) -> f64,
+    variance: Option<impl Fn(usize, usize) -> f64>,
+    cells: &mut Query<CellValues>,
+) {
+    let v3 = |c: usize, o: usize| DVec3::new(value(c, o), value(c, o + 1), value(c, o + 2));
     for (of, index, count, mass, vf, bulk, vel, vel_msq, radius, omega, stress, pressure, var) in
         cells.iter_mut()
     {
         if of.0 != owner {
             continue;
         }
-        let c = field.grid.index(index.0);
+        let c = grid.index(index.0);
         let off = |p: Property| l.offset(p).unwrap_or(0);
         if let Some(mut x) = count {
-            x.0 = field.value(c, off(Property::Count));
+            x.0 = value(c, off(Property::Count));
         }
         if let Some(mut x) = mass {
-            x.0 = field.value(c, off(Property::Mass));
+            x.0 = value(c, off(Property::Mass));
         }
         if let Some(mut x) = vf {
-            x.0 = field.value(c, off(Property::Vf));
+            x.0 = value(c, off(Property::Vf));
         }
         if let Some(mut x) = bulk {
-            x.0 = field.value(c, off(Property::BulkDensity));
+            x.0 = value(c, off(Property::BulkDensity));
         }
         if let Some(mut x) = vel {
             x.0 = v3(c, off(Property::Vel));
@@ -118,21 +176,21 @@ pub(crate) fn write_cells(field: &EulerField, owner: Entity, cells: &mut Query<C
             x.0 = v3(c, off(Property::VelMsq));
         }
         if let Some(mut x) = radius {
-            x.0 = field.value(c, off(Property::Radius));
+            x.0 = value(c, off(Property::Radius));
         }
         if let Some(mut x) = omega {
             x.0 = v3(c, off(Property::Omega));
         }
         if let Some(mut x) = stress {
             let o = off(Property::Stress);
-            x.0 = std::array::from_fn(|k| field.value(c, o + k));
+            x.0 = std::array::from_fn(|k| value(c, o + k));
         }
         if let Some(mut x) = pressure {
-            x.0 = field.value(c, off(Property::Pressure));
+            x.0 = value(c, off(Property::Pressure));
         }
-        if let (Some(mut x), Some(t)) = (var, &field.temporal) {
+        if let (Some(mut x), Some(variance)) = (var, &variance) {
             for k in 0..l.width {
-                x.0[k] = t.variance(c, k);
+                x.0[k] = variance(c, k);
             }
         }
     }

@@ -12,9 +12,18 @@
 
 use std::path::Path;
 
+use bevy_ecs::{
+    component::Component,
+    entity::Entity,
+    system::{Query, SystemState},
+    world::World,
+};
 use glam::{DVec3, UVec3};
 use grist_core::SimError;
-use grist_euler::{EulerField, EulerGrid, Layout, Property, Temporal};
+use grist_euler::{
+    EulerField, EulerGrid, Layout, Property, Temporal,
+    cells::{CellValues, spawn_cells, write_values},
+};
 
 use crate::atomic::{output_error, write_atomic};
 
@@ -32,6 +41,19 @@ pub struct SteadyStateFile {
     pub layout: Layout,
     /// The time averages.
     pub temporal: Temporal,
+    /// Whether the sampling system had converged.
+    pub converged: bool,
+}
+
+/// The owner entity of cells spawned from a state file ([`SteadyStateFile::spawn_cells`]).
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct StoredState {
+    /// The grid.
+    pub grid: EulerGrid,
+    /// The properties, in row order.
+    pub layout: Layout,
+    /// Samples in the time averages.
+    pub samples: u64,
     /// Whether the sampling system had converged.
     pub converged: bool,
 }
@@ -92,6 +114,36 @@ impl SteadyStateFile {
         f64s(&mut p, &self.temporal.acc);
         f64s(&mut p, &self.temporal.acc_sq);
         seal_envelope(MAGIC, VERSION, &p)
+    }
+
+    /// Spawns the stored state as entities of `world`, as an averaging system's cells are: an
+    /// owner entity holding [`StoredState`], and one entity per cell with its index, centre,
+    /// the time mean of every property (`CellVf`, `CellVel`, ...) and `CellVariances`. A tool
+    /// then queries the cells like any other entities. Returns the owner.
+    pub fn spawn_cells(&self, world: &mut World) -> Entity {
+        let owner = world
+            .spawn(StoredState {
+                grid: self.grid,
+                layout: self.layout.clone(),
+                samples: self.temporal.samples,
+                converged: self.converged,
+            })
+            .id();
+        spawn_cells(world, owner, &self.grid, &self.layout.properties, true);
+        let mut state = SystemState::<Query<CellValues>>::new(world);
+        let Ok(mut cells) = state.get_mut(world) else {
+            return owner;
+        };
+        let t = &self.temporal;
+        write_values(
+            owner,
+            &self.grid,
+            &self.layout,
+            |c, o| t.mean(c, o),
+            Some(|c, k| t.variance(c, k)),
+            &mut cells,
+        );
+        owner
     }
 
     /// Writes the file atomically.

@@ -109,6 +109,12 @@ impl Loaded {
     /// (a packing that does not fit, a timestep above the Rayleigh time) is located in the
     /// scenario. Nothing is written.
     pub fn build(&self, threads: usize) -> Result<Simulation, ScenarioError> {
+        self.builder(threads).build().map_err(|e| self.locate(e))
+    }
+
+    /// The builder of this scenario's simulation: its timestep, seed, domain and plugins in
+    /// order (build it with `build_in` on a host application's world).
+    pub fn builder(&self, threads: usize) -> grist_core::SimulationBuilder {
         let s = &self.plan.scenario;
         let mut b = Simulation::builder()
             .dt(s.dt)
@@ -118,7 +124,7 @@ impl Loaded {
         for p in &self.plan.plugins {
             b = b.plugin(p.clone());
         }
-        b.build().map_err(|e| self.locate(e))
+        b
     }
 
     /// The scenario error for a library error `e` (a configuration error names a scenario
