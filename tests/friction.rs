@@ -5,6 +5,7 @@ mod common;
 use common::*;
 use grist::prelude::*;
 
+// ANCHOR: sliding
 /// A sphere launched sliding without spin on a plane with friction ends rolling without slip
 /// at 5/7 of its launch speed (solid sphere, I = 2/5·m·r²), within 2 %.
 #[test]
@@ -52,3 +53,4 @@ fn sliding_sphere_ends_rolling_at_five_sevenths() {
     let slip = v.x - w.y * r;
     assert!(slip.abs() < 0.01 * v.x, "slip velocity {slip}");
 }
+// ANCHOR_END: sliding

@@ -85,6 +85,7 @@ fn a_tool_without_the_driver_steps_pauses_and_scrubs() {
     app.update();
     assert_eq!(clock(&app), 0, "no driver, no step");
     assert!(app.world().get_resource::<GristDriver>().is_none());
+    // ANCHOR: scrub
     let world = app.world_mut();
     for _ in 0..40 {
         grist_bevy::step(world).unwrap();
@@ -101,6 +102,7 @@ fn a_tool_without_the_driver_steps_pauses_and_scrubs() {
         grist_bevy::step(world).unwrap();
     }
     assert_eq!(grist_core::state_hash(world), hash_100);
+    // ANCHOR_END: scrub
     std::fs::remove_dir_all(dir).unwrap();
 }
 
