@@ -1,4 +1,6 @@
-//! Measures the speed-up of steady-state extrapolation over DEM on the bundled drum: the
+//! Benchmarks steady-state extrapolation against DEM on the bundled drum.
+//!
+//! It measures the speed-up of steady-state extrapolation over DEM on the bundled drum: the
 //! particle-steps per second and the simulated seconds per wall second of
 //! `drum_dem_mixing.ron` (contacts, dt = 1e-5 s) and `drum_extrapolate.ron` (no contacts,
 //! dt = 1e-3 s), on 1 and 2 threads, measured back to back in one process.

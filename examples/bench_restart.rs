@@ -1,4 +1,6 @@
-//! Measures restart files on the 30,000-bead benchmark bed: the time to capture and write one,
+//! Benchmarks restart files on the 30,000-bead benchmark bed.
+//!
+//! It measures the time to capture and write one,
 //! its size, and the time to read it back and set a freshly built simulation to it, which
 //! then continues with the same bits as the original.
 //!

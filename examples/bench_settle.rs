@@ -1,4 +1,6 @@
-//! The settle-bed benchmark of `../shared/peers/liggghts/in.bench_settle`: ~30,000 beads
+//! Benchmarks the DEM core against LIGGGHTS on the settle bed, one and two threads.
+//!
+//! The scenario is the settle-bed benchmark of `../shared/peers/liggghts/in.bench_settle`: ~30,000 beads
 //! (d = 1 mm) packed at solid fraction 0.35 in a 25 mm × 25 mm box periodic in x and y, settled
 //! on a floor, then timed on one and on two threads.
 //!

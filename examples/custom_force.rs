@@ -1,4 +1,6 @@
-//! Extends Grist with a plugin of your own: a linear drag force `f = -c·v` that runs in the
+//! Writes a custom system, a linear drag force placed in the post-force phase.
+//!
+//! It extends Grist with a plugin of your own: a linear drag force `f = -c·v` that runs in the
 //! post-force phase, then checks it against the analytic terminal velocity `m·g/c`.
 
 use bevy_ecs::prelude::{Query, Res, Resource};

@@ -1,4 +1,6 @@
-//! Draws the Lacey mixing index against time of two runs (full DEM and steady-state
+//! Plots the drum's Lacey mixing index against time, DEM against extrapolation.
+//!
+//! It draws the Lacey mixing index against time of two runs (full DEM and steady-state
 //! extrapolation) from their `thermo.csv` files into an SVG, and prints when each reaches 0.8.
 //!
 //! ```text

@@ -1,4 +1,6 @@
-//! Times each system of the timestep on the settled bed of the benchmark, so that optimisation
+//! Profiles the timestep on the benchmark's settled bed, system by system.
+//!
+//! It times each system of the timestep on the settled bed of the benchmark, so that optimisation
 //! starts from a measured breakdown.
 //!
 //! `cargo run --release --example profile_step -- [SETTLE_STEPS] [THREADS] [TIMED_STEPS]`

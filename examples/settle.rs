@@ -1,4 +1,6 @@
-//! Pours 4,000 one-millimetre beads into a box periodic in x and y and lets them settle on the
+//! Builds a simulation in code, without RON: 4,000 beads poured into a box settle.
+//!
+//! It pours 4,000 one-millimetre beads into a box periodic in x and y and lets them settle on the
 //! floor, printing the kinetic energy as the bed comes to rest and its final packing.
 
 use std::time::Instant;

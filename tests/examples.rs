@@ -53,3 +53,33 @@ fn mixing_plot_reads_thermo_columns_and_interpolates_the_crossing() {
         "{svg}"
     );
 }
+
+/// Every example is registered in the root manifest and opens with one `//!` line saying what
+/// it shows, followed by a blank doc line or the code.
+#[test]
+fn every_example_is_registered_and_opens_with_one_line_saying_what_it_shows() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let manifest = std::fs::read_to_string(root.join("Cargo.toml")).unwrap();
+    let mut n = 0;
+    for e in std::fs::read_dir(root.join("examples")).unwrap() {
+        let path = e.unwrap().path();
+        if path.extension().is_none_or(|x| x != "rs") {
+            continue;
+        }
+        n += 1;
+        let name = path.file_stem().unwrap().to_string_lossy().into_owned();
+        assert!(
+            manifest.contains(&format!("name = \"{name}\"\npath = \"examples/{name}.rs\"")),
+            "{name} is not registered in Cargo.toml"
+        );
+        let text = std::fs::read_to_string(&path).unwrap();
+        let mut lines = text.lines();
+        let first = lines.next().unwrap_or_default();
+        let second = lines.next().unwrap_or_default();
+        assert!(
+            first.starts_with("//! ") && first.ends_with('.') && !second.starts_with("//! "),
+            "{name}: the first line must say in one `//!` sentence what it shows"
+        );
+    }
+    assert!(n >= 9, "{n} examples");
+}
