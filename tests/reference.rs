@@ -43,6 +43,102 @@ fn keywords<T: DeserializeOwned>() -> BTreeSet<String> {
         .collect()
 }
 
+/// A deserializer for an enum of keyword structs: lists the variants, or, given one, records
+/// the field list of that variant.
+struct EnumProbe<'a> {
+    variant: Option<&'static str>,
+    variants: &'a mut Option<&'static [&'static str]>,
+    fields: &'a mut Option<&'static [&'static str]>,
+}
+
+impl<'de> Deserializer<'de> for EnumProbe<'_> {
+    type Error = de::value::Error;
+    fn deserialize_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, Self::Error> {
+        Err(de::Error::custom("not an enum"))
+    }
+    fn deserialize_enum<V: Visitor<'de>>(
+        self,
+        _: &'static str,
+        variants: &'static [&'static str],
+        visitor: V,
+    ) -> Result<V::Value, Self::Error> {
+        *self.variants = Some(variants);
+        match self.variant {
+            None => Err(de::Error::custom("listed")),
+            Some(v) => visitor.visit_enum(Variant(v, self.fields)),
+        }
+    }
+    serde::forward_to_deserialize_any! {
+        bool i8 i16 i32 i64 u8 u16 u32 u64 f32 f64 char str string bytes byte_buf option unit
+        unit_struct newtype_struct seq tuple tuple_struct map struct identifier ignored_any
+    }
+}
+
+/// The chosen variant of an [`EnumProbe`].
+struct Variant<'a>(&'static str, &'a mut Option<&'static [&'static str]>);
+
+impl<'de> de::EnumAccess<'de> for Variant<'_> {
+    type Error = de::value::Error;
+    type Variant = Self;
+    fn variant_seed<S: de::DeserializeSeed<'de>>(
+        self,
+        seed: S,
+    ) -> Result<(S::Value, Self), Self::Error> {
+        use serde::de::IntoDeserializer;
+        let name = seed.deserialize(self.0.into_deserializer())?;
+        Ok((name, self))
+    }
+}
+
+impl<'de> de::VariantAccess<'de> for Variant<'_> {
+    type Error = de::value::Error;
+    fn unit_variant(self) -> Result<(), Self::Error> {
+        *self.1 = Some(&[]);
+        Ok(())
+    }
+    fn newtype_variant_seed<S: de::DeserializeSeed<'de>>(
+        self,
+        _: S,
+    ) -> Result<S::Value, Self::Error> {
+        Err(de::Error::custom("newtype variant"))
+    }
+    fn tuple_variant<V: Visitor<'de>>(self, _: usize, _: V) -> Result<V::Value, Self::Error> {
+        Err(de::Error::custom("tuple variant"))
+    }
+    fn struct_variant<V: Visitor<'de>>(
+        self,
+        fields: &'static [&'static str],
+        _: V,
+    ) -> Result<V::Value, Self::Error> {
+        *self.1 = Some(fields);
+        Err(de::Error::custom("probed"))
+    }
+}
+
+/// Each variant of the enum `T` of keyword structs with the keywords it accepts.
+fn variant_keywords<T: DeserializeOwned>() -> Vec<(String, BTreeSet<String>)> {
+    let (mut variants, mut fields) = (None, None);
+    let _ = T::deserialize(EnumProbe {
+        variant: None,
+        variants: &mut variants,
+        fields: &mut fields,
+    });
+    variants
+        .expect("an enum")
+        .iter()
+        .map(|&v| {
+            let (mut all, mut fields) = (None, None);
+            let _ = T::deserialize(EnumProbe {
+                variant: Some(v),
+                variants: &mut all,
+                fields: &mut fields,
+            });
+            let fields = fields.unwrap_or_else(|| panic!("variant {v}: not a keyword struct"));
+            (v.to_owned(), fields.iter().map(|s| s.to_string()).collect())
+        })
+        .collect()
+}
+
 /// Every kind with the keywords its deserializer accepts.
 fn accepted() -> Vec<(&'static str, BTreeSet<String>)> {
     vec![
@@ -157,4 +253,61 @@ fn the_values_page_lists_every_property_by_its_output_name() {
             "{name}: output name"
         );
     }
+}
+
+#[test]
+fn the_stages_page_has_every_stage_with_exactly_its_keywords() {
+    let page = book("reference/stages.md");
+    let sections: Vec<(&str, &str)> = page
+        .split("\n## `")
+        .skip(1)
+        .map(|s| s.split_once("`\n").expect("a `## `Stage`` heading"))
+        .collect();
+    let stages = variant_keywords::<grist::scenario::stage::Stage>();
+    assert!(stages.len() >= 6, "{stages:?}");
+    let documented: Vec<&str> = sections.iter().map(|s| s.0).collect();
+    let accepted: Vec<&str> = stages.iter().map(|s| s.0.as_str()).collect();
+    assert_eq!(
+        documented, accepted,
+        "stages on the page, in the code's order"
+    );
+    for ((name, body), (_, keywords)) in sections.iter().zip(&stages) {
+        assert_eq!(&table_names(body), keywords, "stage {name}");
+    }
+}
+
+/// The tables of a page by their `` ## `name` `` or `` ### `name` `` heading.
+fn sections(page: &str) -> Vec<(String, BTreeSet<String>)> {
+    let mut out: Vec<(String, String)> = Vec::new();
+    for line in page.lines() {
+        let name = line
+            .strip_prefix("### `")
+            .or_else(|| line.strip_prefix("## `"))
+            .and_then(|l| l.strip_suffix('`'));
+        match (name, out.last_mut()) {
+            (Some(n), _) => out.push((n.to_owned(), String::new())),
+            (None, Some((_, body))) => {
+                body.push_str(line);
+                body.push('\n');
+            }
+            (None, None) => {}
+        }
+    }
+    out.into_iter()
+        .map(|(n, body)| (n, table_names(&body)))
+        .collect()
+}
+
+#[test]
+fn the_scenario_page_has_every_top_level_wall_and_insertion_keyword() {
+    use grist::scenario::schema::{DomainDef, InsertDef, Scenario, WallDef};
+    let mut expected = vec![
+        ("Scenario".to_owned(), keywords::<Scenario>()),
+        ("domain".to_owned(), keywords::<DomainDef>()),
+        ("material".to_owned(), keywords::<grist::dem::Material>()),
+    ];
+    expected.extend(variant_keywords::<WallDef>());
+    expected.extend(variant_keywords::<InsertDef>());
+    let page = book("reference/scenario.md");
+    assert_eq!(sections(&page), expected);
 }
