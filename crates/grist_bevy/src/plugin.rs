@@ -42,7 +42,8 @@ enum Source {
 ///
 /// A scenario's stages (`Run`, `RunUntil`, `SaveState`, ...) are not run: the App drives
 /// time. Its output systems write into the scenario's output folder (default
-/// `out/<name>`), created when the plugin is built.
+/// `out/<name>`), created when the plugin is built, with the step-0 output `grist run`
+/// writes.
 #[derive(Clone)]
 pub struct GristPlugin {
     source: Source,
@@ -133,6 +134,16 @@ impl GristPlugin {
                     .map_err(|e| grist_io::atomic::output_error(&out, e))?;
                 if let Some(mut files) = world.get_resource_mut::<grist_io::OutputFiles>() {
                     files.root = out;
+                }
+                // The step-0 output, as `grist run` writes it.
+                if world
+                    .resource::<bevy_ecs::schedule::Schedules>()
+                    .contains(grist_io::InitialOutput)
+                {
+                    world.run_schedule(grist_io::InitialOutput);
+                }
+                if let Some(e) = crate::error(world) {
+                    return Err(e.clone().into());
                 }
             }
         }

@@ -66,8 +66,10 @@ fn ticks_of_the_app_are_simulation_run_to_the_bit() {
         ron::to_string(&x.contacts).unwrap() == ron::to_string(&y.contacts).unwrap(),
         "contact state differs"
     );
-    // The scenario's dumps went to the App's output folder.
-    assert!(a.join("particles.pvd").exists());
+    // The scenario's dumps went to the App's output folder, from step 0 on, as `grist run`
+    // writes them.
+    let pvd = std::fs::read_to_string(a.join("particles.pvd")).unwrap();
+    assert!(pvd.contains("file=\"particles/particles_0.vtu\""), "{pvd}");
     println!("{steps} steps in 20 ticks: identical to Simulation::run");
     for d in [a, b] {
         std::fs::remove_dir_all(d).unwrap();
