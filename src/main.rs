@@ -19,6 +19,17 @@ struct Cli {
     command: Command,
 }
 
+/// The options `run` and `resume` share.
+#[derive(clap::Args)]
+struct RunOptions {
+    /// Threads of the inner loops (results do not depend on it). Default: all cores.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Plain log lines instead of a progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Runs every stage of a scenario.
@@ -28,12 +39,8 @@ enum Command {
         /// Output folder. Default `out/<scenario name>`.
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Threads of the inner loops (results do not depend on it). Default: all cores.
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Plain log lines instead of a progress bar.
-        #[arg(long)]
-        quiet: bool,
+        #[command(flatten)]
+        options: RunOptions,
     },
     /// Continues a run from a restart file, exactly as if it had never stopped.
     Resume {
@@ -42,12 +49,8 @@ enum Command {
         /// Output folder. Default: the folder the original run wrote into.
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Threads of the inner loops (results do not depend on it). Default: all cores.
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Plain log lines instead of a progress bar.
-        #[arg(long)]
-        quiet: bool,
+        #[command(flatten)]
+        options: RunOptions,
     },
     /// Parses and validates a scenario, prints its ordered schedule, runs nothing.
     Check {
@@ -63,19 +66,17 @@ fn main() -> ExitCode {
         Command::Run {
             scenario,
             out,
-            threads,
-            quiet,
-        } => threads_of(threads).and_then(|t| {
+            options,
+        } => threads_of(options.threads).and_then(|t| {
             let loaded = grist_scenario::load(&scenario, out.as_deref())?;
-            run(Runner::new(loaded, t)?, quiet)
+            run(Runner::new(loaded, t)?, options.quiet)
         }),
         Command::Resume {
             restart,
             out,
-            threads,
-            quiet,
-        } => threads_of(threads)
-            .and_then(|t| run(Runner::resume(&restart, out.as_deref(), t)?, quiet)),
+            options,
+        } => threads_of(options.threads)
+            .and_then(|t| run(Runner::resume(&restart, out.as_deref(), t)?, options.quiet)),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

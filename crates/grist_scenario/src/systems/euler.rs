@@ -103,6 +103,14 @@ fn no() -> bool {
     false
 }
 
+/// The time averaging of `TemporalAverage` and `SteadyState`.
+fn temporal(weighting_factor: f64, favre: &Option<Vec<Property>>) -> TemporalConfig {
+    TemporalConfig {
+        weighting_factor,
+        favre: favre.clone(),
+    }
+}
+
 fn euler_plugin(config: EulerConfig, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
     cx.check(config.validate(at))?;
     let level = if config.steady.is_some() {
@@ -137,10 +145,7 @@ impl SystemKind for TemporalAverageDef {
     }
     fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
         let mut c = self.base(at, cx)?;
-        c.temporal = Some(TemporalConfig {
-            weighting_factor: self.weighting_factor,
-            favre: self.favre.clone(),
-        });
+        c.temporal = Some(temporal(self.weighting_factor, &self.favre));
         euler_plugin(c, at, cx)
     }
 }
@@ -154,10 +159,7 @@ impl SystemKind for SteadyStateDef {
     }
     fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
         let mut c = self.base(at, cx)?;
-        c.temporal = Some(TemporalConfig {
-            weighting_factor: self.weighting_factor,
-            favre: self.favre.clone(),
-        });
+        c.temporal = Some(temporal(self.weighting_factor, &self.favre));
         c.steady = Some(SteadyConfig {
             convergence_ratios: self.convergence_ratios.clone(),
             variances: self.variances.clone(),
