@@ -29,17 +29,11 @@ fn arg(name: &str, default: u64) -> u64 {
 fn main() -> anyhow::Result<()> {
     let settle = arg("--settle", 15_000);
     let steps = arg("--steps", 4_000);
-    let build = Instant::now();
-    let mut sim = bench_bed::build(2)?;
+    let t = Instant::now();
+    let mut sim = bench_bed::settled(2, settle)?;
     let n = sim.particle_count();
     eprintln!(
-        "{n} particles inserted in {:.1} s",
-        build.elapsed().as_secs_f64()
-    );
-    let t = Instant::now();
-    sim.run(settle)?;
-    eprintln!(
-        "settled {settle} steps in {:.1} s (2 threads)",
+        "{n} particles inserted and settled {settle} steps in {:.1} s (2 threads)",
         t.elapsed().as_secs_f64()
     );
 

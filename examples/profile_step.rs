@@ -31,8 +31,7 @@ fn arg(k: usize, default: u64) -> u64 {
 
 fn main() -> anyhow::Result<()> {
     let (settle, threads, steps) = (arg(1, 15_000), arg(2, 1) as usize, arg(3, 600));
-    let mut sim = bench_bed::build(2)?;
-    sim.run(settle)?;
+    let mut sim = bench_bed::settled(2, settle)?;
 
     // The same systems as `SimStep`, in its order, run one by one and timed.
     let world = sim.world_mut();
@@ -102,64 +101,70 @@ fn main() -> anyhow::Result<()> {
     }
     let world = sim.world_mut();
     let builds0 = world.resource::<ContactState>().builds();
-    let mut seconds = vec![0.0f64; systems.len()];
-    // Per kind of step: the DEM step's systems, and the averaging system.
-    let mut half_seconds = [vec![0.0f64; systems.len()], vec![0.0f64; systems.len()]];
-    let mut euler_seconds = [0.0f64; 2];
-    // Alternate steps with one averaging system and with the other; on the steps of the
-    // stress system the contact kernel also tallies the virials, as it does when a stress
-    // system asks for them, so the difference between the two kinds of step is its cost.
-    for step in 0..steps {
-        let k = (step % 2) as usize;
-        world.insert_resource(contact::VirialRequests(if k == 1 {
-            vec![1]
-        } else {
-            vec![]
-        }));
-        world.resource_mut::<SimClock>().step += 1;
-        for (s, (_, id)) in systems.iter().enumerate() {
+    // The steps run in BLOCKS blocks; every figure is the smallest of its block means, which
+    // keeps what other tenants of a shared machine take out of the figures (a block they
+    // disturb is slower, never faster).
+    const BLOCKS: u64 = 6;
+    let per_block = (steps / BLOCKS).max(2) & !1;
+    let mut best = Times::new(systems.len(), f64::INFINITY);
+    for _ in 0..BLOCKS {
+        let mut block = Times::new(systems.len(), 0.0);
+        // Alternate steps with one averaging system and with the other; on the steps of the
+        // stress system the contact kernel also tallies the virials, as it does when a
+        // stress system asks for them, so the difference between the two kinds of step is
+        // its cost.
+        for step in 0..per_block {
+            let k = (step % 2) as usize;
+            world.insert_resource(contact::VirialRequests(if k == 1 {
+                vec![1]
+            } else {
+                vec![]
+            }));
+            world.resource_mut::<SimClock>().step += 1;
+            for (s, (_, id)) in systems.iter().enumerate() {
+                let t = Instant::now();
+                world.run_system(*id)?;
+                block.half[k][s] += t.elapsed().as_secs_f64();
+            }
             let t = Instant::now();
-            world.run_system(*id)?;
-            let dt = t.elapsed().as_secs_f64();
-            seconds[s] += dt;
-            half_seconds[k][s] += 2.0 * dt;
+            world.run_system(euler[k].1)?;
+            block.euler[k] += t.elapsed().as_secs_f64();
         }
-        let t = Instant::now();
-        world.run_system(euler[k].1)?;
-        euler_seconds[k] += 2.0 * t.elapsed().as_secs_f64();
+        best.keep_smaller(&block);
     }
     let n = world.query::<&ParticleId>().iter(world).count() as f64;
-    let per = |s: f64| s / (steps as f64 * n) * 1e9;
-    let total: f64 = seconds.iter().sum();
-    println!("{n} particles, {steps} steps, {threads} thread(s)");
-    for ((name, _), s) in systems.iter().zip(&seconds) {
+    // Seconds per step of one kind → ns per particle-step.
+    let per = |s: f64| s / ((per_block / 2) as f64 * n) * 1e9;
+    let dem: f64 = best.half[0].iter().sum();
+    println!(
+        "{n} particles, {BLOCKS} blocks of {per_block} steps, {threads} thread(s); each figure the fastest block's"
+    );
+    for (s, (name, _)) in systems.iter().enumerate() {
         println!(
             "{name:>18}: {:7.1} ns/particle-step ({:4.1} %)",
-            per(*s),
-            100.0 * s / total
+            per(best.half[0][s]),
+            100.0 * best.half[0][s] / dem
         );
     }
     println!(
-        "{:>18}: {:7.1} ns/particle-step; {} neighbour builds",
+        "{:>18}: {:7.1} ns/particle-step; {} neighbour builds in all",
         "total",
-        per(total),
+        per(dem),
         world.resource::<ContactState>().builds() - builds0
     );
     // The DEM step without the virial is the reference; the stress costs its averaging plus
     // what the virial adds to the contact kernel.
-    let dem: f64 = half_seconds[0].iter().sum();
     let contacts = systems
         .iter()
         .position(|(name, _)| *name == "compute_contacts")
         .unwrap_or_default();
-    let kernel_extra = half_seconds[1][contacts] - half_seconds[0][contacts];
+    let kernel_extra = (best.half[1][contacts] - best.half[0][contacts]).max(0.0);
     println!(
-        "{:>18}: {:7.1} ns/particle-step (DEM step without the virial: {:.1})",
+        "{:>18}: {:7.1} ns/particle-step",
         "virial in kernel",
         per(kernel_extra),
-        per(dem)
     );
-    for ((name, _), s) in euler.iter().zip(euler_seconds) {
+    for ((name, _), s) in euler.iter().zip(best.euler) {
         let cost = if *name == "euler_with_stress" {
             s + kernel_extra
         } else {
@@ -172,4 +177,31 @@ fn main() -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// Seconds spent per system over one block, for each kind of step (without and with the
+/// virial), and in each averaging system.
+struct Times {
+    half: [Vec<f64>; 2],
+    euler: [f64; 2],
+}
+
+impl Times {
+    fn new(systems: usize, fill: f64) -> Self {
+        Self {
+            half: [vec![fill; systems], vec![fill; systems]],
+            euler: [fill; 2],
+        }
+    }
+
+    fn keep_smaller(&mut self, other: &Times) {
+        for (mine, theirs) in self.half.iter_mut().zip(&other.half) {
+            for (a, b) in mine.iter_mut().zip(theirs) {
+                *a = a.min(*b);
+            }
+        }
+        for (a, b) in self.euler.iter_mut().zip(other.euler) {
+            *a = a.min(b);
+        }
+    }
 }

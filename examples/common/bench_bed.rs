@@ -51,3 +51,27 @@ pub fn build(threads: usize) -> Result<Simulation, SimError> {
         })
         .build()
 }
+
+/// The benchmark bed after `settle` steps on `threads` threads. With the environment variable
+/// `GRIST_BENCH_CACHE` set to a path prefix, the settled state is read from
+/// `<prefix>.<settle>` when that file exists and written there otherwise, so that repeated
+/// profiling skips the settling (the state is the restart file's, so the run continues
+/// exactly as it would have).
+#[allow(dead_code)]
+pub fn settled(threads: usize, settle: u64) -> anyhow::Result<Simulation> {
+    use grist::scenario::restart::{WorldState, apply, capture};
+    let mut sim = build(threads)?;
+    let Ok(prefix) = std::env::var("GRIST_BENCH_CACHE") else {
+        sim.run(settle)?;
+        return Ok(sim);
+    };
+    let path = format!("{prefix}.{settle}");
+    if let Ok(text) = std::fs::read_to_string(&path) {
+        let state: WorldState = ron::from_str(&text)?;
+        apply(sim.world_mut(), &state)?;
+        return Ok(sim);
+    }
+    sim.run(settle)?;
+    std::fs::write(&path, ron::to_string(&capture(sim.world_mut()))?)?;
+    Ok(sim)
+}

@@ -149,6 +149,20 @@ pub fn write_values(
     cells: &mut Query<CellValues>,
 ) {
     let v3 = |c: usize, o: usize| DVec3::new(value(c, o), value(c, o + 1), value(c, o + 2));
+    // Offsets looked up once, not per cell.
+    let off = |p: Property| l.offset(p).unwrap_or(0);
+    let [
+        o_count,
+        o_mass,
+        o_vf,
+        o_bulk,
+        o_vel,
+        o_msq,
+        o_radius,
+        o_omega,
+        o_stress,
+        o_pressure,
+    ] = Property::ALL.map(off);
     for (of, index, count, mass, vf, bulk, vel, vel_msq, radius, omega, stress, pressure, var) in
         cells.iter_mut()
     {
@@ -156,37 +170,35 @@ pub fn write_values(
             continue;
         }
         let c = grid.index(index.0);
-        let off = |p: Property| l.offset(p).unwrap_or(0);
         if let Some(mut x) = count {
-            x.0 = value(c, off(Property::Count));
+            x.0 = value(c, o_count);
         }
         if let Some(mut x) = mass {
-            x.0 = value(c, off(Property::Mass));
+            x.0 = value(c, o_mass);
         }
         if let Some(mut x) = vf {
-            x.0 = value(c, off(Property::Vf));
+            x.0 = value(c, o_vf);
         }
         if let Some(mut x) = bulk {
-            x.0 = value(c, off(Property::BulkDensity));
+            x.0 = value(c, o_bulk);
         }
         if let Some(mut x) = vel {
-            x.0 = v3(c, off(Property::Vel));
+            x.0 = v3(c, o_vel);
         }
         if let Some(mut x) = vel_msq {
-            x.0 = v3(c, off(Property::VelMsq));
+            x.0 = v3(c, o_msq);
         }
         if let Some(mut x) = radius {
-            x.0 = value(c, off(Property::Radius));
+            x.0 = value(c, o_radius);
         }
         if let Some(mut x) = omega {
-            x.0 = v3(c, off(Property::Omega));
+            x.0 = v3(c, o_omega);
         }
         if let Some(mut x) = stress {
-            let o = off(Property::Stress);
-            x.0 = std::array::from_fn(|k| value(c, o + k));
+            x.0 = std::array::from_fn(|k| value(c, o_stress + k));
         }
         if let Some(mut x) = pressure {
-            x.0 = value(c, off(Property::Pressure));
+            x.0 = value(c, o_pressure);
         }
         if let (Some(mut x), Some(variance)) = (var, &variance) {
             for k in 0..l.width {
