@@ -8,6 +8,12 @@
 //! `EulerAverage`s on cells of three diameters evaluated every step, of every property but the
 //! stress (`euler_average`) and of every property (`euler_with_stress`), which are not part of
 //! the DEM step and are reported as fractions of it.
+//!
+//! The timed steps run in six blocks and every figure is the fastest block's, so that what
+//! other tenants of a shared machine take out of one block does not reach the figures; two
+//! builds compared this way, alternated, agree to a few per cent where single sums differ by
+//! 20 %. With `GRIST_BENCH_CACHE=<prefix>` the settled bed is saved on the first run and read
+//! back on later ones (see `common/bench_bed.rs`), which cuts a run from ~50 s to ~8 s.
 
 use std::time::Instant;
 

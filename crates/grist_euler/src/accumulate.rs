@@ -49,6 +49,9 @@ const SUMS: usize = 25;
 /// Sums per cell without the stress.
 const SUMS_NO_STRESS: usize = 13;
 
+/// `4/3·π`: a sphere's volume over its radius cubed.
+const SPHERE_VOLUME: f64 = 4.0 / 3.0 * std::f64::consts::PI;
+
 /// The running sums of one evaluation.
 #[derive(Clone, Debug, Default)]
 pub struct Accumulator {
@@ -239,18 +242,34 @@ impl Accumulator {
 /// and virial) to the `stride` sums of cell `k`.
 #[inline(always)]
 fn add_to(sums: &mut [f64], stride: usize, k: usize, w: f64, p: &Sample, virial: &[f64; 6]) {
-    let s = &mut sums[k * stride..(k + 1) * stride];
+    if stride == SUMS {
+        add_row::<SUMS>(sums, k, w, p, virial);
+    } else {
+        add_row::<SUMS_NO_STRESS>(sums, k, w, p, virial);
+    }
+}
+
+/// [`add_to`] for rows of `S` sums: a width known to the compiler, so that the sums need no
+/// bounds checks.
+#[inline(always)]
+fn add_row<const S: usize>(sums: &mut [f64], k: usize, w: f64, p: &Sample, virial: &[f64; 6]) {
+    let Some(Ok(s)) = sums
+        .get_mut(k * S..(k + 1) * S)
+        .map(<&mut [f64; S]>::try_from)
+    else {
+        return;
+    };
     let m = w * p.m;
     s[0] += w;
     s[1] += m;
-    s[2] += w * 4.0 / 3.0 * std::f64::consts::PI * p.r * p.r * p.r;
+    s[2] += w * (SPHERE_VOLUME * (p.r * p.r * p.r));
     for a in 0..3 {
         s[3 + a] += m * p.v[a];
         s[6 + a] += m * p.v[a] * p.v[a];
         s[10 + a] += m * p.w[a];
     }
     s[9] += w * p.r;
-    if stride == SUMS {
+    if S == SUMS {
         let v = p.v;
         let kin = [
             v.x * v.x,
