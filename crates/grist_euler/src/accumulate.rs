@@ -257,6 +257,8 @@ fn add_row<const S: usize>(sums: &mut [f64], k: usize, w: f64, p: &Sample, viria
         .get_mut(k * S..(k + 1) * S)
         .map(<&mut [f64; S]>::try_from)
     else {
+        // Unreachable: `k` comes from the grid the sums were sized for.
+        debug_assert!(false, "cell {k} outside the sums");
         return;
     };
     let m = w * p.m;
