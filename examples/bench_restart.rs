@@ -20,8 +20,7 @@ fn main() -> anyhow::Result<()> {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(5000);
-    let mut sim = bench_bed::build(1)?;
-    sim.run(settle)?;
+    let mut sim = bench_bed::settled(1, settle)?;
     let n = sim.particle_count();
     let file = std::env::temp_dir().join(format!("grist_bench_{}.restart", std::process::id()));
     let t = Instant::now();

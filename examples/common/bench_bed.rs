@@ -57,7 +57,6 @@ pub fn build(threads: usize) -> Result<Simulation, SimError> {
 /// `<prefix>.<settle>` when that file exists and written there otherwise, so that repeated
 /// profiling skips the settling (the state is the restart file's, so the run continues
 /// exactly as it would have).
-#[allow(dead_code)]
 pub fn settled(threads: usize, settle: u64) -> anyhow::Result<Simulation> {
     use grist::scenario::restart::{WorldState, apply, capture};
     let mut sim = build(threads)?;
