@@ -158,6 +158,13 @@ fn main() -> anyhow::Result<()> {
         per(dem),
         world.resource::<ContactState>().builds() - builds0
     );
+    let touching = contact::pairs_in_contact(world).len() as f64;
+    println!(
+        "{:>18}: {:.2} listed and {:.2} touching pairs per particle",
+        "pairs",
+        world.resource::<ContactState>().listed_pairs() as f64 / n,
+        touching / n
+    );
     // The DEM step without the virial is the reference; the stress costs its averaging plus
     // what the virial adds to the contact kernel.
     let contacts = systems

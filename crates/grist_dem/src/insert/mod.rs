@@ -1,6 +1,7 @@
 //! Seeded insertion: random non-overlapping packing, lattices, pouring at a rate, and explicit
 //! particle lists.
 
+mod order;
 mod overlap;
 pub mod radius;
 pub mod region;
@@ -351,7 +352,8 @@ fn existing_index<'d>(world: &mut World, domain: &'d Domain, r_new: f64) -> Over
 /// Places up to `count` (or up to `volume` m³) particles from `template` in `region` by random
 /// sequential addition: each particle draws random centres until one does not overlap; the
 /// whole insertion may use `max_attempts` draws per requested particle (as LIGGGHTS
-/// `insert/pack maxattempt`). Returns how many were placed and their volume (m³).
+/// `insert/pack maxattempt`). The particles are spawned (and numbered) in the order of
+/// their position, not of their placement. Returns how many were placed and their volume (m³).
 fn place_random(
     world: &mut World,
     rng: &mut CounterRng,
@@ -367,6 +369,7 @@ fn place_random(
         .unwrap_or_else(|| (volume.unwrap_or(0.0) / template.radius.mean_volume()).ceil() as u64);
     let mut budget = requested.saturating_mul(max_attempts as u64);
     let (mut placed, mut placed_volume) = (0u64, 0.0);
+    let mut spots = Vec::new();
     while budget > 0
         && !(count.is_some_and(|c| placed >= c) || volume.is_some_and(|v| placed_volume >= v))
     {
@@ -382,9 +385,13 @@ fn place_random(
             break;
         };
         index.add(x, r);
-        spawn_particle(world, &template.particle(x, r));
+        spots.push((x, r));
         placed += 1;
         placed_volume += 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    }
+    order::sort_by_bin(&mut spots, region.bounds().0, 2.0 * template.radius.max());
+    for (x, r) in spots {
+        spawn_particle(world, &template.particle(x, r));
     }
     (placed, placed_volume)
 }
