@@ -14,7 +14,7 @@ use grist_core::{Domain, MinimumImage, Threads};
 
 use super::virial::{Sym6, sym_outer};
 use super::{
-    law::{ContactInput, ContactModel, Roots},
+    law::{ContactInput, ContactModel},
     state::{Body, ContactState},
 };
 use crate::{material::Materials, wall::Wall};
@@ -133,124 +133,44 @@ struct Shared<'a> {
     dt: f64,
 }
 
-/// The part of a pair's contact that needs no square root or division.
-#[derive(Clone, Copy, Debug, Default)]
-struct Near {
-    d: DVec3,
-    dsq: f64,
-    ri: f64,
-    rj: f64,
-    mi: f64,
-    mj: f64,
-}
-
-/// What a pair's contact needs from square roots and divisions, computed in bulk.
-#[derive(Clone, Copy, Debug, Default)]
-struct Derived {
-    inv_dist: f64,
-    overlap: f64,
-    r_star: f64,
-    m_star: f64,
-    roots: Roots,
-}
-
-impl Derived {
-    /// The same arithmetic, one pair at a time (crossing pairs) or in a batch loop.
-    #[inline(always)]
-    fn of(dsq: f64, ri: f64, rj: f64, mi: f64, mj: f64) -> Self {
-        let dist = dsq.sqrt();
-        let rsum = ri + rj;
-        let overlap = rsum - dist;
-        let r_star = ri * rj / rsum;
-        let m_star = mi * mj / (mi + mj);
-        Self {
-            inv_dist: 1.0 / dist,
-            overlap,
-            r_star,
-            m_star,
-            roots: Roots::of(r_star, overlap, m_star),
-        }
-    }
-}
-
-impl Near {
-    /// A harmless entry for batch slots whose result is computed elsewhere.
-    const PLACEHOLDER: Self = Self {
-        d: DVec3::X,
-        dsq: 1.0,
-        ri: 1.0,
-        rj: 1.0,
-        mi: 1.0,
-        mj: 1.0,
-    };
-}
-
 impl Shared<'_> {
-    /// Separation of pair `(i, j)` and its effective radius and mass, or `None` when they do
-    /// not touch.
+    /// The contact of pair `(i, j)` for both particles, updating its tangential history, or
+    /// `None` (and the history cleared) when the two do not touch. One pair at a time:
+    /// batching the separations to take the square roots and divisions in vectors was
+    /// slower (BENCHMARKS.md).
     #[inline(always)]
-    fn near(&self, i: usize, j: usize) -> Option<Near> {
+    fn contact(&self, i: usize, j: usize, shear: &mut DVec3) -> Option<PairResult> {
         let (bi, bj) = (&self.b[i], &self.b[j]);
         let d = self.image.apply(bi.x - bj.x);
         let rsum = bi.r + bj.r;
         let dsq = d.length_squared();
         if dsq >= rsum * rsum {
+            *shear = DVec3::ZERO;
             return None;
         }
-        Some(Near {
-            d,
-            dsq,
-            ri: bi.r,
-            rj: bj.r,
-            mi: bi.m,
-            mj: bj.m,
-        })
-    }
-
-    /// Finishes the contact of pair `(i, j)` from its separation, distance and roots, updating
-    /// its history.
-    #[inline(always)]
-    fn finish(&self, i: usize, j: usize, d: DVec3, q: &Derived, shear: &mut DVec3) -> PairResult {
-        let (bi, bj) = (&self.b[i], &self.b[j]);
-        let normal = d * q.inv_dist;
+        let dist = dsq.sqrt();
+        let overlap = rsum - dist;
+        let normal = d * (1.0 / dist);
         let input = ContactInput {
-            overlap: q.overlap,
+            overlap,
             normal,
-            r_star: q.r_star,
-            m_star: q.m_star,
+            r_star: bi.r * bj.r / rsum,
+            m_star: bi.m * bj.m / (bi.m + bj.m),
             v_rel: bi.v - bj.v,
             spin: bi.r * bi.w + bj.r * bj.w,
             omega_rel: bi.w - bj.w,
         };
         let coeff = self.materials.pair(bi.mat, bj.mat);
-        let out = self
-            .model
-            .force_with_roots(coeff, &input, q.roots, shear, self.dt);
+        let out = self.model.force(coeff, &input, shear, self.dt);
         let nxt = normal.cross(out.tangential);
-        PairResult {
+        Some(PairResult {
             fi: out.force,
             ti: -bi.r * nxt + out.rolling_torque,
             fj: -out.force,
             tj: -bj.r * nxt - out.rolling_torque,
             normal,
-            overlap: q.overlap,
-        }
-    }
-
-    /// Result of pair `(i, j)` for both particles, one pair at a time (the crossing pairs; the
-    /// same arithmetic as the batched loop, so the bits agree).
-    #[inline(always)]
-    fn pair_result(&self, i: usize, j: usize, shear: &mut DVec3) -> PairResult {
-        match self.near(i, j) {
-            None => {
-                *shear = DVec3::ZERO;
-                PairResult::default()
-            }
-            Some(n) => {
-                let q = Derived::of(n.dsq, n.ri, n.rj, n.mi, n.mj);
-                self.finish(i, j, n.d, &q, shear)
-            }
-        }
+            overlap,
+        })
     }
 
     /// Adds the wall contacts of slot `i` to `f`, `t` (and their virial to `vir` when
@@ -287,62 +207,6 @@ impl Shared<'_> {
                 let b = -(r - 0.5 * touch.overlap) * touch.normal;
                 add6(vir, sym_outer(b, out.force));
             }
-        }
-    }
-}
-
-/// Pairs per batch of the contact loop.
-const BATCH: usize = 16;
-
-/// Where a batch entry's result comes from.
-#[derive(Clone, Copy, Debug, Default)]
-enum Entry {
-    /// Computed in phase 1, at this position of the crossing results.
-    Cross(usize),
-    /// Pair index and partner slot, computed here.
-    Pair(usize, usize),
-    /// Unused.
-    #[default]
-    Empty,
-}
-
-/// Up to [`BATCH`] touching pairs of one particle, stored by column so that the square roots
-/// and divisions vectorise.
-#[derive(Default)]
-struct Batch {
-    len: usize,
-    kind: [Entry; BATCH],
-    d: [DVec3; BATCH],
-    dsq: [f64; BATCH],
-    ri: [f64; BATCH],
-    rj: [f64; BATCH],
-    mi: [f64; BATCH],
-    mj: [f64; BATCH],
-    derived: [Derived; BATCH],
-}
-
-impl Batch {
-    #[inline(always)]
-    fn push(&mut self, kind: Entry, n: Near) {
-        let e = self.len;
-        self.kind[e] = kind;
-        self.d[e] = n.d;
-        self.dsq[e] = n.dsq;
-        self.ri[e] = n.ri;
-        self.rj[e] = n.rj;
-        self.mi[e] = n.mi;
-        self.mj[e] = n.mj;
-        self.len += 1;
-    }
-
-    /// Square roots and divisions of every entry, in one straight loop.
-    #[inline(always)]
-    fn derive(&mut self) {
-        // An even count keeps the loop in two-wide vectors; entries past `len` are unused.
-        let n = ((self.len + 1) & !1).min(BATCH);
-        for e in 0..n {
-            self.derived[e] =
-                Derived::of(self.dsq[e], self.ri[e], self.rj[e], self.mi[e], self.mj[e]);
         }
     }
 }
@@ -426,7 +290,9 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
         threads.run_chunks(chunks, |c| {
             for ((&k, &i), o) in c.k.iter().zip(c.i).zip(c.out.iter_mut()) {
                 let j = shared.nbr[k as usize] as usize;
-                *o = shared.pair_result(i as usize, j, &mut c.shear[k as usize - c.shear_base]);
+                *o = shared
+                    .contact(i as usize, j, &mut c.shear[k as usize - c.shear_base])
+                    .unwrap_or_default();
             }
         });
     }
@@ -473,7 +339,6 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
     }
     let (cross_out, xrev_first, xrev) = (&plan.cross_out[..], &plan.xrev_first[..], &plan.xrev[..]);
     let plan_cross_i = &plan.cross_i[..];
-    let plan_cross_k = &plan.cross_k[..];
     threads.run_chunks(chunks, |c| {
         let a = c.start;
         let pair_base = shared.first[a] as usize;
@@ -496,66 +361,42 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
             }
         }
         let mut cursor = 0usize;
-        let mut batch = Batch::default();
         for li in 0..c.f.len() {
             let i = a + li;
             let (mut fi, mut ti) = (c.f[li], c.t[li]);
             let mut wi = if VIRIAL { c.w[li] } else { [0.0; 6] };
             let ri = if VIRIAL { shared.b[i].r } else { 0.0 };
             let (k0, k1) = (shared.first[i] as usize, shared.first[i + 1] as usize);
-            let mut k = k0;
-            while k < k1 {
-                // Stage 1: separations, in list order, up to a batch.
-                batch.len = 0;
-                while k < k1 && batch.len < BATCH {
-                    if c.cross_k.get(cursor) == Some(&(k as u32)) {
-                        batch.push(Entry::Cross(c.cross_base + cursor), Near::PLACEHOLDER);
-                        cursor += 1;
+            for k in k0..k1 {
+                let j = shared.nbr[k] as usize;
+                let (o, w_i) = if c.cross_k.get(cursor) == Some(&(k as u32)) {
+                    // Computed in phase 1; its reaction on `j` is folded in by `j`'s chunk.
+                    let o = cross_out[c.cross_base + cursor];
+                    cursor += 1;
+                    let w_i = if VIRIAL {
+                        o.virials(ri, shared.b[j].r).0
                     } else {
-                        let j = shared.nbr[k] as usize;
-                        match shared.near(i, j) {
-                            None => c.shear[k - pair_base] = DVec3::ZERO,
-                            Some(near) => batch.push(Entry::Pair(k, j), near),
-                        }
-                    }
-                    k += 1;
-                }
-                // Stage 2: the square roots and divisions, in bulk (they vectorise).
-                batch.derive();
-                // Stage 3: forces, in list order.
-                for e in 0..batch.len {
-                    let (o, rj) = match batch.kind[e] {
-                        Entry::Empty => continue,
-                        Entry::Cross(p) => {
-                            let rj = if VIRIAL {
-                                shared.b[shared.nbr[plan_cross_k[p] as usize] as usize].r
-                            } else {
-                                0.0
-                            };
-                            (cross_out[p], rj)
-                        }
-                        Entry::Pair(kk, j) => {
-                            let o = shared.finish(
-                                i,
-                                j,
-                                batch.d[e],
-                                &batch.derived[e],
-                                &mut c.shear[kk - pair_base],
-                            );
-                            c.f[j - a] += o.fj;
-                            c.t[j - a] += o.tj;
-                            (o, if VIRIAL { shared.b[j].r } else { 0.0 })
-                        }
+                        [0.0; 6]
                     };
-                    fi += o.fi;
-                    ti += o.ti;
+                    (o, w_i)
+                } else {
+                    let Some(o) = shared.contact(i, j, &mut c.shear[k - pair_base]) else {
+                        continue;
+                    };
+                    c.f[j - a] += o.fj;
+                    c.t[j - a] += o.tj;
+                    let mut w_i = [0.0; 6];
                     if VIRIAL {
-                        let (w_i, w_j) = o.virials(ri, rj);
-                        add6(&mut wi, w_i);
-                        if let Entry::Pair(_, j) = batch.kind[e] {
-                            add6(&mut c.w[j - a], w_j);
-                        }
+                        let w_j;
+                        (w_i, w_j) = o.virials(ri, shared.b[j].r);
+                        add6(&mut c.w[j - a], w_j);
                     }
+                    (o, w_i)
+                };
+                fi += o.fi;
+                ti += o.ti;
+                if VIRIAL {
+                    add6(&mut wi, w_i);
                 }
             }
             if nw > 0 {

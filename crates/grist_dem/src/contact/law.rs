@@ -44,27 +44,6 @@ pub struct ContactInput {
     pub omega_rel: DVec3,
 }
 
-/// The square roots of a Hertz contact: `s = sqrt(R*·δ)` (m) and `q = sqrt(s·m*)`.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Roots {
-    /// `sqrt(R*·δ)`, m.
-    pub s: f64,
-    /// `sqrt(s·m*)`, sqrt(kg·m).
-    pub q: f64,
-}
-
-impl Roots {
-    /// The roots for effective radius `r_star` (m), overlap (m) and effective mass (kg).
-    #[inline(always)]
-    pub fn of(r_star: f64, overlap: f64, m_star: f64) -> Self {
-        let s = (r_star * overlap).sqrt();
-        Self {
-            s,
-            q: (s * m_star).sqrt(),
-        }
-    }
-}
-
 /// Forces of one contact on particle `i` (the partner receives the opposite force).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ContactOutput {
@@ -112,22 +91,8 @@ impl ContactModel {
         shear: &mut DVec3,
         dt: f64,
     ) -> ContactOutput {
-        self.force_with_roots(c, k, Roots::of(k.r_star, k.overlap, k.m_star), shear, dt)
-    }
-
-    /// [`Self::force`] with the square roots of the Hertz law already taken (the contact loop
-    /// takes them in bulk, where they vectorise).
-    #[inline(always)]
-    pub fn force_with_roots(
-        &self,
-        c: &PairCoefficients,
-        k: &ContactInput,
-        roots: Roots,
-        shear: &mut DVec3,
-        dt: f64,
-    ) -> ContactOutput {
         let n = k.normal;
-        let (kn, kt, gn, gt) = self.coefficients(c, k, roots);
+        let (kn, kt, gn, gt) = self.coefficients(c, k);
         let vn = k.v_rel.dot(n);
         let fn_mag = kn * k.overlap - gn * vn;
         let vt = k.v_rel - vn * n - k.spin.cross(n);
@@ -162,17 +127,13 @@ impl ContactModel {
 
     /// Stiffnesses and damping coefficients `(k_n, k_t, γ_n, γ_t)` of one contact.
     #[inline(always)]
-    fn coefficients(
-        &self,
-        c: &PairCoefficients,
-        k: &ContactInput,
-        roots: Roots,
-    ) -> (f64, f64, f64, f64) {
+    fn coefficients(&self, c: &PairCoefficients, k: &ContactInput) -> (f64, f64, f64, f64) {
         match *self {
             ContactModel::HertzMindlin => {
                 // S_n = 2·Y*·s, S_t = 8·G*·s with s = sqrt(R*·δ);
                 // γ = -2·sqrt(5/6)·β·sqrt(S·m*) = -2·sqrt(5/6)·β·sqrt(2Y* or 8G*)·sqrt(s·m*).
-                let Roots { s, q: root } = roots;
+                let s = (k.r_star * k.overlap).sqrt();
+                let root = (s * k.m_star).sqrt();
                 let damp = -TWO_SQRT_5_6 * c.beta * root;
                 let gn = damp * c.sqrt_2y_star;
                 let gt = damp * c.sqrt_8g_star;
@@ -199,7 +160,7 @@ impl ContactModel {
         shear: DVec3,
     ) -> DVec3 {
         let n = k.normal;
-        let (kn, kt, gn, gt) = self.coefficients(c, k, Roots::of(k.r_star, k.overlap, k.m_star));
+        let (kn, kt, gn, gt) = self.coefficients(c, k);
         let vn = k.v_rel.dot(n);
         let fn_mag = kn * k.overlap - gn * vn;
         let vt = k.v_rel - vn * n - k.spin.cross(n);
