@@ -7,7 +7,9 @@
 //! (defaults 15000, 1, 600). Prints nanoseconds per particle-step for each system, including
 //! `EulerAverage`s on cells of three diameters evaluated every step, of every property but the
 //! stress (`euler_average`) and of every property (`euler_with_stress`), which are not part of
-//! the DEM step and are reported as fractions of it.
+//! the DEM step and are reported as fractions of it. Each averaging system is timed alone on
+//! the bed, in a phase of its own (TIMED_STEPS per phase), on every other step; the steps
+//! between are the plain DEM step.
 //!
 //! The timed steps run in six blocks and every figure is the fastest block's, so that what
 //! other tenants of a shared machine take out of one block does not reach the figures; two
@@ -20,8 +22,8 @@ use std::time::Instant;
 use bevy_ecs::system::IntoSystem;
 use grist::dem::{contact, gravity, integrate, wall};
 use grist::euler::{
-    CellSize, Deposition, EulerConfig, EulerField, EulerPlugin, Property, VolumeCorrection,
-    average::average_cells,
+    CellSize, Deposition, EulerConfig, EulerField, Property, VolumeCorrection,
+    average::average_cells, cells::CellOf,
 };
 use grist::prelude::*;
 
@@ -69,87 +71,114 @@ fn main() -> anyhow::Result<()> {
             world.register_system(integrate::final_integrate),
         ),
     ];
-    // The averaging systems of the Euler benchmark (issue 4), added to the settled bed: every
-    // property but the stress, and every property.
+    // The averaging systems of the Euler benchmark (issue 4): every property but the stress,
+    // and every property. Each is timed alone on the bed (its cells the only ones in the
+    // world), as a scenario would run it.
     let without_stress: Vec<Property> = Property::ALL
         .into_iter()
         .filter(|p| !matches!(p, Property::Stress | Property::Pressure))
         .collect();
+    let builds0 = world.resource::<ContactState>().builds();
+    // Every figure is the smallest of its block means, which keeps what other tenants of a
+    // shared machine take out of the figures (a block they disturb is slower, never faster).
+    const BLOCKS: u64 = 6;
+    let per_block = (steps / BLOCKS).max(2) & !1;
+    let contacts = systems
+        .iter()
+        .position(|(name, _)| *name == "compute_contacts")
+        .unwrap_or_default();
+    // The DEM step without averaging (the reference), over both phases.
+    let mut plain = vec![f64::INFINITY; systems.len()];
     let mut euler = Vec::new();
     for (id, properties) in [
         ("euler_average", without_stress),
         ("euler_with_stress", Property::ALL.to_vec()),
     ] {
-        EulerPlugin(EulerConfig {
-            id: id.into(),
-            nevery: 1,
-            cell_size: CellSize::Relative(3.0),
-            region: None,
-            properties,
-            deposition: Deposition::Center,
-            cell_volume_correction: VolumeCorrection::Off,
-            temporal: None,
-            steady: None,
-            display_proposed_values: false,
-        })
-        .build(&mut sim)?;
-        let world = sim.world_mut();
-        let owner = world
-            .query::<(bevy_ecs::entity::Entity, &EulerField)>()
-            .iter(world)
-            .find(|(_, f)| f.config.id == id)
-            .map(|(e, _)| e)
-            .ok_or_else(|| anyhow::anyhow!("no field {id}"))?;
-        euler.push((
-            id,
-            world.register_system((move || owner).pipe(average_cells)),
-        ));
-    }
-    let world = sim.world_mut();
-    let builds0 = world.resource::<ContactState>().builds();
-    // The steps run in BLOCKS blocks; every figure is the smallest of its block means, which
-    // keeps what other tenants of a shared machine take out of the figures (a block they
-    // disturb is slower, never faster).
-    const BLOCKS: u64 = 6;
-    let per_block = (steps / BLOCKS).max(2) & !1;
-    let mut best = Times::new(systems.len(), f64::INFINITY);
-    for _ in 0..BLOCKS {
-        let mut block = Times::new(systems.len(), 0.0);
-        // Alternate steps with one averaging system and with the other; on the steps of the
-        // stress system the contact kernel also tallies the virials, as it does when a
-        // stress system asks for them, so the difference between the two kinds of step is
-        // its cost.
-        for step in 0..per_block {
-            let k = (step % 2) as usize;
-            world.insert_resource(contact::VirialRequests(if k == 1 {
-                vec![1]
-            } else {
-                vec![]
-            }));
-            world.resource_mut::<SimClock>().step += 1;
-            for (s, (_, id)) in systems.iter().enumerate() {
-                let t = Instant::now();
-                world.run_system(*id)?;
-                block.half[k][s] += t.elapsed().as_secs_f64();
+        let owner = EulerField::spawn(
+            world,
+            &EulerConfig {
+                id: id.into(),
+                nevery: 1,
+                cell_size: CellSize::Relative(3.0),
+                region: None,
+                properties,
+                deposition: Deposition::Center,
+                cell_volume_correction: VolumeCorrection::Off,
+                temporal: None,
+                steady: None,
+                display_proposed_values: false,
+            },
+        )?;
+        let average = world.register_system((move || owner).pipe(average_cells));
+        let stress = world
+            .get_resource::<contact::VirialRequests>()
+            .is_some_and(|r| !r.0.is_empty());
+        // Steps alternate between the plain DEM step and the DEM step followed by the
+        // averaging; on the latter, a stress system also has the contact kernel tally the
+        // virials (as it asks for them), so the kernel's difference is part of its cost.
+        let (mut best, mut best_euler) = (Times::new(systems.len(), f64::INFINITY), f64::INFINITY);
+        for _ in 0..BLOCKS {
+            let (mut block, mut block_euler) = (Times::new(systems.len(), 0.0), 0.0);
+            for step in 0..per_block {
+                let k = (step % 2) as usize;
+                world.insert_resource(contact::VirialRequests(if stress && k == 1 {
+                    vec![1]
+                } else {
+                    vec![]
+                }));
+                world.resource_mut::<SimClock>().step += 1;
+                for (s, (_, system)) in systems.iter().enumerate() {
+                    let t = Instant::now();
+                    world.run_system(*system)?;
+                    block.half[k][s] += t.elapsed().as_secs_f64();
+                }
+                if k == 1 {
+                    let t = Instant::now();
+                    world.run_system(average)?;
+                    block_euler += t.elapsed().as_secs_f64();
+                }
             }
-            let t = Instant::now();
-            world.run_system(euler[k].1)?;
-            block.euler[k] += t.elapsed().as_secs_f64();
+            best.keep_smaller(&block);
+            best_euler = best_euler.min(block_euler);
+            // The plain step: the kernel of the plain steps, every other system over all
+            // steps (so that neighbour rebuilds count at the rate they happen).
+            for (s, p) in plain.iter_mut().enumerate() {
+                let t = if s == contacts {
+                    block.half[0][s]
+                } else {
+                    0.5 * (block.half[0][s] + block.half[1][s])
+                };
+                *p = p.min(t);
+            }
         }
-        best.keep_smaller(&block);
+        // What the virial adds to the kernel, within this phase.
+        let kernel_extra = (best.half[1][contacts] - best.half[0][contacts]).max(0.0);
+        euler.push((id, best_euler, stress.then_some(kernel_extra)));
+        // Remove this system before timing the next.
+        let cells: Vec<bevy_ecs::entity::Entity> = world
+            .query::<(bevy_ecs::entity::Entity, &CellOf)>()
+            .iter(world)
+            .filter(|(_, of)| of.0 == owner)
+            .map(|(e, _)| e)
+            .collect();
+        for e in cells {
+            world.despawn(e);
+        }
+        world.despawn(owner);
+        world.insert_resource(contact::VirialRequests(vec![]));
     }
     let n = world.query::<&ParticleId>().iter(world).count() as f64;
     // Seconds per step of one kind → ns per particle-step.
     let per = |s: f64| s / ((per_block / 2) as f64 * n) * 1e9;
-    let dem: f64 = best.half[0].iter().sum();
+    let dem: f64 = plain.iter().sum();
     println!(
-        "{n} particles, {BLOCKS} blocks of {per_block} steps, {threads} thread(s); each figure the fastest block's"
+        "{n} particles, {BLOCKS} blocks of {per_block} steps per phase, {threads} thread(s); each figure the fastest block's"
     );
     for (s, (name, _)) in systems.iter().enumerate() {
         println!(
             "{name:>18}: {:7.1} ns/particle-step ({:4.1} %)",
-            per(best.half[0][s]),
-            100.0 * best.half[0][s] / dem
+            per(plain[s]),
+            100.0 * plain[s] / dem
         );
     }
     println!(
@@ -165,24 +194,16 @@ fn main() -> anyhow::Result<()> {
         world.resource::<ContactState>().listed_pairs() as f64 / n,
         touching / n
     );
-    // The DEM step without the virial is the reference; the stress costs its averaging plus
-    // what the virial adds to the contact kernel.
-    let contacts = systems
-        .iter()
-        .position(|(name, _)| *name == "compute_contacts")
-        .unwrap_or_default();
-    let kernel_extra = (best.half[1][contacts] - best.half[0][contacts]).max(0.0);
-    println!(
-        "{:>18}: {:7.1} ns/particle-step",
-        "virial in kernel",
-        per(kernel_extra),
-    );
-    for ((name, _), s) in euler.iter().zip(best.euler) {
-        let cost = if *name == "euler_with_stress" {
-            s + kernel_extra
-        } else {
-            s
-        };
+    // The stress costs its averaging plus what the virial adds to the contact kernel.
+    for (name, s, kernel_extra) in euler {
+        if let Some(extra) = kernel_extra {
+            println!(
+                "{:>18}: {:7.1} ns/particle-step",
+                "virial in kernel",
+                per(extra)
+            );
+        }
+        let cost = s + kernel_extra.unwrap_or(0.0);
         println!(
             "{name:>18}: {:7.1} ns/particle-step ({:.1} % of the DEM step)",
             per(cost),
@@ -192,18 +213,16 @@ fn main() -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Seconds spent per system over one block, for each kind of step (without and with the
-/// virial), and in each averaging system.
+/// Seconds spent per system over one block, for each kind of step (plain, and followed by
+/// the averaging).
 struct Times {
     half: [Vec<f64>; 2],
-    euler: [f64; 2],
 }
 
 impl Times {
     fn new(systems: usize, fill: f64) -> Self {
         Self {
             half: [vec![fill; systems], vec![fill; systems]],
-            euler: [fill; 2],
         }
     }
 
@@ -212,9 +231,6 @@ impl Times {
             for (a, b) in mine.iter_mut().zip(theirs) {
                 *a = a.min(*b);
             }
-        }
-        for (a, b) in self.euler.iter_mut().zip(other.euler) {
-            *a = a.min(b);
         }
     }
 }
