@@ -8,7 +8,7 @@
 //! `EulerAverage`s on cells of three diameters evaluated every step, of every property but the
 //! stress (`euler_average`) and of every property (`euler_with_stress`), which are not part of
 //! the DEM step and are reported as fractions of it. Each averaging system is timed alone on
-//! the bed, in a phase of its own (TIMED_STEPS per phase), on every other step; the steps
+//! the bed, in a phase of its own (`TIMED_STEPS` per phase), on every other step; the steps
 //! between are the plain DEM step.
 //!
 //! The timed steps run in six blocks and every figure is the fastest block's, so that what
