@@ -184,6 +184,17 @@ impl EulerField {
             None => self.current[cell * self.layout.width + k],
         }
     }
+
+    /// [`Self::value`] of every component of cell `cell`, into `out` (one row of the layout).
+    pub fn row_into(&self, cell: usize, out: &mut [f64]) {
+        match &self.temporal {
+            Some(t) => t.mean_row(cell, out),
+            None => {
+                let w = self.layout.width;
+                out.copy_from_slice(&self.current[cell * w..(cell + 1) * w]);
+            }
+        }
+    }
 }
 
 /// Adds one averaging system (cells spawned at build, evaluation in the `Measure` phase).

@@ -132,23 +132,22 @@ pub(crate) fn write_cells(field: &EulerField, owner: Entity, cells: &mut Query<C
         owner,
         &field.grid,
         &field.layout,
-        |c, o| field.value(c, o),
+        |c, row| field.row_into(c, row),
         variance,
         cells,
     );
 }
 
-/// Writes the cells of `owner` from `value(cell, offset)` (and, where the cells carry
-/// [`CellVariances`], from `variance(cell, component)`).
+/// Writes the cells of `owner` from `row(cell, out)`, which fills `out` with the cell's row
+/// of `l` (and, where the cells carry [`CellVariances`], from `variance(cell, component)`).
 pub fn write_values(
     owner: Entity,
     grid: &EulerGrid,
     l: &Layout,
-    value: impl Fn(usize, usize) -> f64,
+    row: impl Fn(usize, &mut [f64]),
     variance: Option<impl Fn(usize, usize) -> f64>,
     cells: &mut Query<CellValues>,
 ) {
-    let v3 = |c: usize, o: usize| DVec3::new(value(c, o), value(c, o + 1), value(c, o + 2));
     // Offsets looked up once, not per cell.
     let off = |p: Property| l.offset(p).unwrap_or(0);
     let [
@@ -163,6 +162,14 @@ pub fn write_values(
         o_stress,
         o_pressure,
     ] = Property::ALL.map(off);
+    // One cell's row, on the stack (a layout names each property once at most).
+    let (mut stack, mut heap) = ([0.0; Layout::MAX_WIDTH], Vec::new());
+    let r: &mut [f64] = if l.width <= Layout::MAX_WIDTH {
+        &mut stack[..l.width]
+    } else {
+        heap.resize(l.width, 0.0);
+        &mut heap
+    };
     for (of, index, count, mass, vf, bulk, vel, vel_msq, radius, omega, stress, pressure, var) in
         cells.iter_mut()
     {
@@ -170,35 +177,37 @@ pub fn write_values(
             continue;
         }
         let c = grid.index(index.0);
+        row(c, r);
+        let v3 = |o: usize| DVec3::new(r[o], r[o + 1], r[o + 2]);
         if let Some(mut x) = count {
-            x.0 = value(c, o_count);
+            x.0 = r[o_count];
         }
         if let Some(mut x) = mass {
-            x.0 = value(c, o_mass);
+            x.0 = r[o_mass];
         }
         if let Some(mut x) = vf {
-            x.0 = value(c, o_vf);
+            x.0 = r[o_vf];
         }
         if let Some(mut x) = bulk {
-            x.0 = value(c, o_bulk);
+            x.0 = r[o_bulk];
         }
         if let Some(mut x) = vel {
-            x.0 = v3(c, o_vel);
+            x.0 = v3(o_vel);
         }
         if let Some(mut x) = vel_msq {
-            x.0 = v3(c, o_msq);
+            x.0 = v3(o_msq);
         }
         if let Some(mut x) = radius {
-            x.0 = value(c, o_radius);
+            x.0 = r[o_radius];
         }
         if let Some(mut x) = omega {
-            x.0 = v3(c, o_omega);
+            x.0 = v3(o_omega);
         }
         if let Some(mut x) = stress {
-            x.0 = std::array::from_fn(|k| value(c, o_stress + k));
+            x.0 = std::array::from_fn(|k| r[o_stress + k]);
         }
         if let Some(mut x) = pressure {
-            x.0 = value(c, o_pressure);
+            x.0 = r[o_pressure];
         }
         if let (Some(mut x), Some(variance)) = (var, &variance) {
             for k in 0..l.width {

@@ -45,7 +45,7 @@ impl Property {
     ];
 
     /// Number of components.
-    pub fn components(self) -> usize {
+    pub const fn components(self) -> usize {
         match self {
             Property::Vel | Property::VelMsq | Property::Omega => 3,
             Property::Stress => 6,
@@ -99,6 +99,16 @@ pub struct Layout {
 }
 
 impl Layout {
+    /// The widest row: every property once.
+    pub const MAX_WIDTH: usize = {
+        let (mut w, mut k) = (0, 0);
+        while k < Property::ALL.len() {
+            w += Property::ALL[k].components();
+            k += 1;
+        }
+        w
+    };
+
     /// The layout of `properties`; the error names a property given twice.
     pub fn new(properties: &[Property]) -> Result<Self, String> {
         let mut offsets = Vec::new();

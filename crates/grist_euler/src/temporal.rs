@@ -67,6 +67,13 @@ impl Temporal {
         self.samples += 1;
     }
 
+    /// [`Self::mean`] of every component of cell `c`, into `out` (one row).
+    pub fn mean_row(&self, c: usize, out: &mut [f64]) {
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = self.mean(c, k);
+        }
+    }
+
     /// Mean of component `k` of cell `c` (a Favre mean is 0 where no mass was ever seen).
     pub fn mean(&self, c: usize, k: usize) -> f64 {
         let i = c * self.width + k;

@@ -139,7 +139,7 @@ impl SteadyStateFile {
             owner,
             &self.grid,
             &self.layout,
-            |c, o| t.mean(c, o),
+            |c, row| t.mean_row(c, row),
             Some(|c, k| t.variance(c, k)),
             &mut cells,
         );
