@@ -140,8 +140,9 @@ impl ContactState {
         self.nbr.len()
     }
 
-    /// Iterates the listed pairs as `(slot i, slot j, pair index)`.
-    pub(crate) fn pairs(&self) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
+    /// Iterates the listed pairs as `(slot i, slot j, pair index)`, in slot order of `i` and
+    /// increasing `j > i` (the order the contact loop visits them).
+    pub fn pairs(&self) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
         (0..self.len()).flat_map(move |i| {
             (self.first[i] as usize..self.first[i + 1] as usize)
                 .map(move |k| (i, self.nbr[k] as usize, k))
