@@ -23,15 +23,11 @@ use grist::dem::{
 };
 use grist::prelude::*;
 
+#[path = "common/args.rs"]
+mod args;
 #[path = "common/bench_bed.rs"]
 mod bench_bed;
-
-fn arg(k: usize, default: u64) -> u64 {
-    std::env::args()
-        .nth(k)
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(default)
-}
+use args::positional as arg;
 
 /// The particles in slot order, one array per field.
 struct Columns {

@@ -27,15 +27,11 @@ use grist::euler::{
 };
 use grist::prelude::*;
 
+#[path = "common/args.rs"]
+mod args;
 #[path = "common/bench_bed.rs"]
 mod bench_bed;
-
-fn arg(k: usize, default: u64) -> u64 {
-    std::env::args()
-        .nth(k)
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(default)
-}
+use args::positional as arg;
 
 fn main() -> anyhow::Result<()> {
     let (settle, threads, steps) = (arg(1, 15_000), arg(2, 1) as usize, arg(3, 600));
