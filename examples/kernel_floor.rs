@@ -1,11 +1,11 @@
 //! Measures how close the contact kernel is to the simplest loop that computes the same forces.
 //!
-//! On the benchmark's settled bed, one thread, it times two things on the same positions:
-//! Grist's `compute_contacts` system, and a floor: Grist's own contact law
-//! ([`ContactModel::force`]) called from the plainest possible loop over the same half list —
-//! structure-of-arrays copies in slot order, no walls, no chunking, no scatter to the
-//! entities, no virial. The difference is what the
-//! kernel's structure costs; the floor is what any loop over these pairs pays for the law.
+//! On the benchmark's settled bed, one thread, it times two things on the same positions,
+//! each without and with the contact virial tally: Grist's `compute_contacts` system, and a
+//! floor: Grist's own contact law ([`ContactModel::force`]) called from the plainest possible
+//! loop over the same half list — structure-of-arrays copies in slot order, no walls, no
+//! chunking, no scatter to the entities. The difference is what the kernel's structure costs;
+//! the floor is what any loop over these pairs pays for the law.
 //!
 //! `cargo run --release --example kernel_floor -- [SETTLE_STEPS] [REPEATS]` (defaults 15000,
 //! 600). With `GRIST_BENCH_CACHE=<prefix>` the settled bed is cached (see `profile_step`).
