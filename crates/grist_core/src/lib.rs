@@ -1,9 +1,11 @@
 //! Grist core: the particle components, simulation clock and domain, the ordered timestep
 //! schedules every other crate plugs into, the [`Simulation`] driver and the counter-based RNG.
 
+pub mod check;
 pub mod components;
 pub mod domain;
 pub mod error;
+pub mod memory;
 pub mod parallel;
 pub mod rng;
 pub mod scalars;

@@ -49,8 +49,10 @@ pub struct DemPlugin {
 impl SimPlugin for DemPlugin {
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         self.materials.validate()?;
+        let domain = *sim.world().resource::<grist_core::Domain>();
         for w in &self.walls {
             w.validate()?;
+            w.check_periodic(&domain)?;
             if w.material.0 as usize >= self.materials.len() {
                 return Err(SimError::config(
                     format!("walls.{}.material", w.id),
@@ -64,10 +66,11 @@ impl SimPlugin for DemPlugin {
         let world = sim.world_mut();
         world.insert_resource(self.materials.clone());
         world.insert_resource(Walls(self.walls.clone()));
-        world.insert_resource(insert::Insertions {
-            commands: self.insert.clone(),
-            poured: vec![0; self.insert.len()],
-        });
+        let insertions = insert::Insertions::new(
+            self.insert.clone(),
+            &mut world.resource_mut::<grist_core::GlobalScalars>(),
+        );
+        world.insert_resource(insertions);
         world.init_resource::<insert::NextParticleId>();
         world.schedule_scope(SimStep, |_, s| {
             s.configure_sets(

@@ -2,7 +2,7 @@
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
-use grist_core::{SimClock, SimError};
+use grist_core::{Domain, SimClock, SimError, check};
 
 use crate::material::MaterialId;
 
@@ -158,32 +158,75 @@ impl Wall {
         }
     }
 
-    /// Checks the geometry; errors name the wall.
+    /// Checks the geometry and motion, each field by itself; errors name the wall's field
+    /// (`walls.<id>.point`, `.normal`, `.center`, `.radius`, `.velocity`,
+    /// `.angular_velocity`).
     pub fn validate(&self) -> Result<(), SimError> {
-        let field = format!("walls.{}", self.id);
+        let field = |name: &str| format!("walls.{}.{name}", self.id);
         match &self.shape {
             WallShape::Plane { point, normal } => {
-                if !(point.is_finite()
-                    && normal.is_finite()
-                    && (normal.length() - 1.0).abs() < 1e-9)
-                {
+                check::finite(&field("point"), *point)?;
+                if !(normal.is_finite() && (normal.length() - 1.0).abs() < 1e-9) {
                     return Err(SimError::config(
-                        field + ".normal",
-                        "must be a finite non-zero vector",
+                        field("normal"),
+                        format!(
+                            "must be a finite non-zero vector, got {:?}",
+                            normal.to_array()
+                        ),
                     ));
                 }
             }
             WallShape::Cylinder { center, radius, .. } => {
-                if !(center.is_finite() && radius.is_finite() && *radius > 0.0) {
-                    return Err(SimError::config(
-                        field + ".radius",
-                        format!("must be > 0 m, got {radius}"),
-                    ));
-                }
+                check::finite(&field("center"), *center)?;
+                check::positive(&field("radius"), *radius, "m")?;
             }
         }
-        if !(self.velocity.is_finite() && self.angular_velocity.is_finite()) {
-            return Err(SimError::config(field + ".velocity", "must be finite"));
+        check::finite(&field("velocity"), self.velocity)?;
+        check::finite(&field("angular_velocity"), self.angular_velocity)
+    }
+
+    /// Checks that the wall does not cut a periodic axis of `domain` (as LAMMPS refuses walls
+    /// in periodic dimensions): a plane's normal has no component along one, and a
+    /// cylinder across one stays inside the domain along it. Errors name `walls.<id>.normal`
+    /// or `walls.<id>.radius` and the axis.
+    pub fn check_periodic(&self, domain: &Domain) -> Result<(), SimError> {
+        const NAMES: [&str; 3] = ["x", "y", "z"];
+        for a in (0..3).filter(|&a| domain.periodic[a]) {
+            match self.shape {
+                WallShape::Plane { normal, .. } if normal[a].abs() > 1e-12 => {
+                    return Err(SimError::config(
+                        format!("walls.{}.normal", self.id),
+                        format!(
+                            "the wall cuts the periodic {} axis (normal {:?}): a wall cannot face along a periodic axis; make the axis non-periodic or the normal normal to it",
+                            NAMES[a],
+                            normal.to_array()
+                        ),
+                    ));
+                }
+                WallShape::Cylinder {
+                    axis,
+                    center,
+                    radius,
+                    ..
+                } if axis.index() != a
+                    && (center[a] - radius < domain.lo[a] || center[a] + radius > domain.hi[a]) =>
+                {
+                    return Err(SimError::config(
+                        format!("walls.{}.radius", self.id),
+                        format!(
+                            "the cylinder (axis {:?}, spanning {}..{} m along {}) crosses the periodic {} boundaries at {} and {} m: a wall cannot cross a periodic axis; make its axis the periodic one or keep it inside the domain",
+                            axis,
+                            center[a] - radius,
+                            center[a] + radius,
+                            NAMES[a],
+                            NAMES[a],
+                            domain.lo[a],
+                            domain.hi[a]
+                        ),
+                    ));
+                }
+                _ => {}
+            }
         }
         Ok(())
     }

@@ -32,6 +32,16 @@ pub enum CellSize {
     Absolute(f64),
 }
 
+impl CellSize {
+    /// The scenario keyword of this size: `cell_size_relative` or `cell_size_absolute`.
+    pub fn keyword(self) -> &'static str {
+        match self {
+            CellSize::Relative(_) => "cell_size_relative",
+            CellSize::Absolute(_) => "cell_size_absolute",
+        }
+    }
+}
+
 /// Whether cell volumes are corrected for the part of each cell outside the `region`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
 pub enum VolumeCorrection {
@@ -255,6 +265,10 @@ impl EulerField {
         let at = c.id.clone();
         c.validate(&at)?;
         let grid = EulerGrid::for_world(world, c.cell_size, c.region.as_ref(), &at)?;
+        grid.check_memory(
+            &format!("{at}.{}", c.cell_size.keyword()),
+            crate::cells::bytes_per_cell(&c.properties, c.temporal.is_some(), c.steady.is_some()),
+        )?;
         let layout = Layout::new(&c.properties)
             .map_err(|m| SimError::config(format!("{at}.properties"), m))?;
         let fraction = match (&c.region, c.cell_volume_correction) {

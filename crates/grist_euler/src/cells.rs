@@ -85,6 +85,45 @@ pub type CellValues<'a> = (
     Option<&'a mut CellVariances>,
 );
 
+/// Bytes one cell costs an averaging system of `properties` (with time averages when
+/// `temporal`, with steady-state detection when `steady`): its entity (the components, their
+/// change ticks, the entity's row and metadata, with table columns counted at the twice their
+/// length a doubling `Vec` may reach) and its rows in the system's arrays. The estimate the
+/// memory check compares with the cap before any cell is spawned.
+pub fn bytes_per_cell(properties: &[Property], temporal: bool, steady: bool) -> f64 {
+    use std::mem::size_of;
+    let width: usize = properties.iter().map(|p| p.components()).sum();
+    let f = size_of::<f64>();
+    // Every component carries two change ticks (added, changed).
+    let ticks = 2 * size_of::<u32>();
+    let mut columns = size_of::<CellOf>()
+        + size_of::<CellIndex>()
+        + size_of::<CellCenter>()
+        + 3 * ticks
+        + size_of::<Entity>();
+    for p in properties {
+        columns += p.components() * f + ticks;
+    }
+    let mut heap = 0;
+    if temporal {
+        columns += size_of::<CellVariances>() + ticks;
+        // The variances' own allocation, and its allocator header.
+        heap += width * f + 16;
+    }
+    // The entity's location in the world's entity table.
+    let meta = 24;
+    // The system's arrays: current rows, mass, count, region fraction; time sums and
+    // squares, masses; the steady-state test's previous rows, half MSDs and differences.
+    let mut arrays = width * f + 3 * f;
+    if temporal {
+        arrays += 2 * width * f + f;
+    }
+    if steady {
+        arrays += 2 * width * f + width * size_of::<u64>();
+    }
+    (2 * columns + heap + meta + arrays) as f64
+}
+
 /// Spawns one entity per cell of `grid` for the owner entity `owner`, with [`CellOf`],
 /// [`CellIndex`], [`CellCenter`], one zeroed component per property of `properties` and,
 /// with `variances`, [`CellVariances`].

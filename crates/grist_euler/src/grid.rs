@@ -19,10 +19,16 @@ pub struct EulerGrid {
 }
 
 impl EulerGrid {
-    /// The grid over `[lo, hi]` with cells of edge at least `h0` (m): `n = max(1, floor(L/h0 +
-    /// 1e-6))` per axis, `h = L/n`, so cells are never smaller than asked. `field` names the
-    /// keyword in errors.
+    /// The grid over `[lo, hi]` with cells of edge at least `h0` (m): `n = floor(L/h0 + 1e-6)`
+    /// per axis, `h = L/n`, so cells are never smaller than asked. A cell larger than the box
+    /// along an axis is refused (it would have to shrink). `field` names the keyword in
+    /// errors.
     pub fn new(lo: DVec3, hi: DVec3, h0: f64, field: &str) -> Result<Self, SimError> {
+        Self::over(lo, hi, h0, field, "the grid box")
+    }
+
+    /// As [`EulerGrid::new`]; `what` names the box in errors ("the domain", "the region").
+    fn over(lo: DVec3, hi: DVec3, h0: f64, field: &str, what: &str) -> Result<Self, SimError> {
         if !(h0.is_finite() && h0 > 0.0) {
             return Err(SimError::config(
                 field,
@@ -33,14 +39,23 @@ impl EulerGrid {
         if !(l.is_finite() && l.min_element() > 0.0) {
             return Err(SimError::config(field, "the grid box must have hi > lo"));
         }
-        let cells = (l / h0 + 1e-6).floor().max(DVec3::ONE);
-        if cells.x * cells.y * cells.z > 1e8 {
+        let cells = (l / h0 + 1e-6).floor();
+        if let Some(a) = (0..3).find(|&a| cells[a] < 1.0) {
             return Err(SimError::config(
                 field,
                 format!(
-                    "{} cells of {h0} m: more than 1e8; choose larger cells",
-                    cells.x * cells.y * cells.z
+                    "a cell of {h0} m is larger than {what} along {} ({} m): cells are never made smaller than asked; choose cells of at most {} m",
+                    ["x", "y", "z"][a],
+                    l[a],
+                    l.min_element()
                 ),
+            ));
+        }
+        let total = cells.x * cells.y * cells.z;
+        if total > u32::MAX as f64 {
+            return Err(SimError::config(
+                field,
+                format!("{total:e} cells of {h0} m: more than 2^32 - 1; choose larger cells"),
             ));
         }
         let n = cells.as_uvec3();
@@ -49,6 +64,23 @@ impl EulerGrid {
             h: l / cells,
             n,
         })
+    }
+
+    /// Refuses this grid when its cells, at `bytes_per_cell` each, need more than the memory
+    /// cap ([`grist_core::memory`]); the error names `field`.
+    pub fn check_memory(&self, field: &str, bytes_per_cell: f64) -> Result<(), SimError> {
+        grist_core::memory::check(
+            field,
+            &format!(
+                "{} cells ({} x {} x {}) of {:.0} bytes",
+                self.len(),
+                self.n.x,
+                self.n.y,
+                self.n.z,
+                bytes_per_cell
+            ),
+            self.len() as f64 * bytes_per_cell,
+        )
     }
 
     /// The grid a system `at` asks for in `world`: over `region`'s bounding box (the domain
@@ -81,14 +113,17 @@ impl EulerGrid {
                 ("cell_size_relative", f * 2.0 * r)
             }
         };
-        let (lo, hi) = match region {
-            Some(r) => r.bounds(),
+        let (lo, hi, what) = match region {
+            Some(r) => {
+                let (lo, hi) = r.bounds();
+                (lo, hi, "the region")
+            }
             None => {
                 let d = world.resource::<grist_core::Domain>();
-                (d.lo, d.hi)
+                (d.lo, d.hi, "the domain")
             }
         };
-        Self::new(lo, hi, h0, &format!("{at}.{key}"))
+        Self::over(lo, hi, h0, &format!("{at}.{key}"), what)
     }
 
     /// Number of cells.
@@ -181,9 +216,15 @@ mod tests {
 
     #[test]
     fn cells_are_never_smaller_than_asked() {
-        let g = EulerGrid::new(DVec3::ZERO, DVec3::new(1.0, 0.25, 0.1), 0.3, "g").unwrap();
+        let e = EulerGrid::new(DVec3::ZERO, DVec3::new(1.0, 0.25, 0.1), 0.3, "g").unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("a cell of 0.3 m is larger than the grid box along y (0.25 m)"),
+            "{e}"
+        );
+        let g = EulerGrid::new(DVec3::ZERO, DVec3::new(1.0, 0.35, 0.3), 0.3, "g").unwrap();
         assert_eq!(g.n, UVec3::new(3, 1, 1));
-        assert!(g.h.min_element() >= 0.1 - 1e-15);
+        assert!(g.h.min_element() >= 0.3 - 1e-15);
         let g = EulerGrid::new(DVec3::ZERO, DVec3::splat(0.9), 0.3, "g").unwrap();
         assert_eq!(
             g.n,

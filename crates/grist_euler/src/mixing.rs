@@ -130,6 +130,10 @@ impl SimPlugin for MixingPlugin {
         c.validate(&c.id)?;
         let world = sim.world_mut();
         let grid = EulerGrid::for_world(world, c.cell_size, c.region.as_ref(), &c.id)?;
+        grid.check_memory(
+            &format!("{}.{}", c.id, c.cell_size.keyword()),
+            std::mem::size_of::<[u32; 2]>() as f64,
+        )?;
         let scalar = world
             .resource_mut::<GlobalScalars>()
             .register(format!("{}.lacey", c.id));

@@ -17,11 +17,14 @@ pub struct ThermoTable {
     pub path: PathBuf,
     /// Rows written so far.
     pub rows: u64,
+    /// The step of the last row written, if any: no step gets two rows.
+    pub last_step: Option<u64>,
     /// Wall clock at the start of the run.
     pub started: Instant,
 }
 
-/// Writes a `thermo.csv` row every `every` steps and at step 0.
+/// Writes a `thermo.csv` row every `every` steps and at step 0 (and, through
+/// [`finish_row`], on the last step of each run stage).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ThermoPlugin {
     /// Interval, steps (≥ 1).
@@ -38,6 +41,7 @@ impl SimPlugin for ThermoPlugin {
         sim.world_mut().insert_resource(ThermoTable {
             path: self.path.clone(),
             rows: 0,
+            last_step: None,
             started: Instant::now(),
         });
         let every = self.every;
@@ -51,9 +55,28 @@ impl SimPlugin for ThermoPlugin {
     }
 }
 
-/// Appends the current row to the table and rewrites the file.
+/// Writes the row of the current step unless it has one: the last step of a `Run` or
+/// `RunUntil` stage, and of a run that stops on an error or a signal, always has a row (as
+/// LIGGGHTS prints thermo on a run's last step), whatever the interval. Does nothing without
+/// a `thermo.csv` table.
+pub fn finish_row(world: &mut World) {
+    if world.get_resource::<ThermoTable>().is_some() {
+        write_row(world);
+    }
+}
+
+/// The step of the last row of a `thermo.csv` text (`None` for a header only or no text).
+pub fn last_row_step(text: &str) -> Option<u64> {
+    let last = text.lines().rev().find(|l| !l.trim().is_empty())?;
+    last.split(',').next()?.parse().ok()
+}
+
+/// Appends the current step's row to the table, unless that step already has one.
 pub fn write_row(world: &mut World) {
     let clock = *world.resource::<SimClock>();
+    if world.resource::<ThermoTable>().last_step == Some(clock.step) {
+        return;
+    }
     let particles = world.query::<&ParticleId>().iter(world).count();
     let ke = grist_dem::measure::kinetic_energy(world);
     let scalars = world.resource::<GlobalScalars>().clone();
@@ -81,7 +104,9 @@ pub fn write_row(world: &mut World) {
     let result = append_whole(&path, table.rows == 0, text.as_bytes());
     match result {
         Ok(()) => {
-            world.resource_mut::<ThermoTable>().rows += 1;
+            let mut table = world.resource_mut::<ThermoTable>();
+            table.rows += 1;
+            table.last_step = Some(clock.step);
             world.resource_mut::<OutputFiles>().record(&path);
         }
         Err(e) => world.resource_mut::<SimStatus>().fail(e),

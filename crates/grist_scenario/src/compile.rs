@@ -297,11 +297,9 @@ pub fn compile(scenario: Scenario, base_dir: &Path, out_dir: &Path) -> Result<Pl
     if !(s.dt.is_finite() && s.dt > 0.0) {
         cx.problem("dt", format!("must be > 0 s, got {}", s.dt));
     }
-    let l = domain.length();
-    cx.domain_ok = domain.lo.is_finite() && domain.hi.is_finite() && l.min_element() > 0.0;
-    if !cx.domain_ok {
-        cx.problem("domain.hi", "must exceed `domain.lo` on every axis (m)");
-    }
+    cx.domain_ok = cx
+        .check(grist_core::check::bounds("domain", domain.lo, domain.hi))
+        .is_some();
     if s.thermo_every == 0 {
         cx.problem("thermo_every", "must be >= 1 step");
     }

@@ -45,14 +45,19 @@ pub(crate) fn compile_walls(defs: &[WallDef], cx: &mut Context) -> Vec<Wall> {
         let walls = match def {
             WallDef::Plane { point, normal, .. } => {
                 if !(normal.is_finite() && normal.length() > 0.0) {
-                    cx.problem(format!("{at}.normal"), "must be a finite non-zero vector");
+                    cx.problem(
+                        format!("{at}.normal"),
+                        format!(
+                            "must be a finite non-zero vector, got {:?}",
+                            normal.to_array()
+                        ),
+                    );
                     continue;
                 }
                 vec![Wall::plane(id, *point, *normal, mat)]
             }
             WallDef::Box { lo, hi, .. } => {
-                if !(lo.is_finite() && hi.is_finite() && (*hi - *lo).min_element() > 0.0) {
-                    cx.problem(format!("{at}.hi"), "must exceed `lo` on every axis (m)");
+                if cx.check(grist_core::check::bounds(&at, *lo, *hi)).is_none() {
                     continue;
                 }
                 Wall::cuboid(id, *lo, *hi, mat)
@@ -75,16 +80,29 @@ pub(crate) fn compile_walls(defs: &[WallDef], cx: &mut Context) -> Vec<Wall> {
                 vec![Wall::cylinder(id, *axis, c, *radius, *inside, mat)]
             }
         };
+        let is_box = matches!(def, WallDef::Box { .. });
         for w in walls {
             let w = w.moving(velocity).rotating(angular_velocity);
+            // A box face's normal is the box's orientation, which has no keyword: the box.
             let remap = |e: SimError| match e {
                 SimError::Config { field, message } => SimError::Config {
-                    field: field.replacen(&format!("walls.{}", w.id), &at, 1),
+                    field: if is_box && field.ends_with(".normal") {
+                        at.clone()
+                    } else {
+                        field.replacen(&format!("walls.{}", w.id), &at, 1)
+                    },
                     message,
                 },
                 e => e,
             };
-            if cx.check(w.validate().map_err(remap)).is_some() {
+            let checked = w.validate().and_then(|()| {
+                if cx.domain_ok {
+                    w.check_periodic(&cx.domain)
+                } else {
+                    Ok(())
+                }
+            });
+            if cx.check(checked.map_err(remap)).is_some() {
                 out.push(w);
             }
         }

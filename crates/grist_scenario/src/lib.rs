@@ -55,19 +55,77 @@ pub fn ron_options() -> ron::Options {
 pub fn parse(file: &Path, text: &str) -> Result<Scenario, ScenarioError> {
     ron_options().from_str::<Scenario>(text).map_err(|e| {
         let p = e.span.start;
-        let mut message = e.code.to_string();
-        // Type errors do not say which keyword they are about: name it.
-        if message.starts_with("Expected") || message.starts_with("Invalid") {
-            let pos = locate::Position {
-                line: p.line,
-                col: p.col,
+        let pos = locate::Position {
+            line: p.line,
+            col: p.col,
+        };
+        let (at, message) = parse_message(text, pos, &e.code);
+        ScenarioError::single(file, Some((at.line, at.col)), message)
+    })
+}
+
+/// The message of the parser error `code` at `pos`, naming the keyword it is about: the value
+/// the position falls in (or, between values, the next one), and for a number where an
+/// integer belongs, what was expected and what was given; with the position of that value.
+fn parse_message(
+    text: &str,
+    pos: locate::Position,
+    code: &ron::Error,
+) -> (locate::Position, String) {
+    let message = code.to_string();
+    let locator = Locator::new(text);
+    // A position on blanks before a value is about that value.
+    let within = locate::skip_blanks(text, pos);
+    let inside = locator.path_within(within);
+    let integer_expected = match code {
+        ron::Error::IntegerOutOfBounds | ron::Error::ExpectedInteger => true,
+        // The parser read the digits of `2000.5` or `1e3` as an integer and stopped inside.
+        ron::Error::ExpectedComma | ron::Error::InvalidIntegerDigit { .. } => {
+            inside.is_some_and(|(_, v)| looks_numeric(v))
+        }
+        _ => false,
+    };
+    match inside {
+        Some((path, value)) if integer_expected && !path.is_empty() => {
+            let range = if value.chars().all(|c| c.is_ascii_digit()) {
+                " (too large)"
+            } else {
+                ""
             };
-            if let Some(path) = Locator::new(text).path_at(pos) {
-                message = format!("invalid `{path}`: {message}");
+            let value = if value.is_empty() {
+                "a non-number"
+            } else {
+                value
+            };
+            let at = locator.find(path).unwrap_or(pos);
+            (
+                at,
+                format!("invalid `{path}`: must be a non-negative integer, got {value}{range}"),
+            )
+        }
+        _ if message.starts_with("Expected") || message.starts_with("Invalid") => {
+            // Inside a scalar, that scalar; otherwise the next value.
+            let path = inside
+                .filter(|(p, v)| !p.is_empty() && !v.is_empty())
+                .map(|(p, _)| p)
+                .or_else(|| locator.path_at(pos));
+            match path {
+                Some(path) => (
+                    locator.find(path).unwrap_or(pos),
+                    format!("invalid `{path}`: {message}"),
+                ),
+                None => (pos, message),
             }
         }
-        ScenarioError::single(file, Some((p.line, p.col)), message)
-    })
+        _ => (pos, message),
+    }
+}
+
+/// Whether the scalar text `v` is a number as RON writes one (`-10`, `2000.5`, `1e3`, `NaN`,
+/// `inf`).
+fn looks_numeric(v: &str) -> bool {
+    let v = v.trim_start_matches(['-', '+']);
+    v.starts_with(|c: char| c.is_ascii_digit() || c == '.') || v == "NaN" || v == "inf"
 }
 
 /// Reads, parses and checks the scenario `file`. The output folder is `out_dir`, or

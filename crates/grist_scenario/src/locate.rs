@@ -16,10 +16,20 @@ pub struct Position {
     pub col: usize,
 }
 
+/// Where one value of the document starts and ends, and its text when it is a scalar.
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct Span {
+    start: Position,
+    /// The position just after the value's last character.
+    end: Position,
+    /// The text of a scalar value (a number or an identifier such as `NaN`); empty otherwise.
+    scalar: String,
+}
+
 /// Positions of every value of a RON document, by path.
 #[derive(Clone, Debug, Default)]
 pub struct Locator {
-    positions: HashMap<String, Position>,
+    spans: HashMap<String, Span>,
 }
 
 impl Locator {
@@ -33,7 +43,7 @@ impl Locator {
             out: HashMap::new(),
         };
         s.value(String::new());
-        Self { positions: s.out }
+        Self { spans: s.out }
     }
 
     /// Where the value at `path` starts; for a path that is not in the document, the nearest
@@ -41,8 +51,8 @@ impl Locator {
     pub fn find(&self, path: &str) -> Option<Position> {
         let mut p = path;
         loop {
-            if let Some(pos) = self.positions.get(p) {
-                return Some(*pos);
+            if let Some(span) = self.spans.get(p) {
+                return Some(span.start);
             }
             let cut = p.rfind(['.', '['])?;
             p = &p[..cut];
@@ -54,12 +64,48 @@ impl Locator {
     /// The path of the first value that starts at or after `pos` (the deepest of those that
     /// start there): what a parser error at `pos` is about.
     pub fn path_at(&self, pos: Position) -> Option<&str> {
-        self.positions
+        self.spans
             .iter()
-            .filter(|(_, p)| (p.line, p.col) >= (pos.line, pos.col))
-            .min_by_key(|(path, p)| (p.line, p.col, usize::MAX - path.len()))
+            .filter(|(_, s)| key(s.start) >= key(pos))
+            .min_by_key(|(path, s)| (key(s.start), usize::MAX - path.len()))
             .map(|(path, _)| path.as_str())
     }
+
+    /// The path of the deepest value whose text holds `pos` (a parser error inside a value,
+    /// such as the `.5` of `2000.5` where an integer is read), with the value's text when it
+    /// is a scalar.
+    pub fn path_within(&self, pos: Position) -> Option<(&str, &str)> {
+        self.spans
+            .iter()
+            .filter(|(_, s)| key(s.start) <= key(pos) && key(pos) < key(s.end))
+            .max_by_key(|(path, s)| (key(s.start), path.len()))
+            .map(|(path, s)| (path.as_str(), s.scalar.as_str()))
+    }
+}
+
+/// The first position at or after `pos` in `text` that is not whitespace.
+pub fn skip_blanks(text: &str, pos: Position) -> Position {
+    let (mut line, mut col) = (1, 1);
+    let mut found = false;
+    for c in text.chars() {
+        if !found && key(Position { line, col }) >= key(pos) {
+            found = true;
+        }
+        if found && !c.is_whitespace() {
+            break;
+        }
+        if c == '\n' {
+            line += 1;
+            col = 1;
+        } else {
+            col += 1;
+        }
+    }
+    Position { line, col }
+}
+
+fn key(p: Position) -> (usize, usize) {
+    (p.line, p.col)
 }
 
 struct Scanner {
@@ -67,7 +113,7 @@ struct Scanner {
     at: usize,
     line: usize,
     col: usize,
-    out: HashMap<String, Position>,
+    out: HashMap<String, Span>,
 }
 
 fn join(path: &str, field: &str) -> String {
@@ -198,7 +244,23 @@ impl Scanner {
     /// [`Scanner::value`] without the progress guarantee.
     fn value_here(&mut self, path: String) {
         let start = self.pos();
-        self.out.entry(path.clone()).or_insert(start);
+        let from = self.at;
+        self.value_body(&path);
+        let scalar = self.chars[from..self.at.min(self.chars.len())]
+            .iter()
+            .collect::<String>();
+        let scalar = if scalar.starts_with(['(', '[', '{', '"', '\'']) || scalar.contains('(') {
+            String::new()
+        } else {
+            scalar.trim().to_owned()
+        };
+        let end = self.pos();
+        self.out.entry(path).or_insert(Span { start, end, scalar });
+    }
+
+    /// The value at the cursor, its nested values indexed under `path`.
+    fn value_body(&mut self, path: &str) {
+        let path = path.to_owned();
         match self.peek() {
             Some('(') => self.parens(&path),
             Some('[') => {

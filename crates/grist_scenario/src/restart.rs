@@ -394,6 +394,7 @@ pub fn apply(world: &mut World, s: &WorldState) -> Result<(), SimError> {
     if let (Some((rows, text)), Some(mut t)) = (&s.thermo, world.get_resource_mut::<ThermoTable>())
     {
         t.rows = *rows;
+        t.last_step = grist_io::thermo::last_row_step(text);
         texts.push((t.path.clone(), text.clone()));
     }
     for (path, text) in texts {

@@ -319,8 +319,26 @@ impl Runner {
             .sum();
         let steps_before = self.sim.clock().step;
         progress.start(total, self.sim.particle_count());
-        let result = self.stages(progress).map_err(|e| self.save_last_good(e));
+        let result = self.stages(progress).map_err(|e| {
+            // The last completed step has its row; a step that met a non-finite value did
+            // not complete (its state is in `last_good.restart`).
+            if !matches!(e, SimError::NonFinite { .. }) {
+                grist_io::thermo::finish_row(self.sim.world_mut());
+            }
+            self.save_last_good(e)
+        });
         progress.finish();
+        let time = self.sim.clock().time();
+        let world = self.sim.world_mut();
+        if let Some(short) = world
+            .get_resource::<grist_dem::insert::Insertions>()
+            .map(|i| i.shortfalls(time))
+        {
+            world
+                .resource_mut::<grist_core::SimStatus>()
+                .warnings
+                .extend(short);
+        }
         let wall = started.elapsed().as_secs_f64();
         let status = match &result {
             Ok(()) => "completed".to_owned(),
@@ -362,6 +380,9 @@ impl Runner {
                 Resolved::Run(n) => {
                     for k in skip..*n {
                         self.one_step(&mut done, &mut particle_steps, progress)?;
+                        if k + 1 == *n {
+                            grist_io::thermo::finish_row(self.sim.world_mut());
+                        }
                         if self.after_step(index, k + 1)? {
                             return Ok(());
                         }
@@ -374,6 +395,9 @@ impl Runner {
                         self.one_step(&mut done, &mut particle_steps, progress)?;
                         let scalars = self.sim.world().resource::<GlobalScalars>();
                         converged = scalars.get(&name) == Some(1.0);
+                        if converged || k + 1 == *max_steps {
+                            grist_io::thermo::finish_row(self.sim.world_mut());
+                        }
                         // A run resumed after the flip goes on with the next stage.
                         let at = if converged {
                             (index + 1, 0)

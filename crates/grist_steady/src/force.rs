@@ -10,9 +10,7 @@ use grist_core::{
     Velocity, parallel::one_batch_per_thread,
 };
 use grist_dem::Region;
-use grist_euler::{
-    CellSize, Convergence, EulerConfig, EulerField, EulerGrid, average::average_cells,
-};
+use grist_euler::{Convergence, EulerConfig, EulerField, EulerGrid, average::average_cells};
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::{
@@ -222,10 +220,7 @@ impl AddForcePlugin {
             ));
         }
         let own_config = c.own_euler_config(a);
-        let key = match a.cell_size {
-            CellSize::Relative(_) => "cell_size_relative",
-            CellSize::Absolute(_) => "cell_size_absolute",
-        };
+        let key = a.cell_size.keyword();
         let own_grid = EulerGrid::for_world(world, a.cell_size, c.region.as_ref(), &c.id)?;
         if let Some(why) = grid_difference(&own_grid, &grid) {
             return Err(SimError::config(format!("{}.{key}", c.id), why));

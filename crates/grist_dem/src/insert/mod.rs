@@ -9,8 +9,8 @@ pub mod region;
 use bevy_ecs::prelude::*;
 use glam::DVec3;
 use grist_core::{
-    CounterRng, Domain, Force, Group, Mass, Omega, ParticleId, Position, Radius, RngStream,
-    SimClock, SimError, SimSeed, SimStatus, Torque, Velocity,
+    CounterRng, Domain, Force, GlobalScalars, Group, Mass, Omega, ParticleId, Position, Radius,
+    RngStream, SimClock, SimError, SimSeed, SimStatus, Torque, Velocity,
 };
 
 use crate::{
@@ -156,6 +156,22 @@ pub enum Insert {
     Particles(Vec<ParticleSpec>),
 }
 
+/// Refuses a template whose largest particle cannot fit in `region` at all (an insertion that
+/// would retry forever and place nothing); the error names `field.radius` and the region.
+fn check_fits(field: &str, region: &Region, t: &Template) -> Result<(), SimError> {
+    let r = t.radius.max();
+    let room = region.max_ball_radius();
+    if r > room {
+        return Err(SimError::config(
+            format!("{field}.radius"),
+            format!(
+                "a particle of radius {r} m cannot fit in `{field}.region` at all: the region holds balls of radius at most {room} m (half its smallest extent); enlarge the region or use smaller particles"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 impl Insert {
     /// Largest radius this command inserts, m (0 for an empty list).
     pub fn max_radius(&self) -> f64 {
@@ -195,6 +211,7 @@ impl Insert {
             } => {
                 region.validate(&format!("{field}.region"))?;
                 template(t)?;
+                check_fits(&field, region, t)?;
                 if let PackTarget::VolumeFraction(f) = target
                     && !(*f > 0.0 && *f <= 0.6)
                 {
@@ -217,12 +234,23 @@ impl Insert {
             } => {
                 region.validate(&format!("{field}.region"))?;
                 template(t)?;
+                check_fits(&field, region, t)?;
                 if !(spacing.is_finite() && *spacing >= 2.0 * t.radius.max()) {
                     return Err(SimError::config(
                         format!("{field}.spacing"),
                         format!(
                             "must be at least the largest diameter {} m, got {spacing}",
                             2.0 * t.radius.max()
+                        ),
+                    ));
+                }
+                let (lo, hi) = region.bounds();
+                let smallest = (hi - lo).min_element();
+                if *spacing > smallest {
+                    return Err(SimError::config(
+                        format!("{field}.spacing"),
+                        format!(
+                            "a spacing of {spacing} m leaves no lattice site in `{field}.region`, whose smallest extent is {smallest} m"
                         ),
                     ));
                 }
@@ -235,6 +263,7 @@ impl Insert {
             } => {
                 region.validate(&format!("{field}.region"))?;
                 template(t)?;
+                check_fits(&field, region, t)?;
                 if !(rate.is_finite() && *rate > 0.0) {
                     return Err(SimError::config(
                         format!("{field}.rate"),
@@ -305,6 +334,50 @@ pub struct Insertions {
     pub commands: Vec<Insert>,
     /// Particles poured so far by each command (zero for non-pour commands).
     pub poured: Vec<u64>,
+    /// The `insert[k].inserted` scalar of each pour command (`None` for the others).
+    pub scalars: Vec<Option<usize>>,
+}
+
+impl Insertions {
+    /// The commands, with the scalar `insert[k].inserted` registered in `scalars` for each
+    /// `Pour` (0 until it pours).
+    pub fn new(commands: Vec<Insert>, scalars: &mut GlobalScalars) -> Self {
+        let handles = commands
+            .iter()
+            .enumerate()
+            .map(|(k, c)| {
+                matches!(c, Insert::Pour { .. }).then(|| {
+                    let h = scalars.register(format!("insert[{k}].inserted"));
+                    scalars.set(h, 0.0);
+                    h
+                })
+            })
+            .collect();
+        Self {
+            poured: vec![0; commands.len()],
+            commands,
+            scalars: handles,
+        }
+    }
+
+    /// A warning for each `Pour` that has placed fewer particles than its rate asks for by
+    /// simulated time `time` (s), with the numbers (LIGGGHTS: "less insertions than
+    /// requested").
+    pub fn shortfalls(&self, time: f64) -> Vec<String> {
+        let mut out = Vec::new();
+        for (k, cmd) in self.commands.iter().enumerate() {
+            if let Insert::Pour { rate, until, .. } = cmd {
+                let due = (rate * time.min(*until)).floor() as u64;
+                let done = self.poured[k];
+                if done < due {
+                    out.push(format!(
+                        "insert[{k}]: less insertions than requested: poured {done} of the {due} particles due by t = {time:e} s ({rate} per s until {until} s); the region had no room for the rest: enlarge it or lower the rate"
+                    ));
+                }
+            }
+        }
+        out
+    }
 }
 
 /// The next unused particle id.
@@ -524,6 +597,13 @@ pub fn pour_particles(world: &mut World) {
             None,
             50,
         );
-        world.resource_mut::<Insertions>().poured[k] += placed;
+        let total = {
+            let mut ins = world.resource_mut::<Insertions>();
+            ins.poured[k] += placed;
+            ins.poured[k]
+        };
+        if let Some(h) = insertions.scalars[k] {
+            world.resource_mut::<GlobalScalars>().set(h, total as f64);
+        }
     }
 }

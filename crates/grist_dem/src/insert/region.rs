@@ -1,7 +1,7 @@
 //! Insertion regions: boxes, cylinders and spheres.
 
 use glam::DVec3;
-use grist_core::{CounterRng, SimError};
+use grist_core::{CounterRng, SimError, check};
 
 use crate::wall::Axis;
 
@@ -60,6 +60,16 @@ impl Region {
                 std::f64::consts::PI * radius * radius * (hi - lo).max(0.0)
             }
             Region::Sphere { radius, .. } => 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3),
+        }
+    }
+
+    /// Radius of the largest ball the region holds, m: half the smallest edge of a box, the
+    /// smaller of the radius and half the length of a cylinder, the radius of a sphere.
+    pub fn max_ball_radius(&self) -> f64 {
+        match *self {
+            Region::Box { lo, hi } => 0.5 * (hi - lo).min_element(),
+            Region::Cylinder { radius, lo, hi, .. } => radius.min(0.5 * (hi - lo)),
+            Region::Sphere { radius, .. } => radius,
         }
     }
 
@@ -133,12 +143,12 @@ impl Region {
         None
     }
 
-    /// Checks the geometry; errors name `field`.
+    /// Checks the geometry, each field by itself; errors name `field.lo`, `field.hi`,
+    /// `field.center` or `field.radius`.
     pub fn validate(&self, field: &str) -> Result<(), SimError> {
-        let ok = match *self {
-            Region::Box { lo, hi } => {
-                lo.is_finite() && hi.is_finite() && (0..3).all(|a| hi[a] > lo[a])
-            }
+        let at = |name: &str| format!("{field}.{name}");
+        match *self {
+            Region::Box { lo, hi } => check::bounds(field, lo, hi),
             Region::Cylinder {
                 radius,
                 lo,
@@ -146,23 +156,25 @@ impl Region {
                 center,
                 ..
             } => {
-                radius.is_finite()
-                    && radius > 0.0
-                    && hi > lo
-                    && center.0.is_finite()
-                    && center.1.is_finite()
+                check::finite_scalar(&at("center[0]"), center.0)?;
+                check::finite_scalar(&at("center[1]"), center.1)?;
+                check::positive(&at("radius"), radius, "m")?;
+                check::finite_scalar(&at("lo"), lo)?;
+                check::finite_scalar(&at("hi"), hi)?;
+                if !(hi > lo && (hi - lo).is_finite()) {
+                    return Err(SimError::config(
+                        at("hi"),
+                        format!(
+                            "must exceed `{field}.lo` by a finite length (m), got lo = {lo}, hi = {hi}"
+                        ),
+                    ));
+                }
+                Ok(())
             }
             Region::Sphere { center, radius } => {
-                center.is_finite() && radius.is_finite() && radius > 0.0
+                check::finite(&at("center"), center)?;
+                check::positive(&at("radius"), radius, "m")
             }
-        };
-        if ok {
-            Ok(())
-        } else {
-            Err(SimError::config(
-                field,
-                "region must be finite with positive extent (hi > lo, radius > 0)",
-            ))
         }
     }
 }
