@@ -17,6 +17,29 @@ use indicatif::{ProgressBar, ProgressStyle};
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Memory cap, bytes (`8e9`, or with a suffix: `8G`, `500M`): grids, packings and input
+    /// files estimated above it are refused before they are allocated. Default: the
+    /// machine's available memory (`GRIST_MAX_MEMORY` also lowers it).
+    #[arg(long, global = true, value_parser = parse_bytes)]
+    max_memory: Option<u64>,
+}
+
+/// `8e9`, `8G`, `500M`, `64K` as bytes.
+fn parse_bytes(text: &str) -> Result<u64, String> {
+    let t = text.trim();
+    let (number, scale) = match t.char_indices().last() {
+        Some((k, 'K' | 'k')) => (&t[..k], 1e3),
+        Some((k, 'M' | 'm')) => (&t[..k], 1e6),
+        Some((k, 'G' | 'g')) => (&t[..k], 1e9),
+        Some((k, 'T' | 't')) => (&t[..k], 1e12),
+        _ => (t, 1.0),
+    };
+    match number.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v * scale >= 1.0 => Ok((v * scale) as u64),
+        _ => Err(format!(
+            "`{text}` is not a positive number of bytes (8e9, 8G, 500M)"
+        )),
+    }
 }
 
 /// The options `run` and `resume` share.
@@ -61,6 +84,9 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Some(cap) = cli.max_memory {
+        grist_core::memory::set_cap(cap);
+    }
     let result = match cli.command {
         Command::Check { scenario } => check(&scenario),
         Command::Run {

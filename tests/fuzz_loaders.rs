@@ -6,53 +6,20 @@
 //! The time is `GRIST_FUZZ_SECONDS` (default 10; `.ci/run` gives 60). Mutations are drawn
 //! from a counter-based generator, so a failure is reproduced by its printed round number.
 
-// A global allocator cannot be written without `unsafe`; this test binary is the only place
-// in the workspace that needs it.
-#![allow(unsafe_code)]
+mod counting;
 
 use std::{
-    alloc::{GlobalAlloc, Layout, System},
     panic::{AssertUnwindSafe, catch_unwind},
     path::{Path, PathBuf},
-    sync::atomic::{AtomicUsize, Ordering},
+    sync::atomic::Ordering,
     time::{Duration, Instant},
 };
 
+use counting::{LIMIT, REFUSED};
 use grist::core::{CounterRng, RngStream};
 
-/// Largest single allocation a loader may ask for on any input, bytes.
-const LIMIT: usize = 1 << 30;
-
-/// The system allocator, refusing (and counting) requests above [`LIMIT`].
-struct Bounded;
-
-static REFUSED: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Bounded {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if layout.size() > LIMIT {
-            REFUSED.fetch_add(1, Ordering::SeqCst);
-            return std::ptr::null_mut();
-        }
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: `ptr` came from `System.alloc` with this layout.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if new_size > LIMIT {
-            REFUSED.fetch_add(1, Ordering::SeqCst);
-            return std::ptr::null_mut();
-        }
-        // SAFETY: as `alloc`; `ptr` came from this allocator with `layout`.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static ALLOCATOR: Bounded = Bounded;
+static ALLOCATOR: counting::Counting = counting::Counting;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -63,6 +63,7 @@ impl SimPlugin for DemPlugin {
         for (k, i) in self.insert.iter().enumerate() {
             i.validate(k, &self.materials)?;
         }
+        insert::memory::check_memory(&self.insert, self.walls.len())?;
         let world = sim.world_mut();
         world.insert_resource(self.materials.clone());
         world.insert_resource(Walls(self.walls.clone()));

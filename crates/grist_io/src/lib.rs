@@ -7,6 +7,7 @@ pub mod atomic;
 pub mod dump;
 pub mod particles_csv;
 pub mod pvd;
+pub mod read;
 pub mod residence;
 pub mod state;
 pub mod summary;

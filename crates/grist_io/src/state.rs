@@ -153,9 +153,11 @@ impl SteadyStateFile {
 
     /// Reads and checks a state file.
     pub fn read(path: &Path) -> Result<Self, StateError> {
-        let bytes = std::fs::read(path).map_err(|e| StateError::Io {
+        // A state file is read into arrays of about its own size.
+        let limit = crate::read::limit_for(2, u64::MAX);
+        let bytes = crate::read::read_bounded(path, limit).map_err(|message| StateError::Io {
             path: path.display().to_string(),
-            message: e.to_string(),
+            message,
         })?;
         Self::from_bytes(&bytes).map_err(|what| StateError::Invalid {
             path: path.display().to_string(),

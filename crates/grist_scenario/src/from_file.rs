@@ -26,23 +26,27 @@ pub fn read_particles(
     group: Group,
     cx: &mut Context,
 ) -> Option<Vec<ParticleSpec>> {
-    match std::fs::metadata(file) {
-        Ok(m) if m.len() > MAX_BYTES => {
-            cx.problem(
-                at,
-                format!("`{}` is larger than {MAX_BYTES} bytes", file.display()),
-            );
-            return None;
-        }
-        _ => {}
-    }
-    let text = match std::fs::read_to_string(file) {
-        Ok(t) => t,
-        Err(e) => {
-            cx.problem(at, format!("cannot read `{}`: {e}", file.display()));
-            return None;
-        }
-    };
+    // The text stays in memory while its rows are parsed: half the cap at most.
+    let text =
+        match grist_io::read::read_text_bounded(file, grist_io::read::limit_for(2, MAX_BYTES)) {
+            Ok(t) => t,
+            Err(e) => {
+                cx.problem(at, e);
+                return None;
+            }
+        };
+    let rows = text.bytes().filter(|&b| b == b'\n').count() as f64 + 1.0;
+    let per_row = std::mem::size_of::<ParticleSpec>() as f64
+        + grist_dem::insert::memory::bytes_per_particle(0);
+    let needed = text.len() as f64 + rows * per_row;
+    cx.check(grist_core::memory::check(
+        at,
+        &format!(
+            "the text of `{}` and its {rows:.0} rows of particles",
+            file.display()
+        ),
+        needed,
+    ))?;
     let mut lines = text
         .lines()
         .enumerate()

@@ -131,16 +131,8 @@ fn looks_numeric(v: &str) -> bool {
 /// Reads, parses and checks the scenario `file`. The output folder is `out_dir`, or
 /// `out/<name>` when `None`. Nothing is written.
 pub fn load(file: &Path, out_dir: Option<&Path>) -> Result<Loaded, ScenarioError> {
-    let too_big = std::fs::metadata(file).is_ok_and(|m| m.len() > MAX_SCENARIO_BYTES);
-    if too_big {
-        return Err(ScenarioError::single(
-            file,
-            None,
-            format!("larger than {MAX_SCENARIO_BYTES} bytes"),
-        ));
-    }
-    let text = std::fs::read_to_string(file)
-        .map_err(|e| ScenarioError::single(file, None, format!("cannot read: {e}")))?;
+    let text = grist_io::read::read_text_bounded(file, MAX_SCENARIO_BYTES)
+        .map_err(|e| ScenarioError::single(file, None, e))?;
     load_str(file, &text, out_dir)
 }
 

@@ -535,8 +535,8 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Restart, String> {
 
 /// Reads the restart file `path`.
 pub fn read(path: &Path) -> Result<Restart, String> {
-    let bytes =
-        std::fs::read(path).map_err(|e| format!("cannot read `{}`: {e}", path.display()))?;
+    // The RON text is parsed into a state several times its size.
+    let bytes = grist_io::read::read_bounded(path, grist_io::read::limit_for(8, u64::MAX))?;
     from_bytes(&bytes).map_err(|e| format!("restart file `{}` is {e}", path.display()))
 }
 

@@ -1,6 +1,7 @@
 //! Seeded insertion: random non-overlapping packing, lattices, pouring at a rate, and explicit
 //! particle lists.
 
+pub mod memory;
 mod order;
 mod overlap;
 pub mod radius;
