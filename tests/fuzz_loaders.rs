@@ -183,3 +183,112 @@ fn mutated_scenario_and_state_files_never_panic_nor_allocate_without_bound() {
     );
     assert!(rounds > 0);
 }
+
+/// What the keyword-pointing fuzz puts in place of each number: the non-finite values, a
+/// negative, zero, the extremes of a double, a fraction where an integer may be expected and
+/// an integer too large for any integer keyword.
+const REPLACEMENTS: &[&str] = &[
+    "NaN",
+    "inf",
+    "-1",
+    "0",
+    "1e308",
+    "-1e308",
+    "0.5",
+    "99999999999999999999999",
+];
+
+/// Whether `message` names `path` or a value that holds it (`insert[0].region` for
+/// `insert[0].region.lo[2]`) between backticks.
+fn names_path(message: &str, path: &str) -> bool {
+    message.split('`').skip(1).step_by(2).any(|t| {
+        !t.is_empty()
+            && (t == path
+                || path
+                    .strip_prefix(t)
+                    .is_some_and(|rest| rest.starts_with(['.', '['])))
+    })
+}
+
+/// The first message `grist check` gives for `text` (as the scenario `file`), if it refuses it.
+fn refusal(file: &Path, text: &str, out: &Path) -> Option<String> {
+    let result = catch_unwind(AssertUnwindSafe(|| {
+        grist::scenario::load_str(file, text, Some(out)).and_then(|l| l.build(1).map(|_| ()))
+    }));
+    match result {
+        Ok(Ok(())) => None,
+        Ok(Err(e)) => Some(e.diagnostics[0].message.clone()),
+        Err(_) => panic!("{}: the loader panicked on\n{text}", file.display()),
+    }
+}
+
+/// Replaces every number of every bundled and good scenario, one at a time, by each of
+/// [`REPLACEMENTS`], and loads and builds the result (what `grist check` does): the
+/// scenario is either valid or refused, and a refusal's first message names the keyword that
+/// was changed (or a value that holds it), not another. The mutations are shared among the
+/// machine's cores.
+#[test]
+fn a_bad_number_is_reported_under_its_own_keyword() {
+    let files: Vec<(PathBuf, String)> = ron_files(&root().join("assets/scenarios"))
+        .into_iter()
+        .chain(ron_files(&root().join("tests/scenarios/good")))
+        .map(|p| {
+            let text = std::fs::read_to_string(&p).unwrap();
+            (p, text)
+        })
+        .collect();
+    let mut jobs = Vec::new();
+    for (k, (file, text)) in files.iter().enumerate() {
+        let numbers = grist::scenario::Locator::new(text).numbers();
+        assert!(!numbers.is_empty(), "{}", file.display());
+        for n in numbers {
+            for r in REPLACEMENTS {
+                jobs.push((k, n.clone(), *r));
+            }
+        }
+    }
+    let out = std::env::temp_dir().join(format!("grist_keyword_fuzz_{}", std::process::id()));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let refused = std::sync::atomic::AtomicUsize::new(0);
+    let wrong = std::sync::Mutex::new(Vec::new());
+    let workers = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let start = Instant::now();
+    std::thread::scope(|s| {
+        for _ in 0..workers {
+            s.spawn(|| {
+                loop {
+                    let j = next.fetch_add(1, Ordering::SeqCst);
+                    let Some((k, n, r)) = jobs.get(j) else {
+                        break;
+                    };
+                    let (file, text) = &files[*k];
+                    let mutated = format!("{}{r}{}", &text[..n.bytes.start], &text[n.bytes.end..]);
+                    if let Some(first) = refusal(file, &mutated, &out) {
+                        refused.fetch_add(1, Ordering::SeqCst);
+                        if !names_path(&first, &n.path) {
+                            let line = format!("{}: `{}` = {r}: {first}", file.display(), n.path);
+                            wrong.lock().unwrap().push(line);
+                        }
+                    }
+                }
+            });
+        }
+    });
+    let _ = std::fs::remove_dir_all(&out);
+    let wrong = wrong.into_inner().unwrap();
+    println!(
+        "{} mutations of the numbers of {} scenarios in {:.0} s: {} refused, {} naming another keyword",
+        jobs.len(),
+        files.len(),
+        start.elapsed().as_secs_f64(),
+        refused.load(Ordering::SeqCst),
+        wrong.len()
+    );
+    assert!(
+        wrong.is_empty(),
+        "{} refusals name another keyword:\n{}",
+        wrong.len(),
+        wrong.join("\n")
+    );
+    assert_eq!(REFUSED.load(Ordering::SeqCst), 0);
+}

@@ -17,7 +17,7 @@ pub enum SimError {
     },
     /// The timestep exceeds the Rayleigh time of the smallest particle.
     #[error(
-        "dt = {dt:e} s exceeds the Rayleigh time {rayleigh:e} s of the smallest particle (material `{material}`, radius {radius:e} m); reduce dt below {limit:e} s"
+        "dt = {dt:e} s exceeds the Rayleigh time {rayleigh:e} s of the smallest particle (material `materials.{material}`, radius {radius:e} m); reduce dt below {limit:e} s"
     )]
     TimestepTooLarge {
         /// The timestep, s.

@@ -37,7 +37,10 @@ impl EulerGrid {
         }
         let l = hi - lo;
         if !(l.is_finite() && l.min_element() > 0.0) {
-            return Err(SimError::config(field, "the grid box must have hi > lo"));
+            return Err(SimError::config(
+                field,
+                format!("{what} must have a finite extent with hi > lo"),
+            ));
         }
         let cells = (l / h0 + 1e-6).floor();
         if let Some(a) = (0..3).find(|&a| cells[a] < 1.0) {
@@ -55,7 +58,7 @@ impl EulerGrid {
         if total > u32::MAX as f64 {
             return Err(SimError::config(
                 field,
-                format!("{total:e} cells of {h0} m: more than 2^32 - 1; choose larger cells"),
+                format!("{total:e} cells of {h0} m in {what}: more than 2^32 - 1; choose larger cells"),
             ));
         }
         let n = cells.as_uvec3();
@@ -116,14 +119,14 @@ impl EulerGrid {
         let (lo, hi, what) = match region {
             Some(r) => {
                 let (lo, hi) = r.bounds();
-                (lo, hi, "the region")
+                (lo, hi, format!("`{at}.region`"))
             }
             None => {
                 let d = world.resource::<grist_core::Domain>();
-                (d.lo, d.hi, "the domain")
+                (d.lo, d.hi, "`domain`".to_owned())
             }
         };
-        Self::over(lo, hi, h0, &format!("{at}.{key}"), what)
+        Self::over(lo, hi, h0, &format!("{at}.{key}"), &what)
     }
 
     /// Number of cells.

@@ -61,7 +61,7 @@ impl MixingConfig {
         };
         if !(h.is_finite() && h > 0.0) {
             return Err(SimError::config(
-                format!("{at}.cell_size"),
+                format!("{at}.{}", self.cell_size.keyword()),
                 format!("must be > 0, got {h}"),
             ));
         }

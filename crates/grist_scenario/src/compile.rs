@@ -40,6 +40,8 @@ pub struct Context {
     pub groups: Vec<String>,
     /// Whether the domain itself is valid (checks against it are skipped otherwise).
     pub domain_ok: bool,
+    /// The largest radius the insertions create, m (0 before they are compiled).
+    pub max_radius: f64,
     /// Averaging systems declared so far: `(id, level)`, level 0 for cell averages, 1 with
     /// time averages, 2 with a `converged` flag.
     pub euler_systems: Vec<(String, u8, Vec<grist_euler::Property>)>,
@@ -282,6 +284,7 @@ pub fn compile(scenario: Scenario, base_dir: &Path, out_dir: &Path) -> Result<Pl
         materials: Materials::default(),
         groups: Vec::new(),
         domain_ok: true,
+        max_radius: 0.0,
         euler_systems: Vec::new(),
         references: Vec::new(),
         outputs: Vec::new(),
@@ -315,6 +318,7 @@ pub fn compile(scenario: Scenario, base_dir: &Path, out_dir: &Path) -> Result<Pl
         .enumerate()
         .filter_map(|(k, i)| entries::compile_insert(k, i, &mut cx))
         .collect();
+    cx.max_radius = insert.iter().map(Insert::max_radius).fold(0.0, f64::max);
     // Groups the stages create exist for the systems that name them.
     for (k, stage) in s.stages.iter().enumerate() {
         if let crate::stage::Stage::SetGroup { group, region } = stage {

@@ -153,7 +153,7 @@ fn check_inside(at: &str, region: &Region, cx: &mut Context) -> bool {
         cx.problem(
             format!("{at}.region"),
             format!(
-                "reaches outside the domain: region spans {:?}..{:?} m, domain {:?}..{:?} m",
+                "reaches outside `domain`: region spans {:?}..{:?} m, domain {:?}..{:?} m",
                 lo.to_array(),
                 hi.to_array(),
                 d.lo.to_array(),

@@ -185,8 +185,10 @@ pub fn read_particles(
                 file,
                 (lineno, col_of(line, column[0])),
                 format!(
-                    "particle at {:?} m is outside the domain",
-                    p.position.to_array()
+                    "particle at {:?} m is outside `domain` ({:?}..{:?} m)",
+                    p.position.to_array(),
+                    cx.domain.lo.to_array(),
+                    cx.domain.hi.to_array()
                 ),
             );
             return None;

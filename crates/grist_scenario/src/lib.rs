@@ -192,10 +192,17 @@ impl Loaded {
                     .systems
                     .iter()
                     .position(|d| d.spec().id() == Some(head));
-                let field = match k {
-                    Some(k) if rest.is_empty() => format!("systems[{k}]"),
-                    Some(k) => format!("systems[{k}].{rest}"),
-                    None => field,
+                let (field, message) = match k {
+                    // The plugin names its own keywords after its id in the message too.
+                    Some(k) => (
+                        if rest.is_empty() {
+                            format!("systems[{k}]")
+                        } else {
+                            format!("systems[{k}].{rest}")
+                        },
+                        message.replace(&format!("`{head}."), &format!("`systems[{k}]."))
+                    ),
+                    None => (field, message),
                 };
                 SimError::Config { field, message }
             }

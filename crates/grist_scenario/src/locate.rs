@@ -24,6 +24,19 @@ struct Span {
     end: Position,
     /// The text of a scalar value (a number or an identifier such as `NaN`); empty otherwise.
     scalar: String,
+    /// Byte offsets of the value in the text.
+    bytes: std::ops::Range<usize>,
+}
+
+/// One number of a document: where it is and what it says.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct NumberAt {
+    /// Its path (`insert[0].region.lo[2]`).
+    pub path: String,
+    /// Its byte offsets in the text.
+    pub bytes: std::ops::Range<usize>,
+    /// Its text (`1e-5`).
+    pub text: String,
 }
 
 /// Positions of every value of a RON document, by path.
@@ -38,6 +51,7 @@ impl Locator {
         let mut s = Scanner {
             chars: text.chars().collect(),
             at: 0,
+            byte: 0,
             line: 1,
             col: 1,
             out: HashMap::new(),
@@ -69,6 +83,26 @@ impl Locator {
             .filter(|(_, s)| key(s.start) >= key(pos))
             .min_by_key(|(path, s)| (key(s.start), usize::MAX - path.len()))
             .map(|(path, _)| path.as_str())
+    }
+
+    /// Every number of the document (a scalar that starts with a digit, a sign or a point),
+    /// in document order: what a fuzz test mutates one at a time.
+    pub fn numbers(&self) -> Vec<NumberAt> {
+        let mut out: Vec<NumberAt> = self
+            .spans
+            .iter()
+            .filter(|(_, s)| {
+                s.scalar
+                    .starts_with(|c: char| c.is_ascii_digit() || matches!(c, '-' | '+' | '.'))
+            })
+            .map(|(path, s)| NumberAt {
+                path: path.clone(),
+                bytes: s.bytes.clone(),
+                text: s.scalar.clone(),
+            })
+            .collect();
+        out.sort_by_key(|n| n.bytes.start);
+        out
     }
 
     /// The path of the deepest value whose text holds `pos` (a parser error inside a value,
@@ -111,6 +145,8 @@ fn key(p: Position) -> (usize, usize) {
 struct Scanner {
     chars: Vec<char>,
     at: usize,
+    /// The byte offset of `at`.
+    byte: usize,
     line: usize,
     col: usize,
     out: HashMap<String, Span>,
@@ -136,6 +172,7 @@ impl Scanner {
     fn bump(&mut self) -> Option<char> {
         let c = self.peek()?;
         self.at += 1;
+        self.byte += c.len_utf8();
         if c == '\n' {
             self.line += 1;
             self.col = 1;
@@ -245,6 +282,7 @@ impl Scanner {
     fn value_here(&mut self, path: String) {
         let start = self.pos();
         let from = self.at;
+        let from_byte = self.byte;
         self.value_body(&path);
         let scalar = self.chars[from..self.at.min(self.chars.len())]
             .iter()
@@ -255,7 +293,19 @@ impl Scanner {
             scalar.trim().to_owned()
         };
         let end = self.pos();
-        self.out.entry(path).or_insert(Span { start, end, scalar });
+        // Trailing blanks are not part of the value.
+        let trailing: usize = self.chars[from..self.at.min(self.chars.len())]
+            .iter()
+            .rev()
+            .take_while(|c| c.is_whitespace())
+            .map(|c| c.len_utf8())
+            .sum();
+        self.out.entry(path).or_insert(Span {
+            start,
+            end,
+            scalar,
+            bytes: from_byte..self.byte - trailing,
+        });
     }
 
     /// The value at the cursor, its nested values indexed under `path`.
@@ -373,14 +423,14 @@ impl Scanner {
                 }
                 Some(c) if c.is_alphabetic() || c == '_' => {
                     // `name: value`, or a positional value that starts with an identifier.
-                    let save = (self.at, self.line, self.col);
+                    let save = (self.at, self.byte, self.line, self.col);
                     let name = self.ident();
                     self.skip_space();
                     if self.peek() == Some(':') {
                         self.bump();
                         self.value(join(path, &name));
                     } else {
-                        (self.at, self.line, self.col) = save;
+                        (self.at, self.byte, self.line, self.col) = save;
                         self.value(format!("{path}[{k}]"));
                         k += 1;
                     }

@@ -77,14 +77,14 @@ impl AddForceConfig {
         if let Some(b) = self.boundary {
             if !(0.0..=1.0).contains(&b.limit) {
                 return Err(SimError::config(
-                    format!("{at}.force_boundary_vf.limit"),
-                    format!("must be in [0, 1], got {}", b.limit),
+                    format!("{at}.force_boundary_vf[0]"),
+                    format!("the limit must be in [0, 1], got {}", b.limit),
                 ));
             }
             if !b.factor.is_finite() {
                 return Err(SimError::config(
-                    format!("{at}.force_boundary_vf.factor"),
-                    format!("must be finite (m/s²), got {}", b.factor),
+                    format!("{at}.force_boundary_vf[1]"),
+                    format!("the factor must be finite (m/s²), got {}", b.factor),
                 ));
             }
         }
@@ -94,14 +94,14 @@ impl AddForceConfig {
         if let Some(d) = self.density {
             if !(d.diffusivity.is_finite() && d.diffusivity >= 0.0) {
                 return Err(SimError::config(
-                    format!("{at}.force_density_vf.diffusivity"),
-                    format!("must be >= 0 m²/s, got {}", d.diffusivity),
+                    format!("{at}.force_density_vf[0]"),
+                    format!("the diffusivity must be >= 0 m²/s, got {}", d.diffusivity),
                 ));
             }
             if !(d.time.is_finite() && d.time > 0.0) {
                 return Err(SimError::config(
-                    format!("{at}.force_density_vf.time"),
-                    format!("must be > 0 s, got {}", d.time),
+                    format!("{at}.force_density_vf[1]"),
+                    format!("the time must be > 0 s, got {}", d.time),
                 ));
             }
         }
@@ -223,7 +223,14 @@ impl AddForcePlugin {
         let key = a.cell_size.keyword();
         let own_grid = EulerGrid::for_world(world, a.cell_size, c.region.as_ref(), &c.id)?;
         if let Some(why) = grid_difference(&own_grid, &grid) {
-            return Err(SimError::config(format!("{}.{key}", c.id), why));
+            let over = match c.region {
+                Some(_) => format!("`{}.region`", c.id),
+                None => "`domain`".to_owned(),
+            };
+            return Err(SimError::config(
+                format!("{}.{key}", c.id),
+                format!("over {over}, {why}"),
+            ));
         }
         let own = EulerField::spawn(world, &own_config)?;
         let mut scalars = world.resource_mut::<GlobalScalars>();

@@ -64,6 +64,33 @@ impl ContactConfig {
     }
 }
 
+/// The first periodic axis of `domain` too short for the contact range `2·r_max + skin` (m):
+/// `(axis, range, length)`. The neighbour cells need at least two ranges per periodic axis.
+pub fn periodic_axis_too_short(domain: &Domain, r_max: f64, skin: f64) -> Option<(usize, f64, f64)> {
+    let range = (2.0 * r_max + skin).max(f64::MIN_POSITIVE);
+    let l = domain.length();
+    (0..3)
+        .find(|&a| domain.periodic[a] && range >= 0.5 * l[a])
+        .map(|a| (a, range, l[a]))
+}
+
+impl ContactConfig {
+    /// Checks that every periodic axis of `domain` holds two contact ranges of particles up to
+    /// `r_max` (m); the error names `<at>.skin` and the domain.
+    pub fn check_periodic_range(&self, at: &str, domain: &Domain, r_max: f64) -> Result<(), SimError> {
+        match periodic_axis_too_short(domain, r_max, self.skin) {
+            None => Ok(()),
+            Some((a, range, l)) => Err(SimError::config(
+                format!("{at}.skin"),
+                format!(
+                    "the contact range 2·r_max + skin = {range:e} m (largest radius {r_max:e} m) must be under half the periodic {} axis of `domain` ({l:e} m)",
+                    ["x", "y", "z"][a]
+                ),
+            )),
+        }
+    }
+}
+
 /// Adds particle and wall contacts to a simulation.
 #[derive(Clone, Debug, Default)]
 pub struct ContactPlugin(pub ContactConfig);

@@ -34,17 +34,15 @@ pub(crate) fn rebuild(
     let n = rows.len();
     let r_max = rows.iter().map(|g| g.r).fold(0.0, f64::max);
     let cell = (2.0 * r_max + skin).max(f64::MIN_POSITIVE);
-    let l = domain.length();
-    for a in 0..3 {
-        if domain.periodic[a] && cell >= 0.5 * l[a] && n > 0 {
-            return Err(SimError::config(
-                "domain",
-                format!(
-                    "a periodic axis must be longer than twice the contact range 2·r_max + skin = {cell:e} m (axis {a} is {:e} m)",
-                    l[a]
-                ),
-            ));
-        }
+    if let Some((a, range, l)) = super::periodic_axis_too_short(domain, r_max, skin)
+        && n > 0
+    {
+        return Err(SimError::config(
+            "domain",
+            format!(
+                "a periodic axis must be longer than twice the contact range 2·r_max + skin = {range:e} m (axis {a} is {l:e} m)"
+            ),
+        ));
     }
     let (lo, hi) = rows
         .iter()

@@ -96,10 +96,16 @@ pub fn check_memory(commands: &[Insert], walls: usize) -> Result<(), SimError> {
     let per = bytes_per_particle(walls);
     let mut total = 0.0;
     for (k, c) in commands.iter().enumerate() {
-        total += c.estimated_count();
+        let n = c.estimated_count();
+        total += n;
+        let at = format!("insert[{k}]");
+        let what = match c {
+            Insert::Pour { .. } => format!("`{at}.rate` × `{at}.until` = {n:.3e} particles"),
+            _ => format!("{n:.3e} particles"),
+        };
         grist_core::memory::check(
-            &c.count_keyword(&format!("insert[{k}]")),
-            &format!("{total:.3e} particles of {per:.0} bytes (insertions 0 to {k})"),
+            &c.count_keyword(&at),
+            &format!("{what} ({total:.3e} with the insertions before) of {per:.0} bytes"),
             total * per,
         )?;
     }

@@ -146,6 +146,9 @@ impl SystemKind for ContactsDef {
             skin: self.skin,
         };
         cx.check(config.validate(at))?;
+        if cx.domain_ok {
+            cx.check(config.check_periodic_range(at, &cx.domain, cx.max_radius))?;
+        }
         Some(Arc::new(ContactPlugin(config)))
     }
 }
