@@ -70,6 +70,10 @@ pub fn check(field: &str, what: &str, bytes: f64) -> Result<(), SimError> {
 pub fn human(bytes: f64) -> String {
     if !bytes.is_finite() {
         "more than any machine has".into()
+    } else if bytes >= 1e15 {
+        format!("{bytes:.2e} bytes")
+    } else if bytes >= 1e12 {
+        format!("{:.1} TB", bytes / 1e12)
     } else if bytes >= 1e9 {
         format!("{:.1} GB", bytes / 1e9)
     } else {

@@ -197,7 +197,8 @@ impl Wall {
                     return Err(SimError::config(
                         format!("walls.{}.normal", self.id),
                         format!(
-                            "the wall cuts the periodic {} axis (normal {:?}): a wall cannot face along a periodic axis; make the axis non-periodic or the normal normal to it",
+                            "`{}` faces along the periodic {} axis (normal {:?}): a wall cannot cut a periodic axis (as in LAMMPS); make the axis non-periodic or drop the wall",
+                            self.id,
                             NAMES[a],
                             normal.to_array()
                         ),

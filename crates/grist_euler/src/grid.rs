@@ -58,7 +58,9 @@ impl EulerGrid {
         if total > u32::MAX as f64 {
             return Err(SimError::config(
                 field,
-                format!("{total:e} cells of {h0} m in {what}: more than 2^32 - 1; choose larger cells"),
+                format!(
+                    "{total:e} cells of {h0} m in {what}: more than 2^32 - 1; choose larger cells"
+                ),
             ));
         }
         let n = cells.as_uvec3();

@@ -69,6 +69,15 @@ pub(crate) fn compile_walls(defs: &[WallDef], cx: &mut Context) -> Vec<Wall> {
                 inside,
                 ..
             } => {
+                let finite = [center.0, center.1]
+                    .iter()
+                    .enumerate()
+                    .try_for_each(|(k, &c)| {
+                        grist_core::check::finite_scalar(&format!("{at}.center[{k}]"), c)
+                    });
+                if cx.check(finite).is_none() {
+                    continue;
+                }
                 let mut c = DVec3::ZERO;
                 let (a, b) = match axis.index() {
                     0 => (1, 2),

@@ -200,7 +200,7 @@ impl Loaded {
                         } else {
                             format!("systems[{k}].{rest}")
                         },
-                        message.replace(&format!("`{head}."), &format!("`systems[{k}]."))
+                        message.replace(&format!("`{head}."), &format!("`systems[{k}].")),
                     ),
                     None => (field, message),
                 };

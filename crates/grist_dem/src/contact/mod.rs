@@ -66,7 +66,11 @@ impl ContactConfig {
 
 /// The first periodic axis of `domain` too short for the contact range `2·r_max + skin` (m):
 /// `(axis, range, length)`. The neighbour cells need at least two ranges per periodic axis.
-pub fn periodic_axis_too_short(domain: &Domain, r_max: f64, skin: f64) -> Option<(usize, f64, f64)> {
+pub fn periodic_axis_too_short(
+    domain: &Domain,
+    r_max: f64,
+    skin: f64,
+) -> Option<(usize, f64, f64)> {
     let range = (2.0 * r_max + skin).max(f64::MIN_POSITIVE);
     let l = domain.length();
     (0..3)
@@ -77,7 +81,12 @@ pub fn periodic_axis_too_short(domain: &Domain, r_max: f64, skin: f64) -> Option
 impl ContactConfig {
     /// Checks that every periodic axis of `domain` holds two contact ranges of particles up to
     /// `r_max` (m); the error names `<at>.skin` and the domain.
-    pub fn check_periodic_range(&self, at: &str, domain: &Domain, r_max: f64) -> Result<(), SimError> {
+    pub fn check_periodic_range(
+        &self,
+        at: &str,
+        domain: &Domain,
+        r_max: f64,
+    ) -> Result<(), SimError> {
         match periodic_axis_too_short(domain, r_max, self.skin) {
             None => Ok(()),
             Some((a, range, l)) => Err(SimError::config(
