@@ -240,6 +240,15 @@ fn sigterm_writes_a_restart_file_and_the_resumed_run_completes_as_the_whole_one(
     for f in files(&out) {
         check(&f);
     }
+    // The thermo table ends on the step the signal stopped the run after.
+    let step: String = stderr
+        .split("after step ")
+        .nth(1)
+        .map(|t| t.chars().take_while(char::is_ascii_digit).collect())
+        .unwrap_or_default();
+    let thermo = std::fs::read_to_string(out.join("thermo.csv")).unwrap();
+    let last = thermo.lines().last().unwrap().split(',').next().unwrap();
+    assert_eq!(last, step, "{stderr}\n{thermo}");
     // The scenario's `Restart` system names the file the interrupted run writes.
     let o = Command::new(env!("CARGO_BIN_EXE_grist"))
         .args(["resume", "--quiet"])

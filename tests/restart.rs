@@ -257,6 +257,10 @@ fn a_non_finite_value_leaves_a_restart_file_of_the_last_good_step() {
         let summary = std::fs::read_to_string(dir.join("summary.json")).unwrap();
         assert!(summary.contains("last good step"), "{summary}");
         assert!(!dir.join(".replay").exists(), "scratch folder left behind");
+        // The thermo table ends on the last good step.
+        let thermo = std::fs::read_to_string(dir.join("thermo.csv")).unwrap();
+        let last = thermo.lines().last().unwrap().split(',').next().unwrap();
+        assert_eq!(last, (at - 1).to_string(), "{thermo}");
         let saved = restart::read(&file).unwrap();
         assert_eq!(
             (saved.world.step, saved.stage, saved.done),

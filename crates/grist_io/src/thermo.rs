@@ -73,16 +73,39 @@ pub fn last_row_step(text: &str) -> Option<u64> {
 
 /// Appends the current step's row to the table, unless that step already has one.
 pub fn write_row(world: &mut World) {
-    let clock = *world.resource::<SimClock>();
-    if world.resource::<ThermoTable>().last_step == Some(clock.step) {
+    let table = world.resource::<ThermoTable>();
+    let wall = table.started.elapsed().as_secs_f64();
+    let header = table.rows == 0;
+    let (step, text) = row_text(world, header, wall);
+    append_row(world, step, &text);
+}
+
+/// Appends to the table of `into` the row of the current step of `from`, a replay of the
+/// same run (the last good step of a run that met a non-finite value), unless `into` has a
+/// row of that step or a later one.
+pub fn append_row_of(from: &mut World, into: &mut World) {
+    let Some(table) = into.get_resource::<ThermoTable>() else {
+        return;
+    };
+    let step = from.resource::<SimClock>().step;
+    if table.last_step.is_some_and(|s| s >= step) {
         return;
     }
+    let wall = table.started.elapsed().as_secs_f64();
+    let header = table.rows == 0;
+    let (step, text) = row_text(from, header, wall);
+    append_row(into, step, &text);
+}
+
+/// The current step of `world` and its row (after the header, when `header`), with the wall
+/// time `wall` (s).
+fn row_text(world: &mut World, header: bool, wall: f64) -> (u64, String) {
+    let clock = *world.resource::<SimClock>();
     let particles = world.query::<&ParticleId>().iter(world).count();
     let ke = grist_dem::measure::kinetic_energy(world);
-    let scalars = world.resource::<GlobalScalars>().clone();
-    let table = world.resource::<ThermoTable>();
+    let scalars = world.resource::<GlobalScalars>();
     let mut text = String::new();
-    if table.rows == 0 {
+    if header {
         text.push_str("step,time,particles,kinetic_energy");
         for (name, _) in scalars.iter() {
             text.push(',');
@@ -90,7 +113,6 @@ pub fn write_row(world: &mut World) {
         }
         text.push_str(",wall_time\n");
     }
-    let wall = table.started.elapsed().as_secs_f64();
     text.push_str(&format!(
         "{},{:e},{particles},{ke:e}",
         clock.step,
@@ -100,13 +122,22 @@ pub fn write_row(world: &mut World) {
         text.push_str(&format!(",{v:e}"));
     }
     text.push_str(&format!(",{wall:.3}\n"));
+    (clock.step, text)
+}
+
+/// Appends the row `text` of `step` to the table of `world` with one `write`, unless that
+/// step already has a row; a failure stops the run.
+fn append_row(world: &mut World, step: u64, text: &str) {
+    let table = world.resource::<ThermoTable>();
+    if table.last_step == Some(step) {
+        return;
+    }
     let path = table.path.clone();
-    let result = append_whole(&path, table.rows == 0, text.as_bytes());
-    match result {
+    match append_whole(&path, table.rows == 0, text.as_bytes()) {
         Ok(()) => {
             let mut table = world.resource_mut::<ThermoTable>();
             table.rows += 1;
-            table.last_step = Some(clock.step);
+            table.last_step = Some(step);
             world.resource_mut::<OutputFiles>().record(&path);
         }
         Err(e) => world.resource_mut::<SimStatus>().fail(e),

@@ -280,6 +280,8 @@ impl Runner {
         let result = replay.stages(&mut Silent);
         let _ = std::fs::remove_dir_all(&scratch);
         result?;
+        // The last good step has its row in this run's table.
+        grist_io::thermo::append_row_of(replay.sim.world_mut(), self.sim.world_mut());
         if replay.sim.clock().step != step {
             return Err(SimError::config(
                 "restart",
