@@ -22,7 +22,8 @@ pub struct Scenario {
     pub dt: f64,
     /// Simulation box.
     pub domain: DomainDef,
-    /// Interval of the `thermo.csv` rows, steps (≥ 1). Default 1000.
+    /// Interval of the `thermo.csv` rows, steps (≥ 1); the last step of every run stage has a
+    /// row too. Default 1000.
     #[serde(default = "default_thermo_every")]
     pub thermo_every: u64,
     /// Materials by name, in file order.
