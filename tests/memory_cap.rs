@@ -54,6 +54,18 @@ fn peak_of(text: &str, steps: u64) -> (usize, Option<String>) {
     (counting::peak() - base, error)
 }
 
+/// `text` is refused within a second, naming `keyword` and the memory cap, after allocating
+/// less than 64 MiB.
+fn refused_at_once(text: &str, keyword: &str) {
+    let start = Instant::now();
+    let (used, e) = peak_of(text, 0);
+    let e = e.unwrap_or_else(|| panic!("twice the machine's memory was accepted ({keyword})"));
+    assert!(e.contains(keyword) && e.contains("memory cap"), "{e}");
+    assert!(start.elapsed().as_secs_f64() < 1.0, "{:?}", start.elapsed());
+    assert!(used < 64 << 20, "{used} bytes allocated before the refusal");
+    println!("{e}");
+}
+
 #[test]
 fn estimates_bound_the_allocations_and_twice_the_machine_is_refused_at_once() {
     let properties = [
@@ -90,30 +102,11 @@ fn estimates_bound_the_allocations_and_twice_the_machine_is_refused_at_once() {
     };
     // A grid twice the machine: cells of the edge that gives 2·available/per_cell cells.
     let cells = 2.0 * available as f64 / per_cell;
-    let side = 1.0;
-    let cell = side / cells.cbrt();
-    let start = Instant::now();
-    let (used, e) = peak_of(&scenario(side, 0.01, 100, cell), 0);
-    let e = e.expect("a grid of twice the machine's memory was accepted");
-    assert!(
-        e.contains("`systems[1].cell_size_absolute`") && e.contains("memory cap"),
-        "{e}"
-    );
-    assert!(start.elapsed().as_secs_f64() < 1.0, "{:?}", start.elapsed());
-    assert!(used < 64 << 20, "{used} bytes allocated before the refusal");
-    println!("{e}");
+    let text = scenario(1.0, 0.01, 100, 1.0 / cells.cbrt());
+    refused_at_once(&text, "`systems[1].cell_size_absolute`");
     // A packing twice the machine.
     let count = (2.0 * available as f64 / per_particle) as u64;
-    let start = Instant::now();
-    let (used, e) = peak_of(&scenario(10.0, 10.0, count, 1.0), 0);
-    let e = e.expect("a packing of twice the machine's memory was accepted");
-    assert!(
-        e.contains("`insert[0].count`") && e.contains("memory cap"),
-        "{e}"
-    );
-    assert!(start.elapsed().as_secs_f64() < 1.0, "{:?}", start.elapsed());
-    assert!(used < 64 << 20, "{used} bytes allocated before the refusal");
-    println!("{e}");
+    refused_at_once(&scenario(10.0, 10.0, count, 1.0), "`insert[0].count`");
     assert_eq!(
         counting::REFUSED.load(std::sync::atomic::Ordering::SeqCst),
         0

@@ -28,30 +28,27 @@ fn grew(bytes: usize) {
     PEAK.fetch_max(now, Ordering::SeqCst);
 }
 
+/// `allocate(layout)` unless the request is above [`LIMIT`], counting what it gives.
+fn counted(layout: Layout, allocate: impl FnOnce(Layout) -> *mut u8) -> *mut u8 {
+    if layout.size() > LIMIT {
+        REFUSED.fetch_add(1, Ordering::SeqCst);
+        return std::ptr::null_mut();
+    }
+    let p = allocate(layout);
+    if !p.is_null() {
+        grew(layout.size());
+    }
+    p
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if layout.size() > LIMIT {
-            REFUSED.fetch_add(1, Ordering::SeqCst);
-            return std::ptr::null_mut();
-        }
         // SAFETY: forwarded unchanged to the system allocator.
-        let p = unsafe { System.alloc(layout) };
-        if !p.is_null() {
-            grew(layout.size());
-        }
-        p
+        counted(layout, |l| unsafe { System.alloc(l) })
     }
     unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        if layout.size() > LIMIT {
-            REFUSED.fetch_add(1, Ordering::SeqCst);
-            return std::ptr::null_mut();
-        }
         // SAFETY: as `alloc`.
-        let p = unsafe { System.alloc_zeroed(layout) };
-        if !p.is_null() {
-            grew(layout.size());
-        }
-        p
+        counted(layout, |l| unsafe { System.alloc_zeroed(l) })
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         LIVE.fetch_sub(layout.size(), Ordering::SeqCst);
