@@ -88,8 +88,9 @@ pub type CellValues<'a> = (
 /// Bytes one cell costs an averaging system of `properties` (with time averages when
 /// `temporal`, with steady-state detection when `steady`): its entity (the components, their
 /// change ticks, the entity's row and metadata, with table columns counted at the twice their
-/// length a doubling `Vec` may reach) and its rows in the system's arrays. The estimate the
-/// memory check compares with the cap before any cell is spawned.
+/// length a doubling `Vec` may reach), its rows in the system's arrays, and what writing it
+/// out costs while a dump or a state file is written (the values and their base64 text). The
+/// estimate the memory check compares with the cap before any cell is spawned.
 pub fn bytes_per_cell(properties: &[Property], temporal: bool, steady: bool) -> f64 {
     use std::mem::size_of;
     let width: usize = properties.iter().map(|p| p.components()).sum();
@@ -121,7 +122,9 @@ pub fn bytes_per_cell(properties: &[Property], temporal: bool, steady: bool) -> 
     if steady {
         arrays += 2 * width * f + width * size_of::<u64>();
     }
-    (2 * columns + heap + meta + arrays) as f64
+    // A `.vti` dump or a state file: the values, then their base64 text (4/3 as long).
+    let output = width * f + width * f * 4 / 3;
+    (2 * columns + heap + meta + arrays + output) as f64
 }
 
 /// Spawns one entity per cell of `grid` for the owner entity `owner`, with [`CellOf`],

@@ -19,8 +19,9 @@ const PAIRS_PER_PARTICLE: usize = 8;
 /// their change ticks, the entity's row and metadata, table columns counted at twice their
 /// length, which a doubling `Vec` may reach), its record in the contact working set (the
 /// dense copies, forces, build positions, neighbour list and tangential histories of
-/// [`PAIRS_PER_PARTICLE`] pairs and of every wall) and its share of an insertion's placement
-/// index.
+/// [`PAIRS_PER_PARTICLE`] pairs and of every wall), its share of an insertion's placement
+/// index, and what a `.vtu` dump of it costs while it is written (its fields, then their
+/// base64 text).
 pub fn bytes_per_particle(walls: usize) -> f64 {
     let ticks = 2 * size_of::<u32>();
     let components = size_of::<ParticleId>()
@@ -42,7 +43,10 @@ pub fn bytes_per_particle(walls: usize) -> f64 {
     let wall_history = walls * v;
     // The rebuild's gathered rows and cell coordinates, the placement index and spots.
     let scratch = 2 * v + 3 * 8 + 4 + 2 * (v + 8);
-    (entity + dense + pairs + wall_history + scratch) as f64
+    // A dump's position, id, radius, mass, v, omega, f and group, and their base64 text.
+    let fields = 4 * v + 3 * 8 + 2;
+    let dump = fields + fields * 4 / 3;
+    (entity + dense + pairs + wall_history + scratch + dump) as f64
 }
 
 impl Insert {
