@@ -197,6 +197,17 @@ fn damaged_restart_files_are_refused_with_a_clear_error() {
         );
         assert!(!dir.join("x").exists(), "{name}: output written");
     }
+    // What is not a regular file is refused at once, never read until memory runs out.
+    for (file, message) in [
+        (Path::new("/dev/zero"), "is not a regular file"),
+        (dir.as_path(), "is a folder, not a file"),
+    ] {
+        let o = grist(&["resume", "--quiet", "--out"], &[&dir.join("x"), file]);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{}: {stderr}", file.display());
+        assert!(stderr.contains(message), "{stderr}");
+        assert!(!dir.join("x").exists(), "output written");
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
