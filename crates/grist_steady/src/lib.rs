@@ -4,6 +4,7 @@
 
 pub mod compare;
 pub mod density;
+pub mod fluctuation;
 pub mod force;
 pub mod target;
 
