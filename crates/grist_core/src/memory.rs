@@ -9,6 +9,9 @@ use crate::SimError;
 /// The environment variable that lowers the cap, bytes (`GRIST_MAX_MEMORY=8e9`).
 pub const ENV: &str = "GRIST_MAX_MEMORY";
 
+/// The cap where the system does not say how much memory it has, bytes (16 GiB).
+pub const FALLBACK: u64 = 16 << 30;
+
 /// A cap set by the program (the `--max-memory` option), bytes; 0 when none is set.
 static SET_CAP: AtomicU64 = AtomicU64::new(0);
 
@@ -26,13 +29,16 @@ pub fn available() -> Option<u64> {
     Some(kib.saturating_mul(1024))
 }
 
-/// The cap and where it comes from: the smallest of the machine's available memory, the
-/// [`ENV`] variable and [`set_cap`].
+/// The cap and where it comes from: the smallest of the machine's available memory (or
+/// [`FALLBACK`] where it cannot be read), the [`ENV`] variable and [`set_cap`].
 pub fn cap() -> (u64, &'static str) {
-    let mut cap = (u64::MAX, "no limit could be read");
-    if let Some(a) = available() {
-        cap = (a, "the machine's available memory");
-    }
+    let mut cap = match available() {
+        Some(a) => (a, "the machine's available memory"),
+        None => (
+            FALLBACK,
+            "a default: this system does not say how much memory it has",
+        ),
+    };
     let env = std::env::var(ENV)
         .ok()
         .and_then(|v| v.trim().parse::<f64>().ok())
