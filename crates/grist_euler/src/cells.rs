@@ -87,7 +87,7 @@ pub type CellValues<'a> = (
 
 /// Bytes one cell costs an averaging system of `properties` (with time averages when
 /// `temporal`, with steady-state detection when `steady`): its entity (the components, their
-/// change ticks, the entity's row and metadata, with table columns counted at the twice their
+/// change ticks, the entity's row and metadata, with table columns counted at twice their
 /// length a doubling `Vec` may reach), its rows in the system's arrays, and what writing it
 /// out costs while a dump or a state file is written (the values and their base64 text). The
 /// estimate the memory check compares with the cap before any cell is spawned.

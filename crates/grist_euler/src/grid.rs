@@ -27,7 +27,7 @@ impl EulerGrid {
         Self::over(lo, hi, h0, field, "the grid box")
     }
 
-    /// As [`EulerGrid::new`]; `what` names the box in errors ("the domain", "the region").
+    /// As [`EulerGrid::new`]; `what` names the box in errors (`` `domain` ``, `` `<id>.region` ``).
     fn over(lo: DVec3, hi: DVec3, h0: f64, field: &str, what: &str) -> Result<Self, SimError> {
         if !(h0.is_finite() && h0 > 0.0) {
             return Err(SimError::config(
