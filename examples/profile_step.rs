@@ -103,6 +103,7 @@ fn main() -> anyhow::Result<()> {
                 temporal: None,
                 steady: None,
                 display_proposed_values: false,
+                diffusivity_window: None,
             },
         )?;
         let average = world.register_system((move || owner).pipe(average_cells));

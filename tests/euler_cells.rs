@@ -10,7 +10,7 @@ use grist::prelude::*;
 
 mod common;
 
-const ALL: [Property; 10] = Property::ALL;
+const ALL: [Property; 11] = Property::ALL;
 
 fn lattice_sim(deposition: Deposition) -> Simulation {
     let (materials, glass) = common::materials(common::bead(0.5, 0.5));
@@ -43,6 +43,7 @@ fn lattice_sim(deposition: Deposition) -> Simulation {
             temporal: None,
             steady: None,
             display_proposed_values: false,
+            diffusivity_window: None,
         }))
         .build()
         .unwrap()

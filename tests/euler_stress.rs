@@ -58,6 +58,7 @@ fn settled_stack_carries_its_weight_in_the_vertical_stress() {
             temporal: None,
             steady: None,
             display_proposed_values: false,
+            diffusivity_window: None,
         }))
         .build()
         .unwrap();
@@ -179,6 +180,7 @@ fn random_settled_bed_carries_its_weight_layer_by_layer() {
             temporal: None,
             steady: None,
             display_proposed_values: false,
+            diffusivity_window: None,
         }))
         .build()
         .unwrap();
@@ -303,6 +305,7 @@ fn kernel_and_post_pass_virials(threads: usize, steps: u64) -> (Vec<[f64; 6]>, V
             temporal: None,
             steady: None,
             display_proposed_values: false,
+            diffusivity_window: None,
         }))
         .build()
         .unwrap();

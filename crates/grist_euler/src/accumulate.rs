@@ -186,6 +186,9 @@ impl Accumulator {
                         let p = pressure_tensor(s, v);
                         row[o] = (p[0] + p[1] + p[2]) / 3.0;
                     }
+                    // From the particle windows, not from one evaluation's sums
+                    // (`crate::diffusivity`); written after.
+                    Property::Diffusivity => row[o..o + 3].fill(0.0),
                 }
             }
         }

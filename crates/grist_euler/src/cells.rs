@@ -63,6 +63,10 @@ pub struct CellStress(pub [f64; 6]);
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
 pub struct CellPressure(pub f64);
 
+/// Self-diffusivity per component, m²/s.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct CellDiffusivity(pub DVec3);
+
 /// Temporal systems: the variance of every component, in the order of the system's
 /// properties (`vel` gives three).
 #[derive(Component, Clone, Debug, Default, PartialEq)]
@@ -82,6 +86,7 @@ pub type CellValues<'a> = (
     Option<&'a mut CellOmega>,
     Option<&'a mut CellStress>,
     Option<&'a mut CellPressure>,
+    Option<&'a mut CellDiffusivity>,
     Option<&'a mut CellVariances>,
 );
 
@@ -122,6 +127,10 @@ pub fn bytes_per_cell(properties: &[Property], temporal: bool, steady: bool) -> 
     if steady {
         arrays += 2 * width * f + width * size_of::<u64>();
     }
+    if properties.contains(&Property::Diffusivity) {
+        // The windows' sums and masses, and their time-averaged mass.
+        arrays += 4 * f + temporal as usize * f;
+    }
     // A `.vti` dump or a state file: the values, then their base64 text (4/3 as long).
     let output = width * f + width * f * 4 / 3;
     (2 * columns + heap + meta + arrays + output) as f64
@@ -156,6 +165,7 @@ pub fn spawn_cells(
                 Property::Omega => e.insert(CellOmega::default()),
                 Property::Stress => e.insert(CellStress::default()),
                 Property::Pressure => e.insert(CellPressure::default()),
+                Property::Diffusivity => e.insert(CellDiffusivity::default()),
             };
         }
         if variances {
@@ -203,6 +213,7 @@ pub fn write_values(
         o_omega,
         o_stress,
         o_pressure,
+        o_diffusivity,
     ] = Property::ALL.map(off);
     // One cell's row, on the stack (a layout names each property once at most).
     let (mut stack, mut heap) = ([0.0; Layout::MAX_WIDTH], Vec::new());
@@ -212,8 +223,22 @@ pub fn write_values(
         heap.resize(l.width, 0.0);
         &mut heap
     };
-    for (of, index, count, mass, vf, bulk, vel, vel_msq, radius, omega, stress, pressure, var) in
-        cells.iter_mut()
+    for (
+        of,
+        index,
+        count,
+        mass,
+        vf,
+        bulk,
+        vel,
+        vel_msq,
+        radius,
+        omega,
+        stress,
+        pressure,
+        diffusivity,
+        var,
+    ) in cells.iter_mut()
     {
         if of.0 != owner {
             continue;
@@ -250,6 +275,9 @@ pub fn write_values(
         }
         if let Some(mut x) = pressure {
             x.0 = r[o_pressure];
+        }
+        if let Some(mut x) = diffusivity {
+            x.0 = v3(o_diffusivity);
         }
         if let (Some(mut x), Some(variance)) = (var, &variance) {
             for k in 0..l.width {

@@ -1,10 +1,12 @@
 //! Grist Euler cells: a static grid of cells (entities) over the domain or a region, cell
 //! averages of particle fields (`ave/euler/custom`), and their running time averages
-//! (`ave/euler/custom/temporal`), in the `Measure` phase; the Lacey mixing index on cells.
+//! (`ave/euler/custom/temporal`), in the `Measure` phase, the self-diffusivity from particle
+//! windows; the Lacey mixing index on cells.
 
 pub mod accumulate;
 pub mod average;
 pub mod cells;
+pub mod diffusivity;
 pub mod grid;
 pub mod mixing;
 pub mod property;

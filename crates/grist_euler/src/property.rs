@@ -27,11 +27,16 @@ pub enum Property {
     Stress,
     /// Mean pressure `trace(P)/3`, positive in compression, Pa.
     Pressure,
+    /// Self-diffusivity per component, `D_i = ⟨X'_i²⟩ / (2T)`, m²/s: the growth of each
+    /// particle's displacement relative to the mean flow, `X' = ∫ (v − u(x)) dt`, over windows
+    /// of length `T` (`diffusivity_window`), deposited in the cell where the window started
+    /// and weighted by the mass of the windows that ended (see [`crate::diffusivity`]).
+    Diffusivity,
 }
 
 impl Property {
     /// Every property, in output order.
-    pub const ALL: [Property; 10] = [
+    pub const ALL: [Property; 11] = [
         Property::Count,
         Property::Mass,
         Property::Vf,
@@ -42,12 +47,13 @@ impl Property {
         Property::Omega,
         Property::Stress,
         Property::Pressure,
+        Property::Diffusivity,
     ];
 
     /// Number of components.
     pub const fn components(self) -> usize {
         match self {
-            Property::Vel | Property::VelMsq | Property::Omega => 3,
+            Property::Vel | Property::VelMsq | Property::Omega | Property::Diffusivity => 3,
             Property::Stress => 6,
             _ => 1,
         }
@@ -66,13 +72,24 @@ impl Property {
             Property::Omega => "omega",
             Property::Stress => "stress",
             Property::Pressure => "pressure",
+            Property::Diffusivity => "diffusivity",
         }
     }
 
     /// Whether the property is a mass-weighted mean, so that its time average is Favre by
     /// default (SPEC section 3) and it is undefined in an empty cell.
     pub fn mass_weighted(self) -> bool {
-        matches!(self, Property::Vel | Property::VelMsq | Property::Omega)
+        matches!(
+            self,
+            Property::Vel | Property::VelMsq | Property::Omega | Property::Diffusivity
+        )
+    }
+
+    /// Whether the property comes from particle windows rather than from one evaluation's
+    /// particles: its weight is the mass of the windows that ended in the cell (not the
+    /// cell's mass), and its time average is always weighted by it.
+    pub fn windowed(self) -> bool {
+        self == Property::Diffusivity
     }
 
     /// A stable code for binary files.

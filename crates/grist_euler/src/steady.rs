@@ -172,18 +172,31 @@ impl Steady {
         }
     }
 
-    /// Tests the current sample (`current` rows, cell `mass`) against `temporal` *before* the
-    /// sample is added to it; updates the pass ratios and the converged flag.
-    pub fn check(&mut self, layout: &Layout, temporal: &Temporal, current: &[f64], mass: &[f64]) {
+    /// Tests the current sample (`current` rows, cell `mass`, and the mass of the windows
+    /// that ended per cell for a windowed property) against `temporal` *before* the sample is
+    /// added to it; updates the pass ratios and the converged flag.
+    pub fn check(
+        &mut self,
+        layout: &Layout,
+        temporal: &Temporal,
+        current: &[f64],
+        mass: &[f64],
+        window_mass: &[f64],
+    ) {
         let w = layout.width;
         let mut ratios = Vec::with_capacity(layout.properties.len());
         for (pi, (p, &o)) in layout.properties.iter().zip(&layout.offsets).enumerate() {
             let k_allowed = self.config.variances[pi];
             let (mut tested, mut passed) = (0usize, 0usize);
             self.needed.clear();
-            for (c, &m) in mass.iter().enumerate() {
+            for (c, &cell_mass) in mass.iter().enumerate() {
+                let m = if p.windowed() {
+                    window_mass.get(c).copied().unwrap_or(0.0)
+                } else {
+                    cell_mass
+                };
                 let has_value = !p.mass_weighted() || m > 0.0;
-                let seen = temporal.mass[c] > 0.0 || !p.mass_weighted();
+                let seen = temporal.weight(c, o) > 0.0 || !p.mass_weighted();
                 let mut need: f64 = 0.0;
                 let mut testable = has_value && seen && temporal.samples >= 2;
                 for a in 0..p.components() {
@@ -269,8 +282,8 @@ mod tests {
                     signal(n, c, &mut rng)
                 })
                 .collect();
-            s.check(&layout, &t, &cur, &mass);
-            t.add(&cur, &mass);
+            s.check(&layout, &t, &cur, &mass, &[]);
+            t.add(&cur, &mass, &[]);
             if s.convergence.converged {
                 return Some(n + 1);
             }

@@ -1,5 +1,7 @@
 //! Temporal averaging of cell fields (SPEC section 3): an exponential moving average with a
-//! bias-free start, Favre (mass-weighted) for mass-weighted properties.
+//! bias-free start, Favre (mass-weighted) for mass-weighted properties. A windowed property
+//! (`Diffusivity`) is weighted by the mass of the particle windows that ended in the cell,
+//! averaged alongside the cell mass.
 
 use crate::property::Layout;
 
@@ -20,14 +22,28 @@ pub struct Temporal {
     pub mass: Vec<f64>,
     /// Values per cell (the layout's width).
     pub width: usize,
+    /// Per component of a row: whether it is a windowed property, weighted by the window
+    /// mass instead of the cell mass (empty when the layout has none).
+    #[serde(default)]
+    pub windowed: Vec<bool>,
+    /// Per cell: the time average of the mass of the windows that ended in it, kg (empty
+    /// when the layout has no windowed property).
+    #[serde(default)]
+    pub window_mass: Vec<f64>,
 }
 
 impl Temporal {
-    /// Averages for `cells` cells of `layout`; `favre[k]` for property `k` of the layout.
+    /// Averages for `cells` cells of `layout`; `favre[k]` for property `k` of the layout (a
+    /// windowed property is always weighted, by its window mass).
     pub fn new(cells: usize, layout: &Layout, favre: &[bool], weighting_factor: f64) -> Self {
         let mut per_component = Vec::with_capacity(layout.width);
+        let mut windowed = Vec::new();
+        let any_windowed = layout.properties.iter().any(|p| p.windowed());
         for (p, f) in layout.properties.iter().zip(favre) {
-            per_component.extend(std::iter::repeat_n(*f, p.components()));
+            per_component.extend(std::iter::repeat_n(*f || p.windowed(), p.components()));
+            if any_windowed {
+                windowed.extend(std::iter::repeat_n(p.windowed(), p.components()));
+            }
         }
         Self {
             weighting_factor,
@@ -37,6 +53,29 @@ impl Temporal {
             acc_sq: vec![0.0; cells * layout.width],
             mass: vec![0.0; cells],
             width: layout.width,
+            windowed,
+            window_mass: if any_windowed {
+                vec![0.0; cells]
+            } else {
+                Vec::new()
+            },
+        }
+    }
+
+    /// Whether component `k` is weighted by the window mass.
+    #[inline]
+    fn is_windowed(&self, k: usize) -> bool {
+        self.windowed.get(k).copied().unwrap_or(false)
+    }
+
+    /// The time-averaged weight of component `k` of cell `c`: the window mass for a
+    /// windowed component, the cell mass otherwise, kg.
+    #[inline]
+    pub fn weight(&self, c: usize, k: usize) -> f64 {
+        if self.is_windowed(k) {
+            self.window_mass[c]
+        } else {
+            self.mass[c]
         }
     }
 
@@ -46,15 +85,26 @@ impl Temporal {
         self.weighting_factor.max(1.0 / (self.samples + 1) as f64)
     }
 
-    /// Adds one sample: `current` rows and the current cell masses.
-    pub fn add(&mut self, current: &[f64], mass: &[f64]) {
+    /// Adds one sample: `current` rows, the current cell masses and the masses of the
+    /// windows that ended in each cell (ignored, and may be empty, without a windowed
+    /// property).
+    pub fn add(&mut self, current: &[f64], mass: &[f64], window_mass: &[f64]) {
         let wk = self.next_weight();
         let w = self.width;
-        for (c, &m) in mass.iter().enumerate() {
-            self.mass[c] += wk * (m - self.mass[c]);
+        for (c, &cell_mass) in mass.iter().enumerate() {
+            self.mass[c] += wk * (cell_mass - self.mass[c]);
+            let windows = window_mass.get(c).copied().unwrap_or(0.0);
+            if let Some(a) = self.window_mass.get_mut(c) {
+                *a += wk * (windows - *a);
+            }
             for k in 0..w {
                 let i = c * w + k;
                 let q = current[i];
+                let m = if self.is_windowed(k) {
+                    windows
+                } else {
+                    cell_mass
+                };
                 let (x, x2) = if self.favre[k] {
                     (m * q, m * q * q)
                 } else {
@@ -78,11 +128,8 @@ impl Temporal {
     pub fn mean(&self, c: usize, k: usize) -> f64 {
         let i = c * self.width + k;
         if self.favre[k] {
-            if self.mass[c] > 0.0 {
-                self.acc[i] / self.mass[c]
-            } else {
-                0.0
-            }
+            let m = self.weight(c, k);
+            if m > 0.0 { self.acc[i] / m } else { 0.0 }
         } else {
             self.acc[i]
         }
@@ -92,11 +139,8 @@ impl Temporal {
     pub fn mean_square(&self, c: usize, k: usize) -> f64 {
         let i = c * self.width + k;
         if self.favre[k] {
-            if self.mass[c] > 0.0 {
-                self.acc_sq[i] / self.mass[c]
-            } else {
-                0.0
-            }
+            let m = self.weight(c, k);
+            if m > 0.0 { self.acc_sq[i] / m } else { 0.0 }
         } else {
             self.acc_sq[i]
         }
@@ -123,7 +167,7 @@ mod tests {
     fn a_constant_signal_has_no_start_up_bias() {
         let mut t = one(false);
         for _ in 0..5 {
-            t.add(&[0.3], &[1.0]);
+            t.add(&[0.3], &[1.0], &[]);
             assert_eq!(t.mean(0, 0), 0.3);
         }
     }
@@ -134,7 +178,7 @@ mod tests {
         let a = 0.2;
         for k in 0..2000 {
             let s = if k % 2 == 0 { a } else { -a };
-            t.add(&[0.5 + s], &[1.0]);
+            t.add(&[0.5 + s], &[1.0], &[]);
         }
         let rel = (t.variance(0, 0) - a * a).abs() / (a * a);
         assert!(rel < 0.01, "variance {} vs {}", t.variance(0, 0), a * a);
@@ -145,9 +189,9 @@ mod tests {
         let mut t = one(true);
         for k in 0..1000 {
             if k % 2 == 0 {
-                t.add(&[1.5], &[2e-6]);
+                t.add(&[1.5], &[2e-6], &[]);
             } else {
-                t.add(&[0.0], &[0.0]);
+                t.add(&[0.0], &[0.0], &[]);
             }
         }
         assert!((t.mean(0, 0) - 1.5).abs() < 1e-12, "{}", t.mean(0, 0));

@@ -8,7 +8,9 @@
 //! property count `u32`, then per property its code (`u8`) and Favre flag (`u8`);
 //! `weighting_factor` f64, samples `u64`, converged `u8`; then per cell the time-averaged
 //! mass, and per cell and component the averages of `q` and `q²` (of `m·q`, `m·q²` when
-//! Favre), f64.
+//! Favre), f64. Version 2 adds the `Diffusivity` property (code 10) and, when a layout has
+//! it, per cell the time-averaged mass of the particle windows it is weighted by, f64, at the
+//! end; version-1 files (which cannot hold it) still load.
 
 use std::path::Path;
 
@@ -29,8 +31,11 @@ use crate::atomic::{output_error, write_atomic};
 
 /// The file magic.
 pub const MAGIC: &[u8; 8] = b"GRISTSS\0";
-/// The layout version this build reads and writes.
-pub const VERSION: u32 = 1;
+/// The layout version this build writes.
+pub const VERSION: u32 = 2;
+
+/// The oldest layout version this build reads.
+pub const OLDEST_VERSION: u32 = 1;
 
 /// A steady state as stored.
 #[derive(Clone, Debug, PartialEq)]
@@ -113,6 +118,7 @@ impl SteadyStateFile {
         f64s(&mut p, &self.temporal.mass);
         f64s(&mut p, &self.temporal.acc);
         f64s(&mut p, &self.temporal.acc_sq);
+        f64s(&mut p, &self.temporal.window_mass);
         seal_envelope(MAGIC, VERSION, &p)
     }
 
@@ -168,7 +174,8 @@ impl SteadyStateFile {
     /// Parses the bytes of a state file; the error says what is wrong. Never allocates more
     /// than the input's size.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, String> {
-        let payload = open_envelope(bytes, MAGIC, VERSION, "state")?;
+        let (payload, version) =
+            open_envelope_versions(bytes, MAGIC, OLDEST_VERSION..=VERSION, "state")?;
         let len = payload.len() as u64;
         let mut r = Reader { b: payload, at: 0 };
         let lo = DVec3::new(r.f64()?, r.f64()?, r.f64()?);
@@ -191,7 +198,10 @@ impl SteadyStateFile {
         let mut favre_flags = Vec::new();
         for _ in 0..nprops {
             let code = r.u8()?;
-            props.push(Property::from_code(code).ok_or(format!("corrupt (property code {code})"))?);
+            let p = Property::from_code(code)
+                .filter(|p| version >= 2 || !p.windowed())
+                .ok_or(format!("corrupt (property code {code})"))?;
+            props.push(p);
             favre_flags.push(r.u8()? != 0);
         }
         let layout = Layout::new(&props).map_err(|m| format!("corrupt ({m})"))?;
@@ -200,13 +210,19 @@ impl SteadyStateFile {
         let converged = r.u8()? != 0;
         let mut temporal = Temporal::new(0, &layout, &favre_flags, weighting_factor);
         let w = layout.width;
-        let needed = (cells + 2 * cells * w) * 8;
+        let windows = if temporal.window_mass.is_empty() {
+            0
+        } else {
+            cells
+        };
+        let needed = (cells + 2 * cells * w + windows) * 8;
         if r.b.len() - r.at != needed {
             return Err("corrupt (array lengths do not match the grid)".into());
         }
         temporal.mass = r.f64s(cells)?;
         temporal.acc = r.f64s(cells * w)?;
         temporal.acc_sq = r.f64s(cells * w)?;
+        temporal.window_mass = r.f64s(windows)?;
         temporal.samples = samples;
         Ok(Self {
             grid,
@@ -298,13 +314,29 @@ pub fn open_envelope<'a>(
     version: u32,
     what: &str,
 ) -> Result<&'a [u8], String> {
+    open_envelope_versions(bytes, magic, version..=version, what).map(|(p, _)| p)
+}
+
+/// [`open_envelope`] for a reader of the layout versions `versions`: the payload and the
+/// file's version.
+pub fn open_envelope_versions<'a>(
+    bytes: &'a [u8],
+    magic: &[u8; 8],
+    versions: std::ops::RangeInclusive<u32>,
+    what: &str,
+) -> Result<(&'a [u8], u32), String> {
     if bytes.len() < 20 || &bytes[..8] != magic {
         return Err(format!("not a Grist {what} file (bad magic)"));
     }
     let found = u32::from_le_bytes(bytes[8..12].try_into().unwrap_or_default());
-    if found != version {
+    if !versions.contains(&found) {
+        let reads = if versions.start() == versions.end() {
+            format!("version {}", versions.end())
+        } else {
+            format!("versions {} to {}", versions.start(), versions.end())
+        };
         return Err(format!(
-            "of layout version {found}; this build reads version {version}"
+            "of layout version {found}; this build reads {reads}"
         ));
     }
     let len = u64::from_le_bytes(bytes[12..20].try_into().unwrap_or_default());
@@ -320,5 +352,5 @@ pub fn open_envelope<'a>(
     if fnv1a(payload) != sum {
         return Err("corrupt (checksum mismatch)".into());
     }
-    Ok(payload)
+    Ok((payload, found))
 }

@@ -30,7 +30,7 @@ use grist_dem::{
     contact::ContactSlot,
     insert::{Insertions, NextParticleId},
 };
-use grist_euler::{Convergence, EulerField, MixingIndex, Steady, Temporal};
+use grist_euler::{Convergence, EulerField, MixingIndex, Steady, Temporal, diffusivity::Tracks};
 use grist_io::{
     Collections, OutputFiles, ResidenceRecorder, ThermoTable,
     residence::Exit,
@@ -91,6 +91,12 @@ pub struct FieldRecord {
     pub evaluations: u64,
     /// Step of the last evaluation.
     pub last_step: Option<u64>,
+    /// `Diffusivity`: the open particle windows.
+    #[serde(default)]
+    pub tracks: Option<Tracks>,
+    /// `Diffusivity`: the last evaluation's window masses, kg.
+    #[serde(default)]
+    pub current_window_mass: Vec<f64>,
 }
 
 /// A forcing system's dynamic state.
@@ -226,6 +232,8 @@ pub fn capture(world: &mut World) -> WorldState {
             steady: f.steady.clone(),
             evaluations: f.evaluations,
             last_step: f.last_step,
+            tracks: f.tracks.clone(),
+            current_window_mass: f.current_window_mass.clone(),
         })
         .collect();
     let targets = world
@@ -358,6 +366,10 @@ pub fn apply(world: &mut World, s: &WorldState) -> Result<(), SimError> {
             f.steady = r.steady.clone();
             f.evaluations = r.evaluations;
             f.last_step = r.last_step;
+            if r.tracks.is_some() {
+                f.tracks = r.tracks.clone();
+                f.current_window_mass = r.current_window_mass.clone();
+            }
         }
     }
     grist_euler::cells::refresh_cells(world);
@@ -453,6 +465,7 @@ pub fn check(world: &mut World, s: &WorldState) -> Result<(), String> {
                 && t.acc_sq.len() == cells * width
                 && t.mass.len() == cells
                 && t.favre.len() == width
+                && (t.window_mass.is_empty() || t.window_mass.len() == cells)
         });
         let steady_ok = r.steady.as_ref().is_none_or(|st| {
             st.previous.len() == cells * width
@@ -462,6 +475,7 @@ pub fn check(world: &mut World, s: &WorldState) -> Result<(), String> {
         if r.current.len() != cells * width
             || r.current_mass.len() != cells
             || r.current_count.len() != cells
+            || (r.tracks.is_some() && r.current_window_mass.len() != cells)
             || !temporal_ok
             || !steady_ok
         {

@@ -126,6 +126,7 @@ impl AddForceConfig {
             temporal: None,
             steady: None,
             display_proposed_values: false,
+            diffusivity_window: None,
         }
     }
 }

@@ -5,7 +5,7 @@ use super::*;
 
 /// Defines a keyword struct with the Euler keywords shared by the averaging kinds
 /// (`id, nevery, cell_size_relative | cell_size_absolute, region, properties, deposition,
-/// cell_volume_correction`) plus the kind's own.
+/// cell_volume_correction, diffusivity_window`) plus the kind's own.
 macro_rules! euler_keywords {
     ($(#[$doc:meta])* $name:ident { $($(#[$fdoc:meta])* $field:ident: $ty:ty $(= $default:literal)?),* $(,)? }) => {
         $(#[$doc])*
@@ -35,6 +35,10 @@ macro_rules! euler_keywords {
             /// `Off` (default) or `ByRegion`.
             #[serde(default)]
             pub cell_volume_correction: VolumeCorrection,
+            /// `Diffusivity`: the window over which each particle's displacement relative
+            /// to the mean flow is followed, s. Default 20 evaluations (`20 × nevery × dt`).
+            #[serde(default)]
+            pub diffusivity_window: Option<f64>,
             $($(#[$fdoc])* $(#[serde(default = $default)])? pub $field: $ty,)*
         }
 
@@ -52,6 +56,7 @@ macro_rules! euler_keywords {
                     temporal: None,
                     steady: None,
                     display_proposed_values: false,
+                    diffusivity_window: self.diffusivity_window,
                 })
             }
         }
