@@ -7,8 +7,8 @@ use glam::{DVec3, UVec3};
 use grist::euler::EulerGrid;
 use grist::prelude::*;
 use grist::steady::{
-    AddForceConfig, AddForcePlugin, BoundaryForce, StateSource, TargetField,
-    force::{boundary_force, steady_force},
+    AddForceConfig, AddForcePlugin, BoundaryForce, RandomWalk, StateSource, TargetField,
+    force::{Particle, boundary_force, steady_force},
 };
 
 mod common;
@@ -22,6 +22,7 @@ fn uniform(u: DVec3, var: DVec3) -> TargetField {
         vf: vec![0.5; n],
         vel: vec![u; n],
         vel_var: vec![var; n],
+        tau: Vec::new(),
         reference: None,
     }
 }
@@ -33,7 +34,11 @@ fn config(field: TargetField, fvf: f64, random_walk: bool) -> AddForceConfig {
         region: None,
         state_0: StateSource::Field(Box::new(field)),
         force_vel_factor: fvf,
-        random_walk,
+        random_walk: if random_walk {
+            RandomWalk::White
+        } else {
+            RandomWalk::Off
+        },
         interpolate: false,
         boundary: None,
         averaging: None,
@@ -180,7 +185,13 @@ fn no_velocity_force_outside_the_grid_or_in_cells_never_filled() {
     field.filled[empty] = false;
     let c = config(field.clone(), 1.0, false);
     let inside_empty = field.grid.center(empty);
-    let f = |x| steady_force(&field, &c, 0, 1, 7, x, DVec3::ZERO, 1.0, 1e-5);
+    let at = |x| Particle {
+        id: 7,
+        x,
+        v: DVec3::ZERO,
+        m: 1.0,
+    };
+    let f = |x| steady_force(&field, &c, (0, 1), at(x), None, 1e-5);
     assert_eq!(f(inside_empty), DVec3::ZERO);
     assert_eq!(f(DVec3::splat(-1.0)), DVec3::ZERO);
     assert!(f(field.grid.center(0)).x > 0.0);
@@ -201,7 +212,13 @@ fn trilinear_interpolation_reproduces_a_linear_velocity_field() {
         DVec3::new(0.0013, 0.0047, 0.0071),
         DVec3::new(0.0088, 0.0021, 0.0050),
     ] {
-        let f = steady_force(&field, &c, 0, 1, 7, x, DVec3::ZERO, m, dt);
+        let p = Particle {
+            id: 7,
+            x,
+            v: DVec3::ZERO,
+            m,
+        };
+        let f = steady_force(&field, &c, (0, 1), p, None, dt);
         let u = f * dt / m;
         let want = grad(x);
         assert!(
@@ -233,6 +250,7 @@ fn boundary_force_on_a_hand_built_block_matches_the_formula() {
         vf: vf.clone(),
         vel: vec![DVec3::ZERO; n],
         vel_var: vec![DVec3::ZERO; n],
+        tau: Vec::new(),
         reference: None,
     };
     let b = BoundaryForce {
@@ -272,6 +290,7 @@ fn launched_through_interface(boundary: Option<BoundaryForce>, steps: u64) -> (f
         vf: below.iter().map(|&b| if b { 0.5 } else { 0.0 }).collect(),
         vel: vec![DVec3::ZERO; n],
         vel_var: vec![DVec3::splat(1e-4); n],
+        tau: Vec::new(),
         reference: None,
     };
     let mut c = config(field, 1e-3, true);
@@ -361,6 +380,7 @@ fn rotated_disc(interpolate: bool) -> (f64, f64) {
         vf: vec![0.5; n],
         vel: centres.iter().map(|c| omega.cross(*c)).collect(),
         vel_var: vec![DVec3::ZERO; n],
+        tau: Vec::new(),
         reference: None,
     };
     let mut c = config(field, 1.0, false);
@@ -480,8 +500,13 @@ fn the_own_averaging_converges_where_the_live_state_matches_state_0_and_not_else
     sample.run(20).unwrap();
     let world = sample.world_mut();
     let f = world.query::<&EulerField>().single(world).unwrap();
-    let state = TargetField::from_temporal(&f.grid, &f.layout, f.temporal.as_ref().unwrap(), false)
-        .unwrap();
+    let state = TargetField::from_temporal(
+        &f.grid,
+        &f.layout,
+        f.temporal.as_ref().unwrap(),
+        RandomWalk::Off,
+    )
+    .unwrap();
     let forced = |top: f64, cells: CellSize| {
         let mut c = config(state.clone(), 1.0, false);
         c.averaging = Some(OwnAveraging {
@@ -539,6 +564,7 @@ fn lower_half_after(d: Option<f64>) -> f64 {
         vf: vec![0.1; n],
         vel: vec![DVec3::ZERO; n],
         vel_var: vec![DVec3::ZERO; n],
+        tau: Vec::new(),
         reference: None,
     };
     let mut c = config(field, 1.0, false);

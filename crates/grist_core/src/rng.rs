@@ -17,6 +17,8 @@ pub enum RngStream {
     Pour = 2,
     /// Steady-state random walk.
     RandomWalk = 3,
+    /// The starting fluctuation of the correlated random walk.
+    Fluctuation = 4,
     /// Anything a user plugin needs (tests, custom systems).
     User = 100,
 }

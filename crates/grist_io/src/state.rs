@@ -210,10 +210,10 @@ impl SteadyStateFile {
         let converged = r.u8()? != 0;
         let mut temporal = Temporal::new(0, &layout, &favre_flags, weighting_factor);
         let w = layout.width;
-        let windows = if temporal.window_mass.is_empty() {
-            0
-        } else {
+        let windows = if layout.properties.iter().any(|p| p.windowed()) {
             cells
+        } else {
+            0
         };
         let needed = (cells + 2 * cells * w + windows) * 8;
         if r.b.len() - r.at != needed {

@@ -194,7 +194,8 @@ impl Context {
                         self.problem(
                             path,
                             format!(
-                                "`{id}` does not average `{p:?}` (state_0 needs `Vf` and `Vel`, and `VelMsq` with `random_walk`)"
+                                "`{id}` does not average `{p:?}` ({})",
+                                crate::systems::steady::NEEDS
                             ),
                         );
                     }

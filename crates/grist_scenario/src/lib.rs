@@ -103,7 +103,10 @@ fn parse_message(
                 format!("invalid `{path}`: must be a non-negative integer, got {value}{range}"),
             )
         }
-        _ if message.starts_with("Expected") || message.starts_with("Invalid") => {
+        _ if message.starts_with("Expected")
+            || message.starts_with("Invalid")
+            || message.starts_with("Found invalid std identifier") =>
+        {
             // Inside a scalar, that scalar; otherwise the next value.
             let path = inside
                 .filter(|(p, v)| !p.is_empty() && !v.is_empty())

@@ -36,7 +36,9 @@ use grist_io::{
     residence::Exit,
     state::{open_envelope, seal_envelope},
 };
-use grist_steady::{SteadyTarget, TargetField, compare::Comparison, density::DensityField};
+use grist_steady::{
+    Fluctuation, SteadyTarget, TargetField, compare::Comparison, density::DensityField,
+};
 use serde::{Deserialize, Serialize};
 
 /// The magic number of restart files.
@@ -70,6 +72,9 @@ pub struct ParticleRecord {
     pub group: u16,
     /// Contact slot.
     pub slot: u32,
+    /// The correlated random walk's normalised fluctuation, if the particle has one.
+    #[serde(default)]
+    pub fluctuation: Option<DVec3>,
 }
 
 /// An averaging system's dynamic state.
@@ -203,22 +208,26 @@ pub fn capture(world: &mut World) -> WorldState {
         &MaterialId,
         &Group,
         &ContactSlot,
+        Option<&Fluctuation>,
     )>();
     let particles = q
         .iter(world)
-        .map(|(id, x, v, w, f, t, r, m, mat, g, slot)| ParticleRecord {
-            id: id.0,
-            x: x.0,
-            v: v.0,
-            w: w.0,
-            f: f.0,
-            t: t.0,
-            r: r.0,
-            m: m.0,
-            material: mat.0,
-            group: g.0,
-            slot: slot.0,
-        })
+        .map(
+            |(id, x, v, w, f, t, r, m, mat, g, slot, eta)| ParticleRecord {
+                id: id.0,
+                x: x.0,
+                v: v.0,
+                w: w.0,
+                f: f.0,
+                t: t.0,
+                r: r.0,
+                m: m.0,
+                material: mat.0,
+                group: g.0,
+                slot: slot.0,
+                fluctuation: eta.map(|e| e.0),
+            },
+        )
         .collect();
     let fields = world
         .query::<&EulerField>()
@@ -328,6 +337,9 @@ pub fn apply(world: &mut World, s: &WorldState) -> Result<(), SimError> {
                 ContactSlot(p.slot),
             ))
             .id();
+        if let Some(eta) = p.fluctuation {
+            world.entity_mut(e).insert(Fluctuation(eta));
+        }
         by_slot.push((p.slot, e));
     }
     if let Some(c) = &s.contacts {
@@ -377,6 +389,7 @@ pub fn apply(world: &mut World, s: &WorldState) -> Result<(), SimError> {
     for (mut t, c) in q.iter_mut(world) {
         if let Some(r) = s.targets.iter().find(|r| r.id == t.config.id) {
             t.field = r.field.clone();
+            t.walk = None;
             t.density = r.density.clone();
             t.seen = r.seen;
             if let (Some(mut c), Some(conv)) = (c, &r.convergence) {

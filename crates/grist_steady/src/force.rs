@@ -2,6 +2,13 @@
 //! force that relaxes the velocity towards the steady state's `u` (with a random walk from its
 //! variance), and a boundary force that keeps particles where the steady state has material.
 
+use crate::{
+    compare::{Comparison, OwnAveraging, compare_with_state_0, grid_difference},
+    density::{DensityCorrection, DensityField},
+    fluctuation::OuStep,
+    target::TargetField,
+    walk::{CellWalk, Fluctuation, RandomWalk, advance_with, attach_fluctuations, normal3},
+};
 use bevy_ecs::prelude::*;
 use glam::{DVec3, IVec3, UVec3};
 use grist_core::{
@@ -10,13 +17,8 @@ use grist_core::{
     Velocity, parallel::one_batch_per_thread,
 };
 use grist_dem::Region;
-use grist_euler::{Convergence, EulerConfig, EulerField, EulerGrid, average::average_cells};
-use rand_distr::{Distribution, StandardNormal};
-
-use crate::{
-    compare::{Comparison, OwnAveraging, compare_with_state_0, grid_difference},
-    density::{DensityCorrection, DensityField},
-    target::TargetField,
+use grist_euler::{
+    Convergence, EulerConfig, EulerField, EulerGrid, Property, average::average_cells,
 };
 
 /// Where `state_0` comes from.
@@ -52,8 +54,9 @@ pub struct AddForceConfig {
     pub state_0: StateSource,
     /// `fvf` in [0, 1]: the fraction of the velocity error removed per step.
     pub force_vel_factor: f64,
-    /// Add a random walk from the steady state's velocity variance.
-    pub random_walk: bool,
+    /// The random walk: none, white (from the velocity variance) or correlated (from the
+    /// sampled diffusivity).
+    pub random_walk: RandomWalk,
     /// Trilinear interpolation of the cell fields instead of the holding cell's values.
     pub interpolate: bool,
     /// The boundary force, if on.
@@ -106,6 +109,12 @@ impl AddForceConfig {
             }
         }
         if let Some(a) = &self.averaging {
+            if a.properties.contains(&Property::Diffusivity) {
+                return Err(SimError::config(
+                    format!("{at}.properties"),
+                    "`Diffusivity` cannot be compared with state_0: the own averaging has no particle windows",
+                ));
+            }
             self.own_euler_config(a).validate(at)?;
             a.test.validate(at, a.properties.len())?;
         }
@@ -142,6 +151,9 @@ pub struct SteadyTarget {
     pub density: DensityField,
     /// The evaluation count of a live source when the field was last taken from it.
     pub seen: Option<u64>,
+    /// The correlated walk's per-cell update for the field in use and the time step
+    /// (rebuilt from them when either changes; not saved).
+    pub walk: Option<CellWalk>,
 }
 
 /// Adds one forcing system to the `PostForce` phase.
@@ -163,13 +175,19 @@ impl SimPlugin for AddForcePlugin {
                 field,
                 density: DensityField::default(),
                 seen: None,
+                walk: None,
             })
             .id();
-        sim.add_systems_in(
-            SimStep,
-            StepSystems::PostForce,
-            (move || owner).pipe(apply_steady_force),
-        );
+        let force = (move || owner).pipe(apply_steady_force);
+        if c.random_walk == RandomWalk::Correlated {
+            sim.add_systems_in(
+                SimStep,
+                StepSystems::PostForce,
+                (attach_fluctuations, force).chain(),
+            );
+        } else {
+            sim.add_systems_in(SimStep, StepSystems::PostForce, force);
+        }
         if let Some(a) = &c.averaging {
             let own = self.spawn_own_averaging(sim.world_mut(), a, owner)?;
             sim.add_systems_in(
@@ -259,6 +277,7 @@ pub type Forced = (
     &'static Radius,
     &'static mut Force,
     Option<&'static Group>,
+    Option<&'static mut Fluctuation>,
 );
 
 /// The forcing system of the target entity `owner`.
@@ -288,7 +307,10 @@ pub fn apply_steady_force(
                 return;
             };
             match TargetField::from_temporal(&f.grid, &f.layout, t, target.config.random_walk) {
-                Ok(field) => target.field = Some(field),
+                Ok(field) => {
+                    target.field = Some(field);
+                    target.walk = None;
+                }
                 Err(p) => {
                     status.fail(SimError::config(
                         format!("{}.state_0", target.config.id),
@@ -306,6 +328,10 @@ pub fn apply_steady_force(
     };
     let c = &target.config;
     let dt = clock.dt;
+    if c.random_walk == RandomWalk::Correlated && target.walk.as_ref().is_none_or(|w| w.dt != dt) {
+        target.walk = Some(CellWalk::new(field, dt));
+    }
+    let walk = target.walk.as_ref();
     let selected = |x: DVec3, g: Option<&Group>| {
         c.group
             .is_none_or(|want| g.copied().unwrap_or_default() == want)
@@ -319,7 +345,7 @@ pub fn apply_steady_force(
         }
         density.clear();
         let cell = field.grid.cell_volume();
-        for (_, x, _, _, r, _, g) in &particles {
+        for (_, x, _, _, r, _, g, _) in &particles {
             if selected(x.0, g)
                 && let Some(k) = finder.cell_of(x.0)
             {
@@ -332,11 +358,21 @@ pub fn apply_steady_force(
     let (seed, step) = (seed.0, clock.step);
     // Each particle's force depends on that particle alone: any split over threads gives
     // the same bits.
-    let force = |(id, x, v, m, _, mut f, g): ForcedItem| {
+    let force = |(id, x, v, m, _, mut f, g, eta): ForcedItem| {
         if !selected(x.0, g) {
             return;
         }
-        f.0 += steady_force(field, c, seed, step, id.0, x.0, v.0, m.0, dt);
+        let particle = Particle {
+            id: id.0,
+            x: x.0,
+            v: v.0,
+            m: m.0,
+        };
+        let walker = match (walk, eta) {
+            (Some(w), Some(eta)) => Some((w, eta.into_inner())),
+            _ => None,
+        };
+        f.0 += steady_force(field, c, (seed, step), particle, walker, dt);
         if let Some(drift) = drift
             && let Some(k) = finder.cell_of(x.0).filter(|&k| field.filled[k])
         {
@@ -362,60 +398,84 @@ type ForcedItem<'a> = (
     &'a Radius,
     Mut<'a, Force>,
     Option<&'a Group>,
+    Option<Mut<'a, Fluctuation>>,
 );
 
-/// The force of SPEC section 5 on one particle (N): the velocity force towards `u` (with the
-/// random walk) and the boundary force.
+/// One particle as the forcing sees it (SI units).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Particle {
+    /// `ParticleId`.
+    pub id: u64,
+    /// Position, m.
+    pub x: DVec3,
+    /// Velocity, m/s.
+    pub v: DVec3,
+    /// Mass, kg.
+    pub m: f64,
+}
+
+/// The force of SPEC section 5 on one particle `p` (N): the velocity force towards `u` (with
+/// the random walk) and the boundary force. `rng` is the run's seed and the step; `walker` is
+/// the correlated walk's table and the particle's fluctuation, advanced here.
 pub fn steady_force(
     field: &TargetField,
     c: &AddForceConfig,
-    seed: u64,
-    step: u64,
-    id: u64,
-    x: DVec3,
-    v: DVec3,
-    m: f64,
+    rng: (u64, u64),
+    p: Particle,
+    walker: Option<(&CellWalk, &mut Fluctuation)>,
     dt: f64,
 ) -> DVec3 {
     let mut f = DVec3::ZERO;
+    let cell = field.grid.cell_of(p.x).filter(|&k| field.filled[k]);
     let target = if c.interpolate {
-        interpolated(field, x)
+        interpolated(field, p.x)
     } else {
-        field
-            .grid
-            .cell_of(x)
-            .filter(|&k| field.filled[k])
-            .map(|k| (field.vel[k], field.vel_var[k]))
+        cell.map(|k| (field.vel[k], field.vel_var[k], field.tau.get(k).copied()))
     };
-    if let Some((mut u, var)) = target {
-        if c.random_walk {
-            let mut rng = CounterRng::new(seed, id, step, RngStream::RandomWalk);
-            let xi = DVec3::new(
-                StandardNormal.sample(&mut rng),
-                StandardNormal.sample(&mut rng),
-                StandardNormal.sample(&mut rng),
-            );
-            u += xi * var.max(DVec3::ZERO).sqrt();
+    if let Some((mut u, var, tau)) = target {
+        let mut rng = CounterRng::new(rng.0, p.id, rng.1, RngStream::RandomWalk);
+        match (c.random_walk, walker) {
+            (RandomWalk::White, _) => u += normal3(&mut rng) * var.max(DVec3::ZERO).sqrt(),
+            (RandomWalk::Correlated, Some((walk, eta))) => {
+                let (eta_new, dx) = match (c.interpolate, cell) {
+                    (false, Some(k)) => walk.advance(k, eta.0, &mut rng),
+                    _ => {
+                        let sigma = var.max(DVec3::ZERO).sqrt();
+                        let tau = tau.unwrap_or(DVec3::ZERO);
+                        let step = OuStep::new(DVec3::ONE, tau, dt);
+                        let active = DVec3::select(
+                            (sigma * tau).cmpgt(DVec3::ZERO),
+                            DVec3::ONE,
+                            DVec3::ZERO,
+                        );
+                        let (n1, n2) = (normal3(&mut rng), normal3(&mut rng));
+                        advance_with(&step, sigma, active, eta.0, n1, n2)
+                    }
+                };
+                eta.0 = eta_new;
+                u += dx / dt;
+            }
+            _ => {}
         }
-        f += c.force_vel_factor * (u - v) * m / dt;
+        f += c.force_vel_factor * (u - p.v) * p.m / dt;
     }
     if let Some(b) = c.boundary {
-        f += boundary_force(field, b, x, x + v * dt) * m;
+        f += boundary_force(field, b, p.x, p.x + p.v * dt) * p.m;
     }
     f
 }
 
-/// The trilinear interpolation of `u` and its variance at `x` over the filled ones of the 8
-/// nearest cell centres (weights renormalised), or `None` when none is filled or `x` is
-/// outside the grid.
-fn interpolated(field: &TargetField, x: DVec3) -> Option<(DVec3, DVec3)> {
+/// The trilinear interpolation of `u`, its variance and (when sampled) `τ` at `x` over the
+/// filled ones of the 8 nearest cell centres (weights renormalised), or `None` when none is
+/// filled or `x` is outside the grid.
+fn interpolated(field: &TargetField, x: DVec3) -> Option<(DVec3, DVec3, Option<DVec3>)> {
     let g = &field.grid;
     g.cell_of(x)?;
     let s = (x - g.lo) / g.h + 0.5;
     let b = s.as_ivec3() - 1;
     let frac = s - (b + 1).as_dvec3();
     let top = g.n.as_ivec3() - 1;
-    let (mut u, mut var, mut wsum) = (DVec3::ZERO, DVec3::ZERO, 0.0);
+    let (mut u, mut var, mut tau, mut wsum) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, 0.0);
     for corner in 0..8 {
         let mut w = 1.0;
         let mut cell = IVec3::ZERO;
@@ -428,10 +488,12 @@ fn interpolated(field: &TargetField, x: DVec3) -> Option<(DVec3, DVec3)> {
         if w > 0.0 && field.filled[k] {
             u += w * field.vel[k];
             var += w * field.vel_var[k];
+            tau += w * field.tau.get(k).copied().unwrap_or(DVec3::ZERO);
             wsum += w;
         }
     }
-    (wsum > 0.0).then(|| (u / wsum, var / wsum))
+    let sampled = !field.tau.is_empty();
+    (wsum > 0.0).then(|| (u / wsum, var / wsum, sampled.then(|| tau / wsum)))
 }
 
 /// The boundary acceleration (m/s²) at a particle at `x` heading for `x_next`: when the cell

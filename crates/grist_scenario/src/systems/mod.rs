@@ -13,8 +13,8 @@ use grist_euler::{
 };
 use grist_io::{DumpEulerPlugin, DumpParticlesPlugin, ResidenceConfig, ResidencePlugin};
 use grist_steady::{
-    AddForceConfig, AddForcePlugin, BoundaryForce, DensityCorrection, OwnAveraging, StateSource,
-    TargetField,
+    AddForceConfig, AddForcePlugin, BoundaryForce, DensityCorrection, OwnAveraging, RandomWalk,
+    StateSource, TargetField,
 };
 use serde::Deserialize;
 
@@ -213,7 +213,7 @@ fn cell_size(
 
 mod euler;
 mod measure;
-mod steady;
+pub(crate) mod steady;
 
 pub use euler::*;
 pub use measure::*;

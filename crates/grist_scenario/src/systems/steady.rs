@@ -32,6 +32,55 @@ impl Switch2 {
     }
 }
 
+/// `random_walk`: `false` (none), `true` (the reference's walk, a fresh fluctuation every
+/// step, `White` by name) or `Correlated` (an Ornstein–Uhlenbeck fluctuation per particle from
+/// the sampled `Diffusivity`, whose mixing does not depend on the time step).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RandomWalkDef(pub RandomWalk);
+
+impl<'de> Deserialize<'de> for RandomWalkDef {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = RandomWalkDef;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("`true`, `false`, `White` or `Correlated`")
+            }
+            fn visit_bool<E: serde::de::Error>(self, b: bool) -> Result<Self::Value, E> {
+                Ok(RandomWalkDef(if b {
+                    RandomWalk::White
+                } else {
+                    RandomWalk::Off
+                }))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Self::Value, E> {
+                match v {
+                    "true" => self.visit_bool(true),
+                    "false" => self.visit_bool(false),
+                    "White" => Ok(RandomWalkDef(RandomWalk::White)),
+                    "Correlated" => Ok(RandomWalkDef(RandomWalk::Correlated)),
+                    "Off" => Ok(RandomWalkDef(RandomWalk::Off)),
+                    _ => Err(E::custom(format!(
+                        "Expected `true`, `false`, `White` or `Correlated` but found `{v}`"
+                    ))),
+                }
+            }
+            fn visit_enum<A: serde::de::EnumAccess<'de>>(
+                self,
+                a: A,
+            ) -> Result<Self::Value, A::Error> {
+                use serde::de::VariantAccess;
+                let (name, rest): (String, _) = a.variant()?;
+                rest.unit_variant()?;
+                self.visit_str(&name)
+            }
+        }
+        // An identifier: RON reads `true` and `false` as identifiers here too, and a unit
+        // variant's name would be lost to `deserialize_any`.
+        d.deserialize_identifier(Visitor)
+    }
+}
+
 /// `AddForceSteadyState(id, group, region, state_0, force_vel_factor [1.0], random_walk
 /// [false], interpolate [false], force_boundary_vf [No])` (`addforce/steadystate`), with the
 /// optional own averaging (the reference's "minor feature"): `nevery`, `cell_size_relative` |
@@ -54,9 +103,11 @@ pub struct AddForceSteadyStateDef {
     /// Fraction of the velocity error removed per step, in [0, 1]. Default 1.
     #[serde(default = "one")]
     pub force_vel_factor: f64,
-    /// Random walk from the stored velocity variance. Default false.
+    /// The random walk: `false` (default), `true` (a fresh fluctuation every step, from the
+    /// velocity variance; its diffusivity is `σ²·dt/2`) or `Correlated` (a fluctuation per
+    /// particle with the sampled `σ` and `τ = D/σ²`; needs `Diffusivity` in `state_0`).
     #[serde(default)]
-    pub random_walk: bool,
+    pub random_walk: RandomWalkDef,
     /// Trilinear interpolation of the cell fields. Default false.
     #[serde(default)]
     pub interpolate: bool,
@@ -150,6 +201,9 @@ fn one() -> f64 {
     1.0
 }
 
+/// What `state_0` must average, as error messages say it.
+pub(crate) const NEEDS: &str = "state_0 needs `Vf` and `Vel`, `VelMsq` with `random_walk`, and `Diffusivity` with `random_walk: Correlated`";
+
 impl SystemKind for AddForceSteadyStateDef {
     fn id(&self) -> Option<&str> {
         Some(&self.id)
@@ -162,9 +216,13 @@ impl SystemKind for AddForceSteadyStateDef {
     }
     fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
         let averaging = self.averaging(at, cx).ok()?;
+        let walk = self.random_walk.0;
         let mut needed = vec![Property::Vf, Property::Vel];
-        if self.random_walk {
+        if walk.needs_variance() {
             needed.push(Property::VelMsq);
+        }
+        if walk.needs_diffusivity() {
+            needed.push(Property::Diffusivity);
         }
         let state_0 = match &self.state_0 {
             StateZeroDef::System(id) => {
@@ -180,20 +238,13 @@ impl SystemKind for AddForceSteadyStateDef {
                         return None;
                     }
                 };
-                match TargetField::from_temporal(
-                    &state.grid,
-                    &state.layout,
-                    &state.temporal,
-                    self.random_walk,
-                ) {
+                match TargetField::from_temporal(&state.grid, &state.layout, &state.temporal, walk)
+                {
                     Ok(t) => StateSource::Field(Box::new(t)),
                     Err(p) => {
                         cx.problem(
                             format!("{at}.state_0"),
-                            format!(
-                                "`{}` does not average `{p}` (state_0 needs `Vf` and `Vel`, and `VelMsq` with `random_walk`)",
-                                file.display()
-                            ),
+                            format!("`{}` does not average `{p}` ({NEEDS})", file.display()),
                         );
                         return None;
                     }
@@ -210,7 +261,7 @@ impl SystemKind for AddForceSteadyStateDef {
             region: self.region.clone(),
             state_0,
             force_vel_factor: self.force_vel_factor,
-            random_walk: self.random_walk,
+            random_walk: walk,
             interpolate: self.interpolate,
             boundary: self
                 .force_boundary_vf

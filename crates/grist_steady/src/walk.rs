@@ -1,0 +1,138 @@
+//! The random walk of `addforce/steadystate`, in its two modes.
+//!
+//! - `White` (`random_walk: true`, the reference's meaning): every step the target velocity is
+//!   `u + ξ σ` with a fresh standard normal `ξ`, so the walk's diffusivity is `σ² dt / 2` and
+//!   depends on the time step.
+//! - `Correlated`: each particle carries a velocity fluctuation, an Ornstein–Uhlenbeck process
+//!   with the cell's `σ_i` and correlation time `τ_i = D_i / σ_i²` from the sampled
+//!   `Diffusivity`, advanced with its exact discretisation ([`crate::fluctuation`]) and applied
+//!   as the exact displacement over the step. Its diffusivity is the sampled `D` at any `dt`.
+//!
+//! The fluctuation is carried normalised, `η = v' / σ` ([`Fluctuation`]): a particle that moves
+//! into a cell of other `σ, τ` keeps `η`, so its velocity fluctuation is at once `σ_new η`
+//! (the local variance is always the sampled one) and it decorrelates at the new cell's rate.
+//! Where `σ_i` or `D_i` is zero or was not sampled (no window ended in the cell), component `i`
+//! does not fluctuate and `η_i` is kept unchanged until the particle reaches a cell that has
+//! them. A new particle starts from the stationary distribution (`η` standard normal).
+
+use bevy_ecs::prelude::*;
+use glam::DVec3;
+use grist_core::{CounterRng, ParticleId, RngStream, SimClock, SimSeed};
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+use crate::{fluctuation::OuStep, target::TargetField};
+
+/// The random-walk mode of a forcing system.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum RandomWalk {
+    /// No random walk: particles follow the mean flow.
+    #[default]
+    Off,
+    /// A fresh fluctuation every step (`random_walk: true`); diffusivity `σ² dt / 2`.
+    White,
+    /// An Ornstein–Uhlenbeck fluctuation per particle from the sampled diffusivity.
+    Correlated,
+}
+
+impl RandomWalk {
+    /// Whether the walk needs the velocity variance (`VelMsq`).
+    pub fn needs_variance(self) -> bool {
+        self != RandomWalk::Off
+    }
+
+    /// Whether the walk needs the sampled `Diffusivity`.
+    pub fn needs_diffusivity(self) -> bool {
+        self == RandomWalk::Correlated
+    }
+}
+
+/// A particle's normalised velocity fluctuation `η = v' / σ` per component, -.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Fluctuation(pub DVec3);
+
+/// Three independent standard normal deviates.
+#[inline]
+pub fn normal3(rng: &mut CounterRng) -> DVec3 {
+    DVec3::new(
+        StandardNormal.sample(rng),
+        StandardNormal.sample(rng),
+        StandardNormal.sample(rng),
+    )
+}
+
+/// Gives every particle without a [`Fluctuation`] one drawn from the stationary distribution
+/// (from the particle's id and the step, so on any thread count the same).
+pub fn attach_fluctuations(world: &mut World) {
+    let mut q = world.query_filtered::<(Entity, &ParticleId), Without<Fluctuation>>();
+    let new: Vec<(Entity, u64)> = q.iter(world).map(|(e, id)| (e, id.0)).collect();
+    if new.is_empty() {
+        return;
+    }
+    let seed = world.get_resource::<SimSeed>().map_or(0, |s| s.0);
+    let step = world.get_resource::<SimClock>().map_or(0, |c| c.step);
+    for (e, id) in new {
+        let mut rng = CounterRng::new(seed, id, step, RngStream::Fluctuation);
+        world.entity_mut(e).insert(Fluctuation(normal3(&mut rng)));
+    }
+}
+
+/// Per cell, the exact one-step update of the normalised fluctuation for the field's `τ` and
+/// the time step `dt`, and `σ`: computed once per field and time step.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CellWalk {
+    /// The time step the table is for, s.
+    pub dt: f64,
+    /// Per cell: the update of `η` (unit `σ`).
+    pub steps: Vec<OuStep>,
+    /// Per cell: `σ`, m/s.
+    pub sigma: Vec<DVec3>,
+    /// Per cell: 1 where the component fluctuates, 0 where `η` is kept.
+    pub active: Vec<DVec3>,
+}
+
+impl CellWalk {
+    /// The table of `field` for steps of `dt` seconds.
+    pub fn new(field: &TargetField, dt: f64) -> Self {
+        let n = field.grid.len();
+        let mut w = Self {
+            dt,
+            steps: Vec::with_capacity(n),
+            sigma: Vec::with_capacity(n),
+            active: Vec::with_capacity(n),
+        };
+        for k in 0..n {
+            let sigma = field.vel_var[k].max(DVec3::ZERO).sqrt();
+            let tau = field.tau.get(k).copied().unwrap_or(DVec3::ZERO);
+            let active = DVec3::select((sigma * tau).cmpgt(DVec3::ZERO), DVec3::ONE, DVec3::ZERO);
+            w.steps.push(OuStep::new(DVec3::ONE, tau, dt));
+            w.sigma.push(sigma);
+            w.active.push(active);
+        }
+        w
+    }
+
+    /// Advances the fluctuation `eta` of a particle in cell `k` over the step: the new `η` and
+    /// the displacement, m.
+    #[inline]
+    pub fn advance(&self, k: usize, eta: DVec3, rng: &mut CounterRng) -> (DVec3, DVec3) {
+        let (n1, n2) = (normal3(rng), normal3(rng));
+        advance_with(&self.steps[k], self.sigma[k], self.active[k], eta, n1, n2)
+    }
+}
+
+/// One step of the normalised fluctuation `eta` with the unit-`σ` update `step`, scaled by
+/// `sigma`; components where `active` is 0 keep `η` and do not move.
+#[inline]
+pub fn advance_with(
+    step: &OuStep,
+    sigma: DVec3,
+    active: DVec3,
+    eta: DVec3,
+    n1: DVec3,
+    n2: DVec3,
+) -> (DVec3, DVec3) {
+    let (eta_new, dxi) = step.advance(eta, n1, n2);
+    let eta = active * eta_new + (DVec3::ONE - active) * eta;
+    (eta, sigma * dxi)
+}
