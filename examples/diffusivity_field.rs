@@ -1,6 +1,7 @@
-//! Summarises the sampled self-diffusivity of steady-state files: per file, over the cells
-//! whose volume fraction exceeds a limit, the window-mass-weighted mean of each component of
-//! `D`, of `σ²` and of `τ = D/σ²`, and the share of cells where `D` was sampled.
+//! Summarises the sampled self-diffusivity of steady-state files.
+//!
+//! Per file, over the cells whose volume fraction exceeds a limit: the window-mass-weighted
+//! mean of each component of `D`, of `σ²` and of `τ = D/σ²`, and how many cells have `D`.
 //!
 //! ```sh
 //! cargo run --release --example diffusivity_field -- [--vf 0.3] FILE.state...

@@ -237,12 +237,14 @@ pub fn window_evaluations(window: Option<f64>, nevery: u64, dt: f64) -> Result<u
     let w = (t / every).round();
     if w < 2.0 {
         return Err(format!(
-            "must span at least two evaluations (2 × nevery × dt = {} s), got {t} s",
+            "must span at least two evaluations, 2 × nevery × `dt` = {} s, got {t} s",
             2.0 * every
         ));
     }
     if w > 1e9 {
-        return Err(format!("spans more than 1e9 evaluations, got {t} s"));
+        return Err(format!(
+            "spans more than 1e9 evaluations of nevery × `dt` = {every} s, got {t} s"
+        ));
     }
     Ok(w as u64)
 }
