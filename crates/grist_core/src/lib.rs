@@ -16,7 +16,7 @@ pub use components::{Force, Group, Mass, Omega, ParticleId, Position, Radius, To
 pub use domain::{Domain, MinimumImage};
 pub use error::{SimError, SimStatus};
 pub use parallel::Threads;
-pub use rng::{CounterRng, RngStream};
+pub use rng::{CounterRng, RngStream, StepKey};
 pub use scalars::GlobalScalars;
 pub use schedule::{SimClock, SimStartup, SimStep, StartupSystems, StepSystems};
 pub use simulation::{SimPlugin, SimSeed, Simulation, SimulationBuilder, state_hash, step_world};

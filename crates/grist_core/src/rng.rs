@@ -23,6 +23,28 @@ pub enum RngStream {
     User = 100,
 }
 
+/// The key of one step of one stream, mixed once per step: the generators of its particles
+/// then cost one mix each ([`StepKey::particle`]) instead of four. Its streams differ from
+/// [`CounterRng::new`]'s (the words are mixed in another order).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StepKey(u64);
+
+impl StepKey {
+    /// The key of `step` in `stream` for the run's `seed`.
+    pub fn new(seed: u64, step: u64, stream: RngStream) -> Self {
+        let mut k = mix64(seed ^ GOLDEN);
+        k = mix64(k ^ (stream as u64).wrapping_mul(0xA076_1D64_78BD_642F));
+        k = mix64(k ^ step.wrapping_mul(0xCA5A_8263_9512_1157));
+        Self(k)
+    }
+
+    /// The generator of particle `id` in this step.
+    #[inline]
+    pub fn particle(&self, id: u64) -> CounterRng {
+        CounterRng::from_step(self, id)
+    }
+}
+
 /// `SplitMix64` finaliser: a bijective 64-bit mixer with full avalanche.
 #[inline]
 fn mix64(mut z: u64) -> u64 {
@@ -52,6 +74,15 @@ impl CounterRng {
         k = mix64(k ^ step.wrapping_mul(0xCA5A_8263_9512_1157));
         k = mix64(k ^ (stream as u64).wrapping_mul(0xA076_1D64_78BD_642F));
         Self { key: k, counter: 0 }
+    }
+
+    /// The generator for particle `id` of a step whose key is `step` (see [`StepKey`]).
+    #[inline]
+    pub fn from_step(step: &StepKey, id: u64) -> Self {
+        Self {
+            key: mix64(step.0 ^ id.wrapping_mul(0xD6E8_FEB8_6659_FD93)),
+            counter: 0,
+        }
     }
 
     /// Next 64 random bits.

@@ -58,11 +58,17 @@ impl DensityField {
         self.volume.iter_mut().for_each(|v| *v = 0);
     }
 
-    /// Counts a particle of radius `r` (m) in cell `k` of volume `cell` (m³).
+    /// The factor [`DensityField::count`] takes for cells of volume `cell` (m³): a sphere's
+    /// volume over its radius cubed, over the cell volume and the fixed-point unit.
+    pub fn scale(cell: f64) -> f64 {
+        4.0 / 3.0 * std::f64::consts::PI / (cell * UNIT)
+    }
+
+    /// Counts a particle of radius `r` (m) in cell `k`; `scale` from [`DensityField::scale`].
     #[inline]
-    pub fn count(&mut self, k: usize, r: f64, cell: f64) {
-        let vf = 4.0 / 3.0 * std::f64::consts::PI * r * r * r / cell;
-        self.volume[k] = self.volume[k].saturating_add((vf / UNIT + 0.5) as u64);
+    pub fn count(&mut self, k: usize, r: f64, scale: f64) {
+        let units = r * r * r * scale + 0.5;
+        self.volume[k] = self.volume[k].saturating_add(units as u64);
     }
 
     /// Smooths the count into `vf` (weight `dt/time` per step, the first count taken as

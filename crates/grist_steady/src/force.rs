@@ -13,12 +13,13 @@ use bevy_ecs::prelude::*;
 use glam::{DVec3, IVec3, UVec3};
 use grist_core::{
     CounterRng, Force, GlobalScalars, Group, Mass, ParticleId, Position, Radius, RngStream,
-    SimClock, SimError, SimPlugin, SimSeed, SimStatus, SimStep, Simulation, StepSystems, Threads,
-    Velocity, parallel::one_batch_per_thread,
+    SimClock, SimError, SimPlugin, SimSeed, SimStatus, SimStep, Simulation, StepKey, StepSystems,
+    Threads, Velocity, parallel::one_batch_per_thread,
 };
 use grist_dem::Region;
 use grist_euler::{
     Convergence, EulerConfig, EulerField, EulerGrid, Property, average::average_cells,
+    grid::CellFinder,
 };
 
 /// Where `state_0` comes from.
@@ -331,6 +332,9 @@ pub fn apply_steady_force(
     if c.random_walk == RandomWalk::Correlated && target.walk.as_ref().is_none_or(|w| w.dt != dt) {
         target.walk = Some(CellWalk::new(field, dt));
     }
+    if let Some(w) = &mut target.walk {
+        w.key = StepKey::new(seed.0, clock.step, RngStream::RandomWalk);
+    }
     let walk = target.walk.as_ref();
     let selected = |x: DVec3, g: Option<&Group>| {
         c.group
@@ -344,18 +348,19 @@ pub fn apply_steady_force(
             *density = DensityField::new(&field.grid);
         }
         density.clear();
-        let cell = field.grid.cell_volume();
+        let scale = DensityField::scale(field.grid.cell_volume());
         for (_, x, _, _, r, _, g, _) in &particles {
             if selected(x.0, g)
                 && let Some(k) = finder.cell_of(x.0)
             {
-                density.count(k, r.0, cell);
+                density.count(k, r.0, scale);
             }
         }
         density.update(&field.grid, &field.filled, &field.vf, d, dt);
     }
-    let drift = c.density.map(|_| &target.density.drift);
-    let (seed, step) = (seed.0, clock.step);
+    let mut shared = StepForce::new(field, c, (seed.0, clock.step), dt);
+    shared.walk = walk;
+    shared.drift = c.density.map(|_| target.density.drift.as_slice());
     // Each particle's force depends on that particle alone: any split over threads gives
     // the same bits.
     let force = |(id, x, v, m, _, mut f, g, eta): ForcedItem| {
@@ -368,16 +373,7 @@ pub fn apply_steady_force(
             v: v.0,
             m: m.0,
         };
-        let walker = match (walk, eta) {
-            (Some(w), Some(eta)) => Some((w, eta.into_inner())),
-            _ => None,
-        };
-        f.0 += steady_force(field, c, (seed, step), particle, walker, dt);
-        if let Some(drift) = drift
-            && let Some(k) = finder.cell_of(x.0).filter(|&k| field.filled[k])
-        {
-            f.0 += c.force_vel_factor * drift[k] * m.0 / dt;
-        }
+        f.0 += shared.on(particle, eta.map(Mut::into_inner));
     };
     if threads.parallel_pass(particles.iter().len()) {
         particles
@@ -414,9 +410,111 @@ pub struct Particle {
     pub m: f64,
 }
 
-/// The force of SPEC section 5 on one particle `p` (N): the velocity force towards `u` (with
-/// the random walk) and the boundary force. `rng` is the run's seed and the step; `walker` is
-/// the correlated walk's table and the particle's fluctuation, advanced here.
+/// What the force on every particle of one step shares: the field, the keywords, the cell
+/// lookup and the step's constants, computed once per step.
+#[derive(Clone, Copy)]
+pub struct StepForce<'a> {
+    /// The field in use.
+    pub field: &'a TargetField,
+    /// The keywords.
+    pub config: &'a AddForceConfig,
+    /// The correlated walk's per-cell update, when that walk is on.
+    pub walk: Option<&'a CellWalk>,
+    /// The density correction's drift per cell, m/s, when it is on.
+    pub drift: Option<&'a [DVec3]>,
+    /// The run's seed and the step, for the random walk.
+    pub rng: (u64, u64),
+    /// Timestep, s.
+    pub dt: f64,
+    finder: CellFinder,
+    inv_dt: f64,
+}
+
+impl<'a> StepForce<'a> {
+    /// The step's shared part of the force of `config` on the field `field`.
+    pub fn new(
+        field: &'a TargetField,
+        config: &'a AddForceConfig,
+        rng: (u64, u64),
+        dt: f64,
+    ) -> Self {
+        Self {
+            field,
+            config,
+            walk: None,
+            drift: None,
+            rng,
+            dt,
+            finder: field.grid.finder(),
+            inv_dt: 1.0 / dt,
+        }
+    }
+
+    /// The force of SPEC section 5 on one particle `p` (N): the velocity force towards `u`
+    /// (with the random walk, advancing the particle's fluctuation `eta` for the correlated
+    /// one), the density correction's drift and the boundary force. The particle's cell is
+    /// looked up once.
+    #[inline]
+    pub fn on(&self, p: Particle, eta: Option<&mut Fluctuation>) -> DVec3 {
+        let (field, c) = (self.field, self.config);
+        let cell = self.finder.cell_of(p.x).filter(|&k| field.filled[k]);
+        let target = if c.interpolate {
+            interpolated(field, p.x)
+        } else {
+            cell.map(|k| (field.vel[k], field.vel_var[k], field.tau.get(k).copied()))
+        };
+        let mut f = DVec3::ZERO;
+        let per_step = c.force_vel_factor * p.m * self.inv_dt;
+        if let Some((mut u, var, tau)) = target {
+            match (c.random_walk, self.walk.zip(eta)) {
+                (RandomWalk::White, _) => {
+                    let mut rng =
+                        CounterRng::new(self.rng.0, p.id, self.rng.1, RngStream::RandomWalk);
+                    u += normal3(&mut rng) * var.max(DVec3::ZERO).sqrt();
+                }
+                (RandomWalk::Correlated, Some((walk, eta))) => {
+                    let mut rng = walk.key.particle(p.id);
+                    let (eta_new, dx) = match (c.interpolate, cell) {
+                        (false, Some(k)) => walk.advance(k, eta.0, &mut rng),
+                        _ => interpolated_walk(var, tau, self.dt, eta.0, &mut rng),
+                    };
+                    eta.0 = eta_new;
+                    u += dx * self.inv_dt;
+                }
+                _ => {}
+            }
+            f += (u - p.v) * per_step;
+        }
+        if let (Some(drift), Some(k)) = (self.drift, cell) {
+            f += drift[k] * per_step;
+        }
+        if let Some(b) = c.boundary {
+            f += boundary_force_with(field, &self.finder, b, p.x, p.x + p.v * self.dt) * p.m;
+        }
+        f
+    }
+}
+
+/// The correlated walk's step where the field is interpolated: the update for the
+/// interpolated `σ²` (`var`) and `τ`, computed for this particle.
+fn interpolated_walk(
+    var: DVec3,
+    tau: Option<DVec3>,
+    dt: f64,
+    eta: DVec3,
+    rng: &mut CounterRng,
+) -> (DVec3, DVec3) {
+    let sigma = var.max(DVec3::ZERO).sqrt();
+    let tau = tau.unwrap_or(DVec3::ZERO);
+    let step = OuStep::new(DVec3::ONE, tau, dt);
+    let active = DVec3::select((sigma * tau).cmpgt(DVec3::ZERO), DVec3::ONE, DVec3::ZERO);
+    let (n1, n2) = (normal3(rng), normal3(rng));
+    advance_with(&step, sigma, active, eta, n1, n2)
+}
+
+/// The force of SPEC section 5 on one particle `p` (N) without the density correction:
+/// [`StepForce::on`] for one particle. `rng` is the run's seed and the step; `walker` is the
+/// correlated walk's table and the particle's fluctuation, advanced here.
 pub fn steady_force(
     field: &TargetField,
     c: &AddForceConfig,
@@ -425,44 +523,15 @@ pub fn steady_force(
     walker: Option<(&CellWalk, &mut Fluctuation)>,
     dt: f64,
 ) -> DVec3 {
-    let mut f = DVec3::ZERO;
-    let cell = field.grid.cell_of(p.x).filter(|&k| field.filled[k]);
-    let target = if c.interpolate {
-        interpolated(field, p.x)
-    } else {
-        cell.map(|k| (field.vel[k], field.vel_var[k], field.tau.get(k).copied()))
-    };
-    if let Some((mut u, var, tau)) = target {
-        let mut rng = CounterRng::new(rng.0, p.id, rng.1, RngStream::RandomWalk);
-        match (c.random_walk, walker) {
-            (RandomWalk::White, _) => u += normal3(&mut rng) * var.max(DVec3::ZERO).sqrt(),
-            (RandomWalk::Correlated, Some((walk, eta))) => {
-                let (eta_new, dx) = match (c.interpolate, cell) {
-                    (false, Some(k)) => walk.advance(k, eta.0, &mut rng),
-                    _ => {
-                        let sigma = var.max(DVec3::ZERO).sqrt();
-                        let tau = tau.unwrap_or(DVec3::ZERO);
-                        let step = OuStep::new(DVec3::ONE, tau, dt);
-                        let active = DVec3::select(
-                            (sigma * tau).cmpgt(DVec3::ZERO),
-                            DVec3::ONE,
-                            DVec3::ZERO,
-                        );
-                        let (n1, n2) = (normal3(&mut rng), normal3(&mut rng));
-                        advance_with(&step, sigma, active, eta.0, n1, n2)
-                    }
-                };
-                eta.0 = eta_new;
-                u += dx / dt;
-            }
-            _ => {}
+    let mut step = StepForce::new(field, c, rng, dt);
+    let eta = match walker {
+        Some((w, eta)) => {
+            step.walk = Some(w);
+            Some(eta)
         }
-        f += c.force_vel_factor * (u - p.v) * p.m / dt;
-    }
-    if let Some(b) = c.boundary {
-        f += boundary_force(field, b, p.x, p.x + p.v * dt) * p.m;
-    }
-    f
+        None => None,
+    };
+    step.on(p, eta)
 }
 
 /// The trilinear interpolation of `u`, its variance and (when sampled) `τ` at `x` over the
@@ -501,8 +570,20 @@ fn interpolated(field: &TargetField, x: DVec3) -> Option<(DVec3, DVec3, Option<D
 /// the nearest cell inside is used), `factor` towards the centre of each of its 26 neighbours
 /// whose volume fraction exceeds `limit`.
 pub fn boundary_force(field: &TargetField, b: BoundaryForce, x: DVec3, x_next: DVec3) -> DVec3 {
+    boundary_force_with(field, &field.grid.finder(), b, x, x_next)
+}
+
+/// [`boundary_force`] with the grid's cell lookup made once for many particles.
+#[inline]
+fn boundary_force_with(
+    field: &TargetField,
+    finder: &CellFinder,
+    b: BoundaryForce,
+    x: DVec3,
+    x_next: DVec3,
+) -> DVec3 {
     let g = &field.grid;
-    let (home, vf) = match g.cell_of(x_next) {
+    let (home, vf) = match finder.cell_of(x_next) {
         Some(k) => (k, field.vf[k]),
         None => {
             let s = ((x_next - g.lo) / g.h).floor();

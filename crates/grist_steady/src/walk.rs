@@ -17,7 +17,7 @@
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
-use grist_core::{CounterRng, ParticleId, RngStream, SimClock, SimSeed};
+use grist_core::{CounterRng, ParticleId, RngStream, SimClock, SimSeed, StepKey};
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
@@ -61,17 +61,25 @@ pub fn normal3(rng: &mut CounterRng) -> DVec3 {
     )
 }
 
+/// The particles that have no [`Fluctuation`] yet.
+type Unattached = QueryState<(Entity, &'static ParticleId), Without<Fluctuation>>;
+
 /// Gives every particle without a [`Fluctuation`] one drawn from the stationary distribution
-/// (from the particle's id and the step, so on any thread count the same).
-pub fn attach_fluctuations(world: &mut World) {
-    let mut q = world.query_filtered::<(Entity, &ParticleId), Without<Fluctuation>>();
-    let new: Vec<(Entity, u64)> = q.iter(world).map(|(e, id)| (e, id.0)).collect();
+/// (from the particle's id and the step, so on any thread count the same). The query is kept
+/// between steps, so a step with nothing to attach costs a check of the archetypes.
+pub fn attach_fluctuations(
+    world: &mut World,
+    unattached: &mut Unattached,
+    mut new: Local<Vec<(Entity, u64)>>,
+) {
+    new.clear();
+    new.extend(unattached.iter(world).map(|(e, id)| (e, id.0)));
     if new.is_empty() {
         return;
     }
     let seed = world.get_resource::<SimSeed>().map_or(0, |s| s.0);
     let step = world.get_resource::<SimClock>().map_or(0, |c| c.step);
-    for (e, id) in new {
+    for &(e, id) in new.iter() {
         let mut rng = CounterRng::new(seed, id, step, RngStream::Fluctuation);
         world.entity_mut(e).insert(Fluctuation(normal3(&mut rng)));
     }
@@ -89,6 +97,8 @@ pub struct CellWalk {
     pub sigma: Vec<DVec3>,
     /// Per cell: 1 where the component fluctuates, 0 where `η` is kept.
     pub active: Vec<DVec3>,
+    /// The random stream's key of the step being computed (set by the forcing each step).
+    pub key: StepKey,
 }
 
 impl CellWalk {
@@ -100,6 +110,7 @@ impl CellWalk {
             steps: Vec::with_capacity(n),
             sigma: Vec::with_capacity(n),
             active: Vec::with_capacity(n),
+            key: StepKey::default(),
         };
         for k in 0..n {
             let sigma = field.vel_var[k].max(DVec3::ZERO).sqrt();

@@ -402,38 +402,35 @@ pub fn insert_initial(world: &mut World) {
 pub fn pour_particles(world: &mut World) {
     let clock = *world.resource::<SimClock>();
     let seed = world.resource::<SimSeed>().0;
-    let insertions = world.resource::<Insertions>().clone();
-    for (k, cmd) in insertions.commands.iter().enumerate() {
-        let Insert::Pour {
-            region,
-            rate,
-            until,
-            template,
-        } = cmd
-        else {
-            continue;
+    let commands = world.resource::<Insertions>().commands.len();
+    for k in 0..commands {
+        // Only a pour that is due is copied out (the list may hold a whole packing).
+        let (region, template, wanted, scalar) = {
+            let ins = world.resource::<Insertions>();
+            let Insert::Pour {
+                region,
+                rate,
+                until,
+                template,
+            } = &ins.commands[k]
+            else {
+                continue;
+            };
+            let due = (rate * clock.time().min(*until)).floor() as u64;
+            let done = ins.poured[k];
+            if due <= done {
+                continue;
+            }
+            (region.clone(), template.clone(), due - done, ins.scalars[k])
         };
-        let due = (rate * clock.time().min(*until)).floor() as u64;
-        let done = insertions.poured[k];
-        if due <= done {
-            continue;
-        }
         let mut rng = CounterRng::new(seed, k as u64, clock.step, RngStream::Pour);
-        let (placed, _) = place_random(
-            world,
-            &mut rng,
-            region,
-            template,
-            Some(due - done),
-            None,
-            50,
-        );
+        let (placed, _) = place_random(world, &mut rng, &region, &template, Some(wanted), None, 50);
         let total = {
             let mut ins = world.resource_mut::<Insertions>();
             ins.poured[k] += placed;
             ins.poured[k]
         };
-        if let Some(h) = insertions.scalars[k] {
+        if let Some(h) = scalar {
             world.resource_mut::<GlobalScalars>().set(h, total as f64);
         }
     }
