@@ -45,27 +45,7 @@ fn walk(field: TargetField) -> AddForceConfig {
 }
 
 fn gas(n: usize, c: AddForceConfig, dt: f64, threads: usize) -> Simulation {
-    let (materials, bead) = common::materials(common::bead(0.5, 0.5));
-    let mut rng = CounterRng::new(3, 0, 0, RngStream::User);
-    let list = (0..n)
-        .map(|_| {
-            let x = DVec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 0.01;
-            ParticleSpec::new(x, 1e-5, bead)
-        })
-        .collect();
-    Simulation::builder()
-        .dt(dt)
-        .seed(17)
-        .threads(threads)
-        .domain(Domain::new(DVec3::ZERO, DVec3::splat(0.01), [true; 3]))
-        .plugin(DemPlugin {
-            materials,
-            walls: vec![],
-            insert: vec![Insert::Particles(list)],
-        })
-        .plugin(AddForcePlugin(c))
-        .build()
-        .unwrap()
+    common::forced_gas(n, 1e-5, DVec3::ZERO, AddForcePlugin(c), dt, threads)
 }
 
 /// Positions and normalised fluctuations, by id.

@@ -58,27 +58,7 @@ fn gas(
 }
 
 fn gas_with(n: usize, v0: DVec3, c: AddForceConfig, threads: usize) -> Simulation {
-    let (materials, bead) = common::materials(common::bead(0.5, 0.5));
-    let mut rng = CounterRng::new(3, 0, 0, RngStream::User);
-    let list = (0..n)
-        .map(|_| {
-            let x = DVec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 0.01;
-            ParticleSpec::new(x, 1e-4, bead).with_velocity(v0)
-        })
-        .collect();
-    Simulation::builder()
-        .dt(1e-5)
-        .seed(17)
-        .threads(threads)
-        .domain(Domain::new(DVec3::ZERO, DVec3::splat(0.01), [true; 3]))
-        .plugin(DemPlugin {
-            materials,
-            walls: vec![],
-            insert: vec![Insert::Particles(list)],
-        })
-        .plugin(AddForcePlugin(c))
-        .build()
-        .unwrap()
+    common::forced_gas(n, 1e-4, v0, AddForcePlugin(c), 1e-5, threads)
 }
 
 fn velocities(sim: &mut Simulation) -> Vec<(u64, DVec3, DVec3)> {

@@ -43,3 +43,37 @@ pub fn earth_gravity() -> GravityPlugin {
         g: DVec3::new(0.0, 0.0, -9.81),
     }
 }
+
+/// A contact-free gas for the forcing tests: `n` beads of radius `r` (m) placed at random
+/// in the periodic 10 mm box, moving at `v0` (m/s), driven by the plugin `force`, with
+/// steps of `dt` (s) on `threads` threads.
+pub fn forced_gas(
+    n: usize,
+    r: f64,
+    v0: DVec3,
+    force: impl SimPlugin + 'static,
+    dt: f64,
+    threads: usize,
+) -> Simulation {
+    let (materials, bead) = materials(self::bead(0.5, 0.5));
+    let mut rng = CounterRng::new(3, 0, 0, RngStream::User);
+    let list = (0..n)
+        .map(|_| {
+            let x = DVec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 0.01;
+            ParticleSpec::new(x, r, bead).with_velocity(v0)
+        })
+        .collect();
+    Simulation::builder()
+        .dt(dt)
+        .seed(17)
+        .threads(threads)
+        .domain(Domain::new(DVec3::ZERO, DVec3::splat(0.01), [true; 3]))
+        .plugin(DemPlugin {
+            materials,
+            walls: vec![],
+            insert: vec![Insert::Particles(list)],
+        })
+        .plugin(force)
+        .build()
+        .unwrap()
+}
