@@ -155,6 +155,10 @@ pub struct SteadyTarget {
     /// The correlated walk's per-cell update for the field in use and the time step
     /// (rebuilt from them when either changes; not saved).
     pub walk: Option<CellWalk>,
+    /// Per cell of the field in use, with the boundary force: whether it and its 26
+    /// neighbours all hold material (`vf ≥ limit`), so that a particle there that moves less
+    /// than a cell in a step gets no boundary force (rebuilt with the field; not saved).
+    pub interior: Option<Vec<bool>>,
 }
 
 /// Adds one forcing system to the `PostForce` phase.
@@ -177,6 +181,7 @@ impl SimPlugin for AddForcePlugin {
                 density: DensityField::default(),
                 seen: None,
                 walk: None,
+                interior: None,
             })
             .id();
         let force = (move || owner).pipe(apply_steady_force);
@@ -311,6 +316,7 @@ pub fn apply_steady_force(
                 Ok(field) => {
                     target.field = Some(field);
                     target.walk = None;
+                    target.interior = None;
                 }
                 Err(p) => {
                     status.fail(SimError::config(
@@ -334,6 +340,11 @@ pub fn apply_steady_force(
     }
     if let Some(w) = &mut target.walk {
         w.key = StepKey::new(seed.0, clock.step, RngStream::RandomWalk);
+    }
+    if let Some(b) = c.boundary
+        && target.interior.is_none()
+    {
+        target.interior = Some(interior_cells(field, b.limit));
     }
     let walk = target.walk.as_ref();
     let selected = |x: DVec3, g: Option<&Group>| {
@@ -360,6 +371,7 @@ pub fn apply_steady_force(
     }
     let mut shared = StepForce::new(field, c, (seed.0, clock.step), dt);
     shared.walk = walk;
+    shared.interior = target.interior.as_deref();
     shared.drift = c.density.map(|_| target.density.drift.as_slice());
     // Each particle's force depends on that particle alone: any split over threads gives
     // the same bits.
@@ -422,6 +434,9 @@ pub struct StepForce<'a> {
     pub walk: Option<&'a CellWalk>,
     /// The density correction's drift per cell, m/s, when it is on.
     pub drift: Option<&'a [DVec3]>,
+    /// Per cell, whether the boundary force is zero for any move of less than a cell
+    /// ([`interior_cells`]); `None`: always evaluate it.
+    pub interior: Option<&'a [bool]>,
     /// The run's seed and the step, for the random walk.
     pub rng: (u64, u64),
     /// Timestep, s.
@@ -443,6 +458,7 @@ impl<'a> StepForce<'a> {
             config,
             walk: None,
             drift: None,
+            interior: None,
             rng,
             dt,
             finder: field.grid.finder(),
@@ -457,7 +473,8 @@ impl<'a> StepForce<'a> {
     #[inline]
     pub fn on(&self, p: Particle, eta: Option<&mut Fluctuation>) -> DVec3 {
         let (field, c) = (self.field, self.config);
-        let cell = self.finder.cell_of(p.x).filter(|&k| field.filled[k]);
+        let home = self.finder.cell_of(p.x);
+        let cell = home.filter(|&k| field.filled[k]);
         let target = if c.interpolate {
             interpolated(field, p.x)
         } else {
@@ -489,10 +506,40 @@ impl<'a> StepForce<'a> {
             f += drift[k] * per_step;
         }
         if let Some(b) = c.boundary {
-            f += boundary_force_with(field, &self.finder, b, p.x, p.x + p.v * self.dt) * p.m;
+            let step = p.v * self.dt;
+            let inside = match (self.interior, home) {
+                (Some(deep), Some(k)) => deep[k] && step.abs().cmplt(field.grid.h).all(),
+                _ => false,
+            };
+            if !inside {
+                f += boundary_force_with(field, &self.finder, b, p.x, p.x + step) * p.m;
+            }
         }
         f
     }
+}
+
+/// Per cell of `field`: whether it and its 26 neighbours are all on the grid with a volume
+/// fraction of at least `limit`. A particle in such a cell that moves less than a cell edge
+/// along every axis in a step ends in one of them, where [`boundary_force`] is zero.
+pub fn interior_cells(field: &TargetField, limit: f64) -> Vec<bool> {
+    let g = &field.grid;
+    let n = g.n.as_ivec3();
+    (0..g.len())
+        .map(|k| {
+            let c = g.coords(k).as_ivec3();
+            (-1..=1).all(|dz| {
+                (-1..=1).all(|dy| {
+                    (-1..=1).all(|dx| {
+                        let q = c + IVec3::new(dx, dy, dz);
+                        q.cmpge(IVec3::ZERO).all()
+                            && q.cmplt(n).all()
+                            && field.vf[g.index(q.as_uvec3())] >= limit
+                    })
+                })
+            })
+        })
+        .collect()
 }
 
 /// The correlated walk's step where the field is interpolated: the update for the
