@@ -254,6 +254,32 @@ fn boundary_force_on_a_hand_built_block_matches_the_formula() {
     // From inside the material (vf above the limit) there is no boundary force.
     let inside = grid.center(grid.index(UVec3::new(1, 1, 0)));
     assert_eq!(boundary_force(&field, b, inside, inside), DVec3::ZERO);
+    // In a step, the boundary force moves a particle by at most a quarter of a cell: at a
+    // DEM step it is the formula's; at a step of 50 ms, `|a|·dt² = h/4` in the same direction.
+    let mut c = config(field.clone(), 1.0, false);
+    c.boundary = Some(b);
+    let m = 2.0;
+    let at = |dt: f64| Particle {
+        id: 1,
+        x,
+        v: DVec3::new(0.0, 0.0, 1e-5 / dt),
+        m,
+    };
+    let small = steady_force(&field, &c, (0, 1), at(1e-5), None, 1e-5) / m;
+    assert!(
+        (small - want).length() <= 1e-12 * want.length(),
+        "{small} vs {want}"
+    );
+    let dt = 0.05;
+    let big = steady_force(&field, &c, (0, 1), at(dt), None, dt) / m;
+    let quarter = 0.25 * field.grid.h.min_element();
+    assert!(want.length() * dt * dt > quarter, "the cap must act here");
+    assert!(
+        (big.length() * dt * dt / quarter - 1.0).abs() < 1e-12,
+        "{big} moves by {} m in a step",
+        big.length() * dt * dt
+    );
+    assert!((big.normalize() - want.normalize()).length() < 1e-12);
 }
 
 /// Highest centre (m) any particle reaches in `steps` steps, and the particles left in the

@@ -512,10 +512,26 @@ impl<'a> StepForce<'a> {
                 _ => false,
             };
             if !inside {
-                f += boundary_force_with(field, &self.finder, b, p.x, p.x + step) * p.m;
+                let a = boundary_force_with(field, &self.finder, b, p.x, p.x + step);
+                f += self.capped(a) * p.m;
             }
         }
         f
+    }
+}
+
+impl StepForce<'_> {
+    /// The boundary acceleration `a` (m/s²), scaled down where over one step it would move a
+    /// particle by more than a quarter of the smallest cell edge (`|a|·dt² > h/4`). The
+    /// reference's force is meant for DEM time steps, where `|a|·dt²` is tiny; summed over up
+    /// to 26 neighbours it reaches ~10 × `factor`, and at the large steps of a contact-free
+    /// run it would throw particles across the bed's surface and back (in the drum, from
+    /// dt = 5 ms). The cap leaves it untouched where it is small (Grist's addition).
+    #[inline]
+    fn capped(&self, a: DVec3) -> DVec3 {
+        let reach = a.length() * self.dt * self.dt;
+        let most = 0.25 * self.field.grid.h.min_element();
+        if reach > most { a * (most / reach) } else { a }
     }
 }
 
