@@ -60,10 +60,10 @@ fn state(sim: &mut Simulation) -> Vec<(u64, DVec3, DVec3)> {
     v
 }
 
-/// 40,000 particles (a variance of 40,000 samples is good to 0.7 %), `σ = 0.05 m/s`, `τ = 2
-/// ms`, for 20 τ: at `dt = τ/20`, `τ` and `5τ` the
-/// mean square displacement per component follows `2σ²τ[t − τ(1 − e^{−t/τ})]` within 3 % at
-/// four times, and the fluctuation's variance is `σ²` within 3 %. The displacement of a step
+/// 40,000 particles (a variance of 40,000 samples is good to 0.7 %), `σ = 0.05 m/s`,
+/// `τ = 2 ms`, for 20 τ: at `dt = τ/20`, `τ` and `5τ` the mean square displacement per
+/// component follows `2σ²τ[t − τ(1 − e^{−t/τ})]` within 3 % at four times, and the
+/// fluctuation's variance is `σ²` within 3 %. The displacement of a step
 /// is applied by the next step's drift (velocity Verlet), so the curve starts after step 1.
 #[test]
 fn free_particles_spread_as_the_ornstein_uhlenbeck_process_at_any_time_step() {
