@@ -134,3 +134,39 @@ fn no_walk_where_tau_was_not_sampled_and_the_same_bits_on_two_threads() {
     }
     assert_eq!(runs[0], runs[1], "1 and 2 threads differ");
 }
+
+/// With `interpolate: true` the walk takes `σ` and `τ` interpolated at the particle and builds
+/// its update there: in a uniform state it spreads as the same process (within 3 % at `τ`).
+#[test]
+fn the_interpolated_walk_spreads_as_the_same_process() {
+    let (sigma, tau, n) = (0.05, 2e-3, 40_000);
+    let mut c = walk(uniform(sigma, tau));
+    c.interpolate = true;
+    let dt = tau;
+    let mut sim = gas(n, c, dt, 2);
+    sim.step().unwrap();
+    let start = state(&mut sim);
+    let mut last: Vec<DVec3> = start.iter().map(|s| s.1).collect();
+    let mut moved = vec![DVec3::ZERO; n];
+    let domain = *sim.world_mut().resource::<Domain>();
+    let steps = 20;
+    for _ in 0..steps {
+        sim.step().unwrap();
+        for (i, s) in state(&mut sim).iter().enumerate() {
+            moved[i] += domain.minimum_image(s.1 - last[i]);
+            last[i] = s.1;
+        }
+    }
+    let exact = mean_square_displacement(sigma, tau, steps as f64 * dt);
+    for a in 0..3 {
+        let msd = moved.iter().map(|d| d[a] * d[a]).sum::<f64>() / n as f64;
+        println!(
+            "interpolated, axis {a}: MSD {:+.4} against the curve",
+            msd / exact - 1.0
+        );
+        assert!(
+            (msd / exact - 1.0).abs() < 0.03,
+            "axis {a}: {msd:e} vs {exact:e}"
+        );
+    }
+}
