@@ -475,25 +475,35 @@ impl<'a> StepForce<'a> {
         let (field, c) = (self.field, self.config);
         let home = self.finder.cell_of(p.x);
         let cell = home.filter(|&k| field.filled[k]);
+        // The mean flow, and (only where a walk needs them) the variance and `τ`: from the
+        // interpolation, or read from the particle's cell.
         let target = if c.interpolate {
-            interpolated(field, p.x)
+            interpolated(field, p.x).map(|(u, var, tau)| (u, Some((var, tau))))
         } else {
-            cell.map(|k| (field.vel[k], field.vel_var[k], field.tau.get(k).copied()))
+            cell.map(|k| (field.vel[k], None))
         };
         let mut f = DVec3::ZERO;
         let per_step = c.force_vel_factor * p.m * self.inv_dt;
-        if let Some((mut u, var, tau)) = target {
+        if let Some((mut u, around)) = target {
             match (c.random_walk, self.walk.zip(eta)) {
                 (RandomWalk::White, _) => {
+                    let var = match (around, cell) {
+                        (Some((var, _)), _) => var,
+                        (None, Some(k)) => field.vel_var[k],
+                        (None, None) => DVec3::ZERO,
+                    };
                     let mut rng =
                         CounterRng::new(self.rng.0, p.id, self.rng.1, RngStream::RandomWalk);
                     u += normal3(&mut rng) * var.max(DVec3::ZERO).sqrt();
                 }
                 (RandomWalk::Correlated, Some((walk, eta))) => {
                     let mut rng = walk.key.particle(p.id);
-                    let (eta_new, dx) = match (c.interpolate, cell) {
-                        (false, Some(k)) => walk.advance(k, eta.0, &mut rng),
-                        _ => interpolated_walk(var, tau, self.dt, eta.0, &mut rng),
+                    let (eta_new, dx) = match (around, cell) {
+                        (Some((var, tau)), _) => {
+                            interpolated_walk(var, tau, self.dt, eta.0, &mut rng)
+                        }
+                        (None, Some(k)) => walk.advance(k, eta.0, &mut rng),
+                        (None, None) => (eta.0, DVec3::ZERO),
                     };
                     eta.0 = eta_new;
                     u += dx * self.inv_dt;
