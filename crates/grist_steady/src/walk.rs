@@ -85,18 +85,25 @@ pub fn attach_fluctuations(
     }
 }
 
+/// One cell's part of [`CellWalk`], kept together so that a particle's step reads one record.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellStep {
+    /// The update of `η` (unit `σ`).
+    pub step: OuStep,
+    /// `σ`, m/s.
+    pub sigma: DVec3,
+    /// 1 where the component fluctuates, 0 where `η` is kept.
+    pub active: DVec3,
+}
+
 /// Per cell, the exact one-step update of the normalised fluctuation for the field's `τ` and
 /// the time step `dt`, and `σ`: computed once per field and time step.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct CellWalk {
     /// The time step the table is for, s.
     pub dt: f64,
-    /// Per cell: the update of `η` (unit `σ`).
-    pub steps: Vec<OuStep>,
-    /// Per cell: `σ`, m/s.
-    pub sigma: Vec<DVec3>,
-    /// Per cell: 1 where the component fluctuates, 0 where `η` is kept.
-    pub active: Vec<DVec3>,
+    /// Per cell: the update, `σ` and which components fluctuate.
+    pub cells: Vec<CellStep>,
     /// The random stream's key of the step being computed (set by the forcing each step).
     pub key: StepKey,
 }
@@ -104,23 +111,23 @@ pub struct CellWalk {
 impl CellWalk {
     /// The table of `field` for steps of `dt` seconds.
     pub fn new(field: &TargetField, dt: f64) -> Self {
-        let n = field.grid.len();
-        let mut w = Self {
+        let cells = (0..field.grid.len())
+            .map(|k| {
+                let sigma = field.vel_var[k].max(DVec3::ZERO).sqrt();
+                let tau = field.tau.get(k).copied().unwrap_or(DVec3::ZERO);
+                let on = (sigma * tau).cmpgt(DVec3::ZERO);
+                CellStep {
+                    step: OuStep::new(DVec3::ONE, tau, dt),
+                    sigma,
+                    active: DVec3::select(on, DVec3::ONE, DVec3::ZERO),
+                }
+            })
+            .collect();
+        Self {
             dt,
-            steps: Vec::with_capacity(n),
-            sigma: Vec::with_capacity(n),
-            active: Vec::with_capacity(n),
+            cells,
             key: StepKey::default(),
-        };
-        for k in 0..n {
-            let sigma = field.vel_var[k].max(DVec3::ZERO).sqrt();
-            let tau = field.tau.get(k).copied().unwrap_or(DVec3::ZERO);
-            let active = DVec3::select((sigma * tau).cmpgt(DVec3::ZERO), DVec3::ONE, DVec3::ZERO);
-            w.steps.push(OuStep::new(DVec3::ONE, tau, dt));
-            w.sigma.push(sigma);
-            w.active.push(active);
         }
-        w
     }
 
     /// Advances the fluctuation `eta` of a particle in cell `k` over the step: the new `η` and
@@ -128,7 +135,8 @@ impl CellWalk {
     #[inline]
     pub fn advance(&self, k: usize, eta: DVec3, rng: &mut CounterRng) -> (DVec3, DVec3) {
         let (n1, n2) = (normal3(rng), normal3(rng));
-        advance_with(&self.steps[k], self.sigma[k], self.active[k], eta, n1, n2)
+        let c = &self.cells[k];
+        advance_with(&c.step, c.sigma, c.active, eta, n1, n2)
     }
 }
 
