@@ -1,7 +1,9 @@
 //! Shared set-up for the physics tests.
 #![allow(dead_code)]
 
+use grist::euler::EulerGrid;
 use grist::prelude::*;
+use grist::steady::{AddForceConfig, RandomWalk, StateSource, TargetField};
 
 /// The peer benchmark's grain: d = 1 mm glass-like beads, Y = 1e7 Pa, ν = 0.3.
 pub fn bead(restitution: f64, friction: f64) -> Material {
@@ -76,4 +78,40 @@ pub fn forced_gas(
         .plugin(force)
         .build()
         .unwrap()
+}
+
+/// A uniform steady state over the 10 mm box on cells of 2 mm: mean velocity `u` (m/s),
+/// velocity variance `var` (m²/s²), volume fraction 0.5.
+pub fn uniform_field(u: DVec3, var: DVec3) -> TargetField {
+    let grid = EulerGrid::new(DVec3::ZERO, DVec3::splat(0.01), 2e-3, "g").unwrap();
+    let n = grid.len();
+    TargetField {
+        grid,
+        filled: vec![true; n],
+        vf: vec![0.5; n],
+        vel: vec![u; n],
+        vel_var: vec![var; n],
+        tau: Vec::new(),
+        reference: None,
+    }
+}
+
+/// A forcing system `force` on `field` with `fvf` and the white walk on or off, nothing else.
+pub fn forcing(field: TargetField, fvf: f64, random_walk: bool) -> AddForceConfig {
+    AddForceConfig {
+        id: "force".into(),
+        group: None,
+        region: None,
+        state_0: StateSource::Field(Box::new(field)),
+        force_vel_factor: fvf,
+        random_walk: if random_walk {
+            RandomWalk::White
+        } else {
+            RandomWalk::Off
+        },
+        interpolate: false,
+        boundary: None,
+        averaging: None,
+        density: None,
+    }
 }

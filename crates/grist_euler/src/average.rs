@@ -5,8 +5,8 @@ use bevy_ecs::prelude::*;
 use bevy_ecs::system::SystemParam;
 use glam::DVec3;
 use grist_core::{
-    Domain, GlobalScalars, Mass, Omega, ParticleId, Position, Radius, SimClock, SimError,
-    SimPlugin, SimStep, Simulation, StepSystems, Velocity,
+    GlobalScalars, Mass, Omega, ParticleId, Position, Radius, SimClock, SimError, SimPlugin,
+    SimStep, Simulation, StepSystems, Velocity,
 };
 use grist_dem::{
     ContactConfig, ContactState, Region,
@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use crate::{
     accumulate::{Accumulator, Deposit, Deposition, Sample},
     cells::*,
-    diffusivity::{Seen, Tracks, WindowSums, interpolate, window_evaluations},
+    diffusivity::{Seen, Tracks, window_evaluations},
     grid::EulerGrid,
     property::{Layout, Property},
     steady::{Steady, SteadyConfig},
@@ -201,8 +201,8 @@ pub struct EulerField {
     pub tracks: Option<Tracks>,
     /// `Diffusivity`: the last evaluation's mass of the windows that ended per cell, kg.
     pub current_window_mass: Vec<f64>,
-    window_sums: Vec<DVec3>,
-    seen: Vec<Seen>,
+    pub(crate) window_sums: Vec<DVec3>,
+    pub(crate) seen: Vec<Seen>,
     samples: Vec<Sample>,
     /// Contact virials per contact slot, then per sample (stress only).
     slot_virials: Vec<[f64; 6]>,
@@ -461,7 +461,7 @@ pub fn average_cells(
     }
     evaluate(&mut field, &particles, kernel_virials);
     if field.tracks.is_some() {
-        follow_windows(&mut field, &particles, clock.time(), &contacts.domain);
+        crate::diffusivity::follow_windows(&mut field, &particles, clock.time(), &contacts.domain);
     }
     add_to_time_average(&mut field);
     field.last_step = Some(clock.step);
@@ -582,65 +582,4 @@ fn add_to_time_average(f: &mut EulerField) {
         t.add(&f.current, &f.current_mass, &f.current_window_mass);
     }
     f.evaluations += 1;
-}
-
-/// `Diffusivity`: advances the particle windows to this evaluation at `time` (s), relative
-/// to the mean flow (the time means up to the previous evaluation for a temporal system,
-/// this evaluation's cell means otherwise), and writes the windows that ended into the
-/// current rows and window masses.
-fn follow_windows(f: &mut EulerField, particles: &Query<Particle>, time: f64, domain: &Domain) {
-    let region = f.config.region.as_ref();
-    f.seen.clear();
-    for (id, x, _, _, _, m, _) in particles {
-        if region.is_none_or(|reg| reg.contains(x.0)) {
-            f.seen.push(Seen {
-                id: id.0,
-                x: x.0,
-                m: m.0,
-            });
-        }
-    }
-    if !f.seen.is_sorted_by_key(|p| p.id) {
-        f.seen.sort_unstable_by_key(|p| p.id);
-    }
-    let (Some(o_vel), Some(o_d)) = (
-        f.layout.offset(Property::Vel),
-        f.layout.offset(Property::Diffusivity),
-    ) else {
-        return;
-    };
-    f.window_sums.fill(DVec3::ZERO);
-    f.current_window_mass.fill(0.0);
-    let w = f.layout.width;
-    let (grid, temporal, current, mass) = (&f.grid, &f.temporal, &f.current, &f.current_mass);
-    let v3 = |c: usize| match temporal {
-        Some(t) if t.samples > 0 => {
-            DVec3::new(t.mean(c, o_vel), t.mean(c, o_vel + 1), t.mean(c, o_vel + 2))
-        }
-        _ => DVec3::from_slice(&current[c * w + o_vel..c * w + o_vel + 3]),
-    };
-    let weight = |c: usize| match temporal {
-        Some(t) if t.samples > 0 => t.mass[c],
-        _ => mass[c],
-    };
-    let flow = |x: DVec3| interpolate(grid, x, weight, v3);
-    let evaluation = f.evaluations;
-    if let Some(tracks) = &mut f.tracks {
-        tracks.evaluate(
-            evaluation,
-            time,
-            &f.seen,
-            grid,
-            domain,
-            flow,
-            WindowSums {
-                sums: &mut f.window_sums,
-                mass: &mut f.current_window_mass,
-            },
-        );
-    }
-    for (c, (s, &m)) in f.window_sums.iter().zip(&f.current_window_mass).enumerate() {
-        let d = if m > 0.0 { *s / m } else { DVec3::ZERO };
-        f.current[c * w + o_d..c * w + o_d + 3].copy_from_slice(&d.to_array());
-    }
 }

@@ -26,7 +26,13 @@ use glam::{DVec3, IVec3};
 use grist_core::Domain;
 use serde::{Deserialize, Serialize};
 
-use crate::{grid::EulerGrid, property::Property};
+use bevy_ecs::system::Query;
+
+use crate::{
+    average::{EulerField, Particle},
+    grid::EulerGrid,
+    property::Property,
+};
 
 /// Windows, in evaluations, when `diffusivity_window` is not given.
 pub const DEFAULT_WINDOW_EVALUATIONS: u64 = 20;
@@ -143,6 +149,72 @@ impl Tracks {
             next.push(t);
         }
         self.spare = std::mem::replace(&mut self.open, next);
+    }
+}
+
+/// `Diffusivity`: advances the particle windows to this evaluation at `time` (s), relative
+/// to the mean flow (the time means up to the previous evaluation for a temporal system,
+/// this evaluation's cell means otherwise), and writes the windows that ended into the
+/// current rows and window masses.
+pub(crate) fn follow_windows(
+    f: &mut EulerField,
+    particles: &Query<Particle>,
+    time: f64,
+    domain: &Domain,
+) {
+    let region = f.config.region.as_ref();
+    f.seen.clear();
+    for (id, x, _, _, _, m, _) in particles {
+        if region.is_none_or(|reg| reg.contains(x.0)) {
+            f.seen.push(Seen {
+                id: id.0,
+                x: x.0,
+                m: m.0,
+            });
+        }
+    }
+    if !f.seen.is_sorted_by_key(|p| p.id) {
+        f.seen.sort_unstable_by_key(|p| p.id);
+    }
+    let (Some(o_vel), Some(o_d)) = (
+        f.layout.offset(Property::Vel),
+        f.layout.offset(Property::Diffusivity),
+    ) else {
+        return;
+    };
+    f.window_sums.fill(DVec3::ZERO);
+    f.current_window_mass.fill(0.0);
+    let w = f.layout.width;
+    let (grid, temporal, current, mass) = (&f.grid, &f.temporal, &f.current, &f.current_mass);
+    let v3 = |c: usize| match temporal {
+        Some(t) if t.samples > 0 => {
+            DVec3::new(t.mean(c, o_vel), t.mean(c, o_vel + 1), t.mean(c, o_vel + 2))
+        }
+        _ => DVec3::from_slice(&current[c * w + o_vel..c * w + o_vel + 3]),
+    };
+    let weight = |c: usize| match temporal {
+        Some(t) if t.samples > 0 => t.mass[c],
+        _ => mass[c],
+    };
+    let flow = |x: DVec3| interpolate(grid, x, weight, v3);
+    let evaluation = f.evaluations;
+    if let Some(tracks) = &mut f.tracks {
+        tracks.evaluate(
+            evaluation,
+            time,
+            &f.seen,
+            grid,
+            domain,
+            flow,
+            WindowSums {
+                sums: &mut f.window_sums,
+                mass: &mut f.current_window_mass,
+            },
+        );
+    }
+    for (c, (s, &m)) in f.window_sums.iter().zip(&f.current_window_mass).enumerate() {
+        let d = if m > 0.0 { *s / m } else { DVec3::ZERO };
+        f.current[c * w + o_d..c * w + o_d + 3].copy_from_slice(&d.to_array());
     }
 }
 

@@ -1,0 +1,292 @@
+//! The force of one step on each particle (SPEC section 5): the velocity force towards the
+//! steady state's `u` with the random walk, the density correction's drift and the boundary
+//! force, with what every particle of a step shares computed once ([`StepForce`]).
+
+use glam::{DVec3, IVec3, UVec3};
+use grist_core::{CounterRng, RngStream};
+use grist_euler::grid::CellFinder;
+
+use crate::{
+    fluctuation::OuStep,
+    force::{AddForceConfig, BoundaryForce},
+    target::TargetField,
+    walk::{CellWalk, Fluctuation, RandomWalk, advance_with, normal3},
+};
+
+/// One particle as the forcing sees it (SI units).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Particle {
+    /// `ParticleId`.
+    pub id: u64,
+    /// Position, m.
+    pub x: DVec3,
+    /// Velocity, m/s.
+    pub v: DVec3,
+    /// Mass, kg.
+    pub m: f64,
+}
+
+/// What the force on every particle of one step shares: the field, the keywords, the cell
+/// lookup and the step's constants, computed once per step.
+#[derive(Clone, Copy)]
+pub struct StepForce<'a> {
+    /// The field in use.
+    pub field: &'a TargetField,
+    /// The keywords.
+    pub config: &'a AddForceConfig,
+    /// The correlated walk's per-cell update, when that walk is on.
+    pub walk: Option<&'a CellWalk>,
+    /// The density correction's drift per cell, m/s, when it is on.
+    pub drift: Option<&'a [DVec3]>,
+    /// Per cell, whether the boundary force is zero for any move of less than a cell
+    /// ([`interior_cells`]); `None`: always evaluate it.
+    pub interior: Option<&'a [bool]>,
+    /// The run's seed and the step, for the random walk.
+    pub rng: (u64, u64),
+    /// Timestep, s.
+    pub dt: f64,
+    finder: CellFinder,
+    inv_dt: f64,
+}
+
+impl<'a> StepForce<'a> {
+    /// The step's shared part of the force of `config` on the field `field`.
+    pub fn new(
+        field: &'a TargetField,
+        config: &'a AddForceConfig,
+        rng: (u64, u64),
+        dt: f64,
+    ) -> Self {
+        Self {
+            field,
+            config,
+            walk: None,
+            drift: None,
+            interior: None,
+            rng,
+            dt,
+            finder: field.grid.finder(),
+            inv_dt: 1.0 / dt,
+        }
+    }
+
+    /// The force of SPEC section 5 on one particle `p` (N): the velocity force towards `u`
+    /// (with the random walk, advancing the particle's fluctuation `eta` for the correlated
+    /// one), the density correction's drift and the boundary force. The particle's cell is
+    /// looked up once.
+    #[inline]
+    pub fn on(&self, p: Particle, eta: Option<&mut Fluctuation>) -> DVec3 {
+        let (field, c) = (self.field, self.config);
+        let home = self.finder.cell_of(p.x);
+        let cell = home.filter(|&k| field.filled[k]);
+        // The mean flow, and (only where a walk needs them) the variance and `τ`: from the
+        // interpolation, or read from the particle's cell.
+        let target = if c.interpolate {
+            interpolated(field, p.x).map(|(u, var, tau)| (u, Some((var, tau))))
+        } else {
+            cell.map(|k| (field.vel[k], None))
+        };
+        let mut f = DVec3::ZERO;
+        let per_step = c.force_vel_factor * p.m * self.inv_dt;
+        if let Some((mut u, around)) = target {
+            match (c.random_walk, self.walk.zip(eta)) {
+                (RandomWalk::White, _) => {
+                    let var = match (around, cell) {
+                        (Some((var, _)), _) => var,
+                        (None, Some(k)) => field.vel_var[k],
+                        (None, None) => DVec3::ZERO,
+                    };
+                    let mut rng =
+                        CounterRng::new(self.rng.0, p.id, self.rng.1, RngStream::RandomWalk);
+                    u += normal3(&mut rng) * var.max(DVec3::ZERO).sqrt();
+                }
+                (RandomWalk::Correlated, Some((walk, eta))) => {
+                    let mut rng = walk.key.particle(p.id);
+                    let (eta_new, dx) = match (around, cell) {
+                        (Some((var, tau)), _) => {
+                            interpolated_walk(var, tau, self.dt, eta.0, &mut rng)
+                        }
+                        (None, Some(k)) => walk.advance(k, eta.0, &mut rng),
+                        (None, None) => (eta.0, DVec3::ZERO),
+                    };
+                    eta.0 = eta_new;
+                    u += dx * self.inv_dt;
+                }
+                _ => {}
+            }
+            f += (u - p.v) * per_step;
+        }
+        if let (Some(drift), Some(k)) = (self.drift, cell) {
+            f += drift[k] * per_step;
+        }
+        if let Some(b) = c.boundary {
+            let step = p.v * self.dt;
+            let inside = match (self.interior, home) {
+                (Some(deep), Some(k)) => deep[k] && step.abs().cmplt(field.grid.h).all(),
+                _ => false,
+            };
+            if !inside {
+                let a = boundary_force_with(field, &self.finder, b, p.x, p.x + step);
+                f += self.capped(a) * p.m;
+            }
+        }
+        f
+    }
+}
+
+impl StepForce<'_> {
+    /// The boundary acceleration `a` (m/s²), scaled down where over one step it would move a
+    /// particle by more than a quarter of the smallest cell edge (`|a|·dt² > h/4`). The
+    /// reference's force is meant for DEM time steps, where `|a|·dt²` is tiny; summed over up
+    /// to 26 neighbours it reaches ~10 × `factor`, and at the large steps of a contact-free
+    /// run it would throw particles across the bed's surface and back (in the drum, from
+    /// dt = 5 ms). The cap leaves it untouched where it is small (Grist's addition).
+    #[inline]
+    fn capped(&self, a: DVec3) -> DVec3 {
+        let reach = a.length() * self.dt * self.dt;
+        let most = 0.25 * self.field.grid.h.min_element();
+        if reach > most { a * (most / reach) } else { a }
+    }
+}
+
+/// Per cell of `field`: whether it and its 26 neighbours are all on the grid with a volume
+/// fraction of at least `limit`. A particle in such a cell that moves less than a cell edge
+/// along every axis in a step ends in one of them, where [`boundary_force`] is zero.
+pub fn interior_cells(field: &TargetField, limit: f64) -> Vec<bool> {
+    let g = &field.grid;
+    let n = g.n.as_ivec3();
+    (0..g.len())
+        .map(|k| {
+            let c = g.coords(k).as_ivec3();
+            (-1..=1).all(|dz| {
+                (-1..=1).all(|dy| {
+                    (-1..=1).all(|dx| {
+                        let q = c + IVec3::new(dx, dy, dz);
+                        q.cmpge(IVec3::ZERO).all()
+                            && q.cmplt(n).all()
+                            && field.vf[g.index(q.as_uvec3())] >= limit
+                    })
+                })
+            })
+        })
+        .collect()
+}
+
+/// The correlated walk's step where the field is interpolated: the update for the
+/// interpolated `σ²` (`var`) and `τ`, computed for this particle.
+fn interpolated_walk(
+    var: DVec3,
+    tau: Option<DVec3>,
+    dt: f64,
+    eta: DVec3,
+    rng: &mut CounterRng,
+) -> (DVec3, DVec3) {
+    let sigma = var.max(DVec3::ZERO).sqrt();
+    let tau = tau.unwrap_or(DVec3::ZERO);
+    let step = OuStep::new(DVec3::ONE, tau, dt);
+    let active = DVec3::select((sigma * tau).cmpgt(DVec3::ZERO), DVec3::ONE, DVec3::ZERO);
+    let (n1, n2) = (normal3(rng), normal3(rng));
+    advance_with(&step, sigma, active, eta, n1, n2)
+}
+
+/// The force of SPEC section 5 on one particle `p` (N) without the density correction:
+/// [`StepForce::on`] for one particle. `rng` is the run's seed and the step; `walker` is the
+/// correlated walk's table and the particle's fluctuation, advanced here.
+pub fn steady_force(
+    field: &TargetField,
+    c: &AddForceConfig,
+    rng: (u64, u64),
+    p: Particle,
+    walker: Option<(&CellWalk, &mut Fluctuation)>,
+    dt: f64,
+) -> DVec3 {
+    let mut step = StepForce::new(field, c, rng, dt);
+    let eta = match walker {
+        Some((w, eta)) => {
+            step.walk = Some(w);
+            Some(eta)
+        }
+        None => None,
+    };
+    step.on(p, eta)
+}
+
+/// The trilinear interpolation of `u`, its variance and (when sampled) `τ` at `x` over the
+/// filled ones of the 8 nearest cell centres (weights renormalised), or `None` when none is
+/// filled or `x` is outside the grid.
+fn interpolated(field: &TargetField, x: DVec3) -> Option<(DVec3, DVec3, Option<DVec3>)> {
+    let g = &field.grid;
+    g.cell_of(x)?;
+    let s = (x - g.lo) / g.h + 0.5;
+    let b = s.as_ivec3() - 1;
+    let frac = s - (b + 1).as_dvec3();
+    let top = g.n.as_ivec3() - 1;
+    let (mut u, mut var, mut tau, mut wsum) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, 0.0);
+    for corner in 0..8 {
+        let mut w = 1.0;
+        let mut cell = IVec3::ZERO;
+        for a in 0..3 {
+            let up = (corner >> a) & 1 == 1;
+            w *= if up { frac[a] } else { 1.0 - frac[a] };
+            cell[a] = (b[a] + up as i32).clamp(0, top[a]);
+        }
+        let k = g.index(cell.as_uvec3());
+        if w > 0.0 && field.filled[k] {
+            u += w * field.vel[k];
+            var += w * field.vel_var[k];
+            tau += w * field.tau.get(k).copied().unwrap_or(DVec3::ZERO);
+            wsum += w;
+        }
+    }
+    let sampled = !field.tau.is_empty();
+    (wsum > 0.0).then(|| (u / wsum, var / wsum, sampled.then(|| tau / wsum)))
+}
+
+/// The boundary acceleration (m/s²) at a particle at `x` heading for `x_next`: when the cell
+/// holding `x_next` has a volume fraction below `limit` (outside the grid counts as 0, and
+/// the nearest cell inside is used), `factor` towards the centre of each of its 26 neighbours
+/// whose volume fraction exceeds `limit`.
+pub fn boundary_force(field: &TargetField, b: BoundaryForce, x: DVec3, x_next: DVec3) -> DVec3 {
+    boundary_force_with(field, &field.grid.finder(), b, x, x_next)
+}
+
+/// [`boundary_force`] with the grid's cell lookup made once for many particles.
+#[inline]
+fn boundary_force_with(
+    field: &TargetField,
+    finder: &CellFinder,
+    b: BoundaryForce,
+    x: DVec3,
+    x_next: DVec3,
+) -> DVec3 {
+    let g = &field.grid;
+    let (home, vf) = match finder.cell_of(x_next) {
+        Some(k) => (k, field.vf[k]),
+        None => {
+            let s = ((x_next - g.lo) / g.h).floor();
+            let c = s.clamp(DVec3::ZERO, g.n.as_dvec3() - 1.0).as_uvec3();
+            (g.index(c), 0.0)
+        }
+    };
+    if vf >= b.limit {
+        return DVec3::ZERO;
+    }
+    let c = g.coords(home).as_ivec3();
+    let n = g.n.as_ivec3();
+    let mut a = DVec3::ZERO;
+    for dz in -1..=1 {
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let q = c + IVec3::new(dx, dy, dz);
+                if (dx, dy, dz) == (0, 0, 0) || q.cmplt(IVec3::ZERO).any() || q.cmpge(n).any() {
+                    continue;
+                }
+                let k = g.index(UVec3::new(q.x as u32, q.y as u32, q.z as u32));
+                if field.vf[k] > b.limit {
+                    a += b.factor * (g.center(k) - x).normalize_or_zero();
+                }
+            }
+        }
+    }
+    a
+}
