@@ -320,8 +320,3 @@ pub fn window_evaluations(window: Option<f64>, nevery: u64, dt: f64) -> Result<u
     }
     Ok(w as u64)
 }
-
-/// Whether `properties` include [`Property::Diffusivity`].
-pub fn wanted(properties: &[Property]) -> bool {
-    properties.contains(&Property::Diffusivity)
-}
