@@ -214,6 +214,7 @@ pub fn steady_force(
 /// The trilinear interpolation of `u`, its variance and (when sampled) `τ` at `x` over the
 /// filled ones of the 8 nearest cell centres (weights renormalised), or `None` when none is
 /// filled or `x` is outside the grid.
+#[inline(never)]
 fn interpolated(field: &TargetField, x: DVec3) -> Option<(DVec3, DVec3, Option<DVec3>)> {
     let g = &field.grid;
     g.cell_of(x)?;
@@ -271,6 +272,14 @@ fn boundary_force_with(
     if vf >= b.limit {
         return DVec3::ZERO;
     }
+    neighbour_pull(field, b, home, x)
+}
+
+/// The sum of [`boundary_force`]'s pulls on a particle at `x` towards the neighbours of cell
+/// `home` that hold material (kept out of line: most particles never need it).
+#[inline(never)]
+fn neighbour_pull(field: &TargetField, b: BoundaryForce, home: usize, x: DVec3) -> DVec3 {
+    let g = &field.grid;
     let c = g.coords(home).as_ivec3();
     let n = g.n.as_ivec3();
     let mut a = DVec3::ZERO;
