@@ -104,6 +104,7 @@ fn main() -> anyhow::Result<()> {
                 steady: None,
                 display_proposed_values: false,
                 diffusivity_window: None,
+                diffusivity_reference: None,
             },
         )?;
         let average = world.register_system((move || owner).pipe(average_cells));

@@ -2,12 +2,12 @@
 //! magnitude on a hand-built block, its cap at a quarter cell per step, and particles launched
 //! through the material's surface kept within a cell of it (and lost without it).
 
-use glam::{DVec3, UVec3};
+use glam::{BVec3, DVec3, UVec3};
 use grist::euler::EulerGrid;
 use grist::prelude::*;
 use grist::steady::{
     AddForcePlugin, BoundaryForce, TargetField,
-    force::{Particle, boundary_force, steady_force},
+    force::{Particle, boundary_force, interior_cells, steady_force, wrapping_axes},
 };
 
 mod common;
@@ -44,7 +44,7 @@ fn boundary_force_on_a_hand_built_block_matches_the_formula() {
         factor: 20.0,
     };
     let x = DVec3::new(1.4e-3, 1.6e-3, 1.45e-3);
-    let got = boundary_force(&field, b, x, x + DVec3::new(0.0, 0.0, 1e-5));
+    let got = boundary_force(&field, b, BVec3::FALSE, x, x + DVec3::new(0.0, 0.0, 1e-5));
     // The centre cell (1,1,1) is empty: every neighbour with vf > limit pulls with `factor`.
     let mut want = DVec3::ZERO;
     for (k, &v) in vf.iter().enumerate() {
@@ -59,7 +59,10 @@ fn boundary_force_on_a_hand_built_block_matches_the_formula() {
     assert!(got.z < 0.0, "pulled down towards the material");
     // From inside the material (vf above the limit) there is no boundary force.
     let inside = grid.center(grid.index(UVec3::new(1, 1, 0)));
-    assert_eq!(boundary_force(&field, b, inside, inside), DVec3::ZERO);
+    assert_eq!(
+        boundary_force(&field, b, BVec3::FALSE, inside, inside),
+        DVec3::ZERO
+    );
     // In a step, the boundary force moves a particle by at most a quarter of a cell: at a
     // DEM step it is the formula's; at a step of 50 ms, `|a|·dt² = h/4` in the same direction.
     let mut c = config(field.clone(), 1.0, false);
@@ -86,6 +89,80 @@ fn boundary_force_on_a_hand_built_block_matches_the_formula() {
         big.length() * dt * dt
     );
     assert!((big.normalize() - want.normalize()).length() < 1e-12);
+}
+
+/// Along a periodic axis that the grid spans, the grid wraps round: a step across the face
+/// lands in the material on the other side (no force), the material across the face pulls
+/// from where its image lies, and cells next to the face can be interior.
+#[test]
+fn the_boundary_force_wraps_round_periodic_axes() {
+    let grid = EulerGrid::new(DVec3::ZERO, DVec3::splat(3e-3), 1e-3, "g").unwrap();
+    let n = grid.len();
+    let domain = Domain::new(DVec3::ZERO, DVec3::splat(3e-3), [false, false, true]);
+    let wrap = wrapping_axes(&grid, &domain);
+    assert_eq!(wrap, BVec3::new(false, false, true));
+    let other = Domain::new(DVec3::ZERO, DVec3::splat(4e-3), [true; 3]);
+    assert_eq!(
+        wrapping_axes(&grid, &other),
+        BVec3::FALSE,
+        "it does not span"
+    );
+    let b = BoundaryForce {
+        limit: 0.3,
+        factor: 20.0,
+    };
+    let field = |vf: Vec<f64>| TargetField {
+        grid,
+        filled: vf.iter().map(|v| *v > 0.0).collect(),
+        vf,
+        vel: vec![DVec3::ZERO; n],
+        vel_var: vec![DVec3::ZERO; n],
+        tau: Vec::new(),
+        reference: None,
+    };
+    // All full: a step out through the top face lands in the bottom layer.
+    let full = field(vec![0.55; n]);
+    let x = DVec3::new(1.5e-3, 1.5e-3, 2.99e-3);
+    let out = x + DVec3::new(0.0, 0.0, 2e-5);
+    assert_eq!(boundary_force(&full, b, wrap, x, out), DVec3::ZERO);
+    assert!(
+        boundary_force(&full, b, BVec3::FALSE, x, out).z < 0.0,
+        "off the grid"
+    );
+    let deep = interior_cells(&full, b.limit, wrap);
+    let plain = interior_cells(&full, b.limit, BVec3::FALSE);
+    let column = |k: usize| (grid.coords(k).x, grid.coords(k).y) == (1, 1);
+    assert!(
+        (0..n).all(|k| deep[k] == column(k)),
+        "the central column, top and bottom too"
+    );
+    assert!(
+        (0..n).all(|k| plain[k] == (grid.coords(k) == UVec3::ONE)),
+        "the centre only"
+    );
+    let all = interior_cells(&full, b.limit, BVec3::TRUE);
+    assert!(
+        all.iter().all(|d| *d),
+        "a fully wrapped full grid is all interior"
+    );
+    // Material in the bottom layer only: a particle in the (empty) top layer is pulled up,
+    // towards the images of the bottom layer above the top face.
+    let bottom = field(
+        (0..n)
+            .map(|k| if grid.coords(k).z == 0 { 0.55 } else { 0.0 })
+            .collect(),
+    );
+    let x = DVec3::new(1.4e-3, 1.6e-3, 2.5e-3);
+    let got = boundary_force(&bottom, b, wrap, x, x);
+    let mut want = DVec3::ZERO;
+    for k in (0..n).filter(|&k| grid.coords(k).z == 0) {
+        want += b.factor * (grid.center(k) + DVec3::new(0.0, 0.0, 3e-3) - x).normalize();
+    }
+    assert!(
+        (got - want).length() <= 1e-12 * want.length(),
+        "{got} vs {want}"
+    );
+    assert!(got.z > 0.0);
 }
 
 /// Highest centre (m) any particle reaches in `steps` steps, and the particles left in the

@@ -2,7 +2,8 @@
 //! rotation plus an Ornstein–Uhlenbeck velocity fluctuation of given `σ` and `τ` (so
 //! `D = σ²τ`), advanced exactly (`grist_steady::fluctuation`), sampled by a `TemporalAverage`.
 
-use bevy_ecs::prelude::{Component, Entity, Query, Res, Resource};
+use bevy_ecs::prelude::{Component, Entity, Query, Res, ResMut, Resource};
+use grist::euler::diffusivity::DiffusivityReference;
 use grist::euler::{
     CellSize, Deposition, EulerConfig, EulerField, EulerPlugin, Property, TemporalConfig,
     VolumeCorrection,
@@ -20,7 +21,13 @@ struct Imposed {
     omega: f64,
     sigma: f64,
     tau: f64,
+    /// `σ` (m/s) and `τ` (s) of a fluctuation that all particles share (0: none).
+    common: (f64, f64),
 }
+
+/// The shared fluctuation's velocity, m/s.
+#[derive(Resource, Clone, Copy, Default)]
+struct Common(DVec3);
 
 /// A particle's velocity fluctuation, m/s.
 #[derive(Component, Clone, Copy)]
@@ -51,15 +58,21 @@ fn impose(
     )>,
     imposed: Res<Imposed>,
     clock: Res<SimClock>,
+    mut common: ResMut<Common>,
 ) {
     let dt = clock.dt;
     let step = OuStep::new(DVec3::splat(imposed.sigma), DVec3::splat(imposed.tau), dt);
+    let (sigma_c, tau_c) = imposed.common;
+    let shared = OuStep::new(DVec3::splat(sigma_c), DVec3::splat(tau_c), dt);
+    let mut rng = CounterRng::new(4, 0, clock.step, RngStream::User);
+    let (v_c, dx_c) = shared.advance(common.0, normal3(&mut rng), normal3(&mut rng));
+    common.0 = v_c;
     for (id, x, v, m, mut f, mut fl) in &mut particles {
         let mut rng = CounterRng::new(3, id.0, clock.step, RngStream::User);
         let (n1, n2) = (normal3(&mut rng), normal3(&mut rng));
         let (v_new, dx) = step.advance(fl.0, n1, n2);
         fl.0 = v_new;
-        let target = mean_flow(imposed.omega, x.0) + dx / dt;
+        let target = mean_flow(imposed.omega, x.0) + (dx + dx_c) / dt;
         f.0 += (target - v.0) * m.0 / dt;
     }
 }
@@ -69,6 +82,10 @@ struct ImposePlugin(Imposed);
 impl SimPlugin for ImposePlugin {
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         sim.world_mut().insert_resource(self.0);
+        let sigma_c = self.0.common.0;
+        let mut rng = CounterRng::new(5, 0, 0, RngStream::User);
+        sim.world_mut()
+            .insert_resource(Common(sigma_c * normal3(&mut rng)));
         sim.add_systems_in(SimStep, StepSystems::PostForce, impose);
         Ok(())
     }
@@ -88,7 +105,52 @@ fn sampled_diffusivity_is_sigma_squared_tau_on_a_rotating_flow() {
         omega: 2.0,
         sigma: 0.01,
         tau: 2e-3,
+        common: (0.0, 0.0),
     };
+    let exact = imposed.sigma * imposed.sigma * imposed.tau;
+    for (c, a, d) in sampled(imposed, None) {
+        let rel = d / exact - 1.0;
+        println!("cell {c} component {a}: D = {d:.4e} m²/s ({rel:+.3} against σ²τ)");
+        assert!(
+            rel.abs() < 0.05,
+            "cell {c}, component {a}: {d:e} against {exact:e}"
+        );
+    }
+}
+
+/// As above, with a second fluctuation that every particle shares (`σ = 2 mm/s`,
+/// `τ = 50 ms`, `D = 2e-7 m²/s`, slow against the evaluations so that the trapezoidal rule
+/// follows it): measured against the neighbours, `D` is the particles' own `σ²τ` within 5 %
+/// (the shared motion is in every cell's instantaneous mean); against the mean flow it holds
+/// the shared motion too (expected `σ²τ + σ_c²τ_c (1 − τ_c/T)` = 3.5e-7 m²/s; asserted above
+/// 1.3 σ²τ).
+#[test]
+fn against_the_neighbours_the_shared_motion_is_left_out() {
+    let imposed = Imposed {
+        omega: 2.0,
+        sigma: 0.01,
+        tau: 2e-3,
+        common: (0.002, 0.05),
+    };
+    let exact = imposed.sigma * imposed.sigma * imposed.tau;
+    let own = sampled(imposed, Some(DiffusivityReference::Neighbours));
+    let all = sampled(imposed, None);
+    for ((c, a, d), (_, _, d_all)) in own.into_iter().zip(all) {
+        let rel = d / exact - 1.0;
+        println!(
+            "cell {c} component {a}: neighbours {d:.4e} ({rel:+.3} against σ²τ), mean flow {d_all:.4e} m²/s"
+        );
+        assert!(
+            rel.abs() < 0.05,
+            "cell {c}, component {a}: {d:e} against {exact:e}"
+        );
+        assert!(d_all > 1.3 * exact, "cell {c}, component {a}: {d_all:e}");
+    }
+}
+
+/// The sampled diffusivity (cell, component, m²/s) of the imposed motion, with the
+/// reference `reference`.
+fn sampled(imposed: Imposed, reference: Option<DiffusivityReference>) -> Vec<(usize, usize, f64)> {
     let (materials, glass) = common::materials(common::bead(0.5, 0.5));
     let mut rng = CounterRng::new(1, 0, 0, RngStream::Insertion);
     let mut list = Vec::new();
@@ -131,6 +193,7 @@ fn sampled_diffusivity_is_sigma_squared_tau_on_a_rotating_flow() {
             steady: None,
             display_proposed_values: false,
             diffusivity_window: Some(100.0 * imposed.tau),
+            diffusivity_reference: reference,
         }))
         .build()
         .unwrap();
@@ -154,17 +217,9 @@ fn sampled_diffusivity_is_sigma_squared_tau_on_a_rotating_flow() {
         .expect("the averaging system");
     let t = field.temporal.as_ref().unwrap();
     let o = field.layout.offset(Property::Diffusivity).unwrap();
-    let exact = imposed.sigma * imposed.sigma * imposed.tau;
     assert_eq!(field.grid.len(), 4);
-    for c in 0..field.grid.len() {
-        for a in 0..3 {
-            let d = t.mean(c, o + a);
-            let rel = d / exact - 1.0;
-            println!("cell {c} component {a}: D = {d:.4e} m²/s ({rel:+.3} against σ²τ)");
-            assert!(
-                rel.abs() < 0.05,
-                "cell {c}, component {a}: {d:e} against {exact:e}"
-            );
-        }
-    }
+    (0..field.grid.len())
+        .flat_map(|c| (0..3).map(move |a| (c, a)))
+        .map(|(c, a)| (c, a, t.mean(c, o + a)))
+        .collect()
 }

@@ -19,6 +19,8 @@ fn drum() -> Simulation {
     let text: String = text
         .lines()
         .filter(|l| !l.contains("window_") && !l.contains("DumpEuler"))
+        // The self-diffusivity, against the mean flow alone.
+        .filter(|l| !l.contains("diffusivity_reference"))
         .map(|l| l.replace("diffusivity_window: 0.1", "diffusivity_window: 0.2"))
         .collect::<Vec<_>>()
         .join("\n");

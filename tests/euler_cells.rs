@@ -44,6 +44,7 @@ fn lattice_sim(deposition: Deposition) -> Simulation {
             steady: None,
             display_proposed_values: false,
             diffusivity_window: None,
+            diffusivity_reference: None,
         }))
         .build()
         .unwrap()

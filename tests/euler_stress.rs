@@ -59,6 +59,7 @@ fn settled_stack_carries_its_weight_in_the_vertical_stress() {
             steady: None,
             display_proposed_values: false,
             diffusivity_window: None,
+            diffusivity_reference: None,
         }))
         .build()
         .unwrap();
@@ -181,6 +182,7 @@ fn random_settled_bed_carries_its_weight_layer_by_layer() {
             steady: None,
             display_proposed_values: false,
             diffusivity_window: None,
+            diffusivity_reference: None,
         }))
         .build()
         .unwrap();
@@ -306,6 +308,7 @@ fn kernel_and_post_pass_virials(threads: usize, steps: u64) -> (Vec<[f64; 6]>, V
             steady: None,
             display_proposed_values: false,
             diffusivity_window: None,
+            diffusivity_reference: None,
         }))
         .build()
         .unwrap();

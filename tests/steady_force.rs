@@ -311,6 +311,7 @@ fn the_own_averaging_converges_where_the_live_state_matches_state_0_and_not_else
             steady: None,
             display_proposed_values: false,
             diffusivity_window: None,
+            diffusivity_reference: None,
         }),
     )
     .unwrap();

@@ -90,6 +90,9 @@ pub struct EulerConfig {
     /// The window of `Diffusivity`, s; `None`: 20 evaluations
     /// ([`crate::diffusivity::DEFAULT_WINDOW_EVALUATIONS`]).
     pub diffusivity_window: Option<f64>,
+    /// What `Diffusivity` measures displacements against; `None`: the mean flow
+    /// ([`crate::diffusivity::DiffusivityReference`]).
+    pub diffusivity_reference: Option<crate::diffusivity::DiffusivityReference>,
 }
 
 impl EulerConfig {
@@ -131,6 +134,13 @@ impl EulerConfig {
                 format!("{at}.diffusivity_window"),
                 format!(
                     "is the window of `Diffusivity`, which is not among the properties (got {t} s)"
+                ),
+            ));
+        } else if let Some(r) = self.diffusivity_reference {
+            return Err(SimError::config(
+                format!("{at}.diffusivity_reference"),
+                format!(
+                    "is the reference of `Diffusivity`, which is not among the properties (got `{r:?}`)"
                 ),
             ));
         }

@@ -18,6 +18,16 @@
 //!   report on every evaluation and the field fills evenly. A particle's first, partial window
 //!   is not counted; a window is dropped when its particle leaves the grid (or the region) or
 //!   reaches a place where no neighbouring cell has mass.
+//! - `diffusivity_reference` chooses what the displacement is measured against: the mean
+//!   flow (`MeanFlow`, the default: Taylor's self-diffusivity), or, with `Neighbours`, the
+//!   mean flow plus the motion the other particles in its cell share at each evaluation: the
+//!   mass-weighted mean of their `v − u(x)` (each at its own position, so that the mean flow's
+//!   gradient inside a cell still counts as flow; the particle itself left out; where it is
+//!   alone in its cell, the mean flow alone). `Neighbours` leaves out the motion
+//!   that a cell's particles share (in dense flows the cell velocity fluctuates about twice
+//!   as much as independent particles would make it), which moves them together and does not
+//!   mix them with each other: it is the spreading of a particle among its neighbours, the
+//!   part that a walk of independent particles should carry.
 //! - For a fluctuation of correlation time `τ` the estimate is low by about `τ/T`
 //!   (`⟨X'²⟩ = 2D [T − τ (1 − e^{−T/τ})]`): choose `T` long against `τ` and short against
 //!   the time a particle takes to cross the region of the flow it should describe.
@@ -33,6 +43,16 @@ use crate::{
     grid::EulerGrid,
     property::Property,
 };
+
+/// What a particle's fluctuating displacement is measured against (`diffusivity_reference`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DiffusivityReference {
+    /// The mean flow `u(x)` from the cell means: Taylor's self-diffusivity.
+    #[default]
+    MeanFlow,
+    /// The instantaneous mean velocity of the other particles in the particle's cell.
+    Neighbours,
+}
 
 /// Windows, in evaluations, when `diffusivity_window` is not given.
 pub const DEFAULT_WINDOW_EVALUATIONS: u64 = 20;
@@ -74,6 +94,8 @@ pub struct Seen {
     pub id: u64,
     /// Position, m.
     pub x: DVec3,
+    /// Velocity, m/s.
+    pub v: DVec3,
     /// Mass, kg.
     pub m: f64,
 }
@@ -96,8 +118,8 @@ impl Tracks {
     }
 
     /// One evaluation `evaluation` at `time` (s) of the particles `seen` (ascending id):
-    /// advances every open window with the mean flow `flow(x)` (`None` where no cell near
-    /// `x` has mass), deposits the windows that end into `out`, and opens the next ones.
+    /// advances every open window with the reference velocity `flow(p)` of each particle
+    /// (`None` where no cell near it has mass), deposits the windows that end into `out`, and opens the next ones.
     pub fn evaluate(
         &mut self,
         evaluation: u64,
@@ -105,7 +127,7 @@ impl Tracks {
         seen: &[Seen],
         grid: &EulerGrid,
         domain: &Domain,
-        flow: impl Fn(DVec3) -> Option<DVec3>,
+        flow: impl Fn(&Seen) -> Option<DVec3>,
         out: WindowSums,
     ) {
         let dt = time - self.last_time;
@@ -117,7 +139,7 @@ impl Tracks {
         for p in seen {
             while old.next_if(|t| t.id < p.id).is_some() {}
             let previous = old.next_if(|t| t.id == p.id);
-            let (Some(cell), Some(u)) = (finder.cell_of(p.x), flow(p.x)) else {
+            let (Some(cell), Some(u)) = (finder.cell_of(p.x), flow(p)) else {
                 continue;
             };
             let boundary = (evaluation + p.id).is_multiple_of(self.window);
@@ -164,11 +186,12 @@ pub(crate) fn follow_windows(
 ) {
     let region = f.config.region.as_ref();
     f.seen.clear();
-    for (id, x, _, _, _, m, _) in particles {
+    for (id, x, v, _, _, m, _) in particles {
         if region.is_none_or(|reg| reg.contains(x.0)) {
             f.seen.push(Seen {
                 id: id.0,
                 x: x.0,
+                v: v.0,
                 m: m.0,
             });
         }
@@ -196,7 +219,17 @@ pub(crate) fn follow_windows(
         Some(t) if t.samples > 0 => t.mass[c],
         _ => mass[c],
     };
-    let flow = |x: DVec3| interpolate(grid, x, weight, v3);
+    let mean_flow = |x: DVec3| interpolate(grid, x, weight, v3);
+    let neighbours = f.config.diffusivity_reference == Some(DiffusivityReference::Neighbours);
+    let shared = neighbours.then(|| SharedMotion::of(grid, &f.seen, mean_flow));
+    let flow = |p: &Seen| {
+        let u = mean_flow(p.x)?;
+        Some(
+            u + shared
+                .as_ref()
+                .map_or(DVec3::ZERO, |s| s.others(grid, p, u)),
+        )
+    };
     let evaluation = f.evaluations;
     if let Some(tracks) = &mut f.tracks {
         tracks.evaluate(
@@ -215,6 +248,42 @@ pub(crate) fn follow_windows(
     for (c, (s, &m)) in f.window_sums.iter().zip(&f.current_window_mass).enumerate() {
         let d = if m > 0.0 { *s / m } else { DVec3::ZERO };
         f.current[c * w + o_d..c * w + o_d + 3].copy_from_slice(&d.to_array());
+    }
+}
+
+/// Per cell, the mass and `Σ m (v − u(x))` of the particles of one evaluation: the motion
+/// they share beyond the mean flow (`diffusivity_reference: Neighbours`).
+struct SharedMotion {
+    sums: Vec<(DVec3, f64)>,
+}
+
+impl SharedMotion {
+    /// The sums of the particles `seen`, with the mean flow `flow(x)`.
+    fn of(grid: &EulerGrid, seen: &[Seen], flow: impl Fn(DVec3) -> Option<DVec3>) -> Self {
+        let mut sums = vec![(DVec3::ZERO, 0.0); grid.len()];
+        let finder = grid.finder();
+        for p in seen {
+            if let (Some(c), Some(u)) = (finder.cell_of(p.x), flow(p.x)) {
+                sums[c].0 += p.m * (p.v - u);
+                sums[c].1 += p.m;
+            }
+        }
+        Self { sums }
+    }
+
+    /// The mean of `v − u(x)` over the other particles in `p`'s cell (`u` is the mean flow at
+    /// `p`), or zero where `p` is alone in it.
+    fn others(&self, grid: &EulerGrid, p: &Seen, u: DVec3) -> DVec3 {
+        let Some(c) = grid.cell_of(p.x) else {
+            return DVec3::ZERO;
+        };
+        let (s, m) = self.sums[c];
+        let rest = m - p.m;
+        if rest > 0.5 * p.m {
+            (s - p.m * (p.v - u)) / rest
+        } else {
+            DVec3::ZERO
+        }
     }
 }
 

@@ -11,9 +11,9 @@ use crate::{
 use bevy_ecs::prelude::*;
 use glam::DVec3;
 use grist_core::{
-    Force, GlobalScalars, Group, Mass, ParticleId, Position, Radius, RngStream, SimClock, SimError,
-    SimPlugin, SimSeed, SimStatus, SimStep, Simulation, StepKey, StepSystems, Threads, Velocity,
-    parallel::one_batch_per_thread,
+    Domain, Force, GlobalScalars, Group, Mass, ParticleId, Position, Radius, RngStream, SimClock,
+    SimError, SimPlugin, SimSeed, SimStatus, SimStep, Simulation, StepKey, StepSystems, Threads,
+    Velocity, parallel::one_batch_per_thread,
 };
 use grist_dem::Region;
 use grist_euler::{
@@ -135,6 +135,7 @@ impl AddForceConfig {
             steady: None,
             display_proposed_values: false,
             diffusivity_window: None,
+            diffusivity_reference: None,
         }
     }
 }
@@ -293,7 +294,7 @@ pub fn apply_steady_force(
     mut targets: Query<&mut SteadyTarget>,
     fields: Query<&EulerField>,
     mut status: ResMut<SimStatus>,
-    threads: Res<Threads>,
+    (threads, domain): (Res<Threads>, Res<Domain>),
 ) {
     let Ok(mut target) = targets.get_mut(owner) else {
         return;
@@ -339,10 +340,11 @@ pub fn apply_steady_force(
     if let Some(w) = &mut target.walk {
         w.key = StepKey::new(seed.0, clock.step, RngStream::RandomWalk);
     }
+    let wrap = wrapping_axes(&field.grid, &domain);
     if let Some(b) = c.boundary
         && target.interior.is_none()
     {
-        target.interior = Some(interior_cells(field, b.limit));
+        target.interior = Some(interior_cells(field, b.limit, wrap));
     }
     let walk = target.walk.as_ref();
     let selected = |x: DVec3, g: Option<&Group>| {
@@ -370,6 +372,7 @@ pub fn apply_steady_force(
     let mut shared = StepForce::new(field, c, (seed.0, clock.step), dt);
     shared.walk = walk;
     shared.interior = target.interior.as_deref();
+    shared.wrap = wrap;
     shared.drift = c.density.map(|_| target.density.drift.as_slice());
     // Each particle's force depends on that particle alone: any split over threads gives
     // the same bits.
@@ -407,4 +410,6 @@ type ForcedItem<'a> = (
     Option<Mut<'a, Fluctuation>>,
 );
 
-pub use crate::step::{Particle, StepForce, boundary_force, interior_cells, steady_force};
+pub use crate::step::{
+    Particle, StepForce, boundary_force, interior_cells, steady_force, wrapping_axes,
+};

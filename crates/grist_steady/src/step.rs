@@ -2,15 +2,16 @@
 //! steady state's `u` with the random walk, the density correction's drift and the boundary
 //! force, with what every particle of a step shares computed once ([`StepForce`]).
 
-use glam::{DVec3, IVec3, UVec3};
+use glam::{BVec3, DVec3, IVec3};
+use grist_core::Domain;
 use grist_core::{CounterRng, RngStream};
-use grist_euler::grid::CellFinder;
+use grist_euler::{EulerGrid, grid::CellFinder};
 
 use crate::{
     fluctuation::OuStep,
     force::{AddForceConfig, BoundaryForce},
     target::TargetField,
-    walk::{CellWalk, Fluctuation, RandomWalk, advance_with, normal3},
+    walk::{CellWalk, Fluctuation, RandomWalk, advance_with, normal3, normal6},
 };
 
 /// One particle as the forcing sees it (SI units).
@@ -41,6 +42,8 @@ pub struct StepForce<'a> {
     /// Per cell, whether the boundary force is zero for any move of less than a cell
     /// ([`interior_cells`]); `None`: always evaluate it.
     pub interior: Option<&'a [bool]>,
+    /// The grid's axes that wrap round ([`wrapping_axes`]).
+    pub wrap: BVec3,
     /// The run's seed and the step, for the random walk.
     pub rng: (u64, u64),
     /// Timestep, s.
@@ -63,6 +66,7 @@ impl<'a> StepForce<'a> {
             walk: None,
             drift: None,
             interior: None,
+            wrap: BVec3::FALSE,
             rng,
             dt,
             finder: field.grid.finder(),
@@ -126,8 +130,10 @@ impl<'a> StepForce<'a> {
                 _ => false,
             };
             if !inside {
-                let a = boundary_force_with(field, &self.finder, b, p.x, p.x + step);
-                f += self.capped(a) * p.m;
+                let a = boundary_force_with(field, &self.finder, b, self.wrap, p.x, p.x + step);
+                if a != DVec3::ZERO {
+                    f += self.capped(a) * p.m;
+                }
             }
         }
         f
@@ -149,22 +155,38 @@ impl StepForce<'_> {
     }
 }
 
-/// Per cell of `field`: whether it and its 26 neighbours are all on the grid with a volume
-/// fraction of at least `limit`. A particle in such a cell that moves less than a cell edge
-/// along every axis in a step ends in one of them, where [`boundary_force`] is zero.
-pub fn interior_cells(field: &TargetField, limit: f64) -> Vec<bool> {
-    let g = &field.grid;
+/// The axes along which `grid` spans a periodic axis of `domain` from face to face (within
+/// 1e-9 of a cell edge), so that its cells wrap round: the boundary force then sees the
+/// material across that face as a neighbour, as the particles do.
+pub fn wrapping_axes(grid: &EulerGrid, domain: &Domain) -> BVec3 {
+    let tol = 1e-9 * grid.h;
+    let spans = (grid.lo - domain.lo).abs().cmple(tol) & (grid.hi() - domain.hi).abs().cmple(tol);
+    spans & BVec3::from(domain.periodic)
+}
+
+/// The cell of the grid coordinates `q`, with the axes of `wrap` taken round the grid;
+/// `None` when `q` lies off the grid along another axis.
+#[inline]
+fn wrapped_index(g: &EulerGrid, wrap: BVec3, q: IVec3) -> Option<usize> {
     let n = g.n.as_ivec3();
+    let q = IVec3::select(wrap, q.rem_euclid(n), q);
+    (q.cmpge(IVec3::ZERO).all() && q.cmplt(n).all()).then(|| g.index(q.as_uvec3()))
+}
+
+/// Per cell of `field`: whether it and its 26 neighbours (round the axes of `wrap`) are all
+/// on the grid with a volume fraction of at least `limit`. A particle in such a cell that
+/// moves less than a cell edge along every axis in a step ends in one of them, where
+/// [`boundary_force`] is zero.
+pub fn interior_cells(field: &TargetField, limit: f64, wrap: BVec3) -> Vec<bool> {
+    let g = &field.grid;
     (0..g.len())
         .map(|k| {
             let c = g.coords(k).as_ivec3();
             (-1..=1).all(|dz| {
                 (-1..=1).all(|dy| {
                     (-1..=1).all(|dx| {
-                        let q = c + IVec3::new(dx, dy, dz);
-                        q.cmpge(IVec3::ZERO).all()
-                            && q.cmplt(n).all()
-                            && field.vf[g.index(q.as_uvec3())] >= limit
+                        wrapped_index(g, wrap, c + IVec3::new(dx, dy, dz))
+                            .is_some_and(|q| field.vf[q] >= limit)
                     })
                 })
             })
@@ -185,7 +207,7 @@ fn interpolated_walk(
     let tau = tau.unwrap_or(DVec3::ZERO);
     let step = OuStep::new(DVec3::ONE, tau, dt);
     let active = DVec3::select((sigma * tau).cmpgt(DVec3::ZERO), DVec3::ONE, DVec3::ZERO);
-    let (n1, n2) = (normal3(rng), normal3(rng));
+    let (n1, n2) = normal6(rng);
     advance_with(&step, sigma, active, eta, n1, n2)
 }
 
@@ -246,9 +268,17 @@ fn interpolated(field: &TargetField, x: DVec3) -> Option<(DVec3, DVec3, Option<D
 /// The boundary acceleration (m/s²) at a particle at `x` heading for `x_next`: when the cell
 /// holding `x_next` has a volume fraction below `limit` (outside the grid counts as 0, and
 /// the nearest cell inside is used), `factor` towards the centre of each of its 26 neighbours
-/// whose volume fraction exceeds `limit`.
-pub fn boundary_force(field: &TargetField, b: BoundaryForce, x: DVec3, x_next: DVec3) -> DVec3 {
-    boundary_force_with(field, &field.grid.finder(), b, x, x_next)
+/// whose volume fraction exceeds `limit`. Along the axes of `wrap` ([`wrapping_axes`]) the
+/// grid wraps round: a step across such a face lands in the cell on the other side, and the
+/// neighbours across it pull from where their images lie.
+pub fn boundary_force(
+    field: &TargetField,
+    b: BoundaryForce,
+    wrap: BVec3,
+    x: DVec3,
+    x_next: DVec3,
+) -> DVec3 {
+    boundary_force_with(field, &field.grid.finder(), b, wrap, x, x_next)
 }
 
 /// [`boundary_force`] with the grid's cell lookup made once for many particles.
@@ -257,42 +287,65 @@ fn boundary_force_with(
     field: &TargetField,
     finder: &CellFinder,
     b: BoundaryForce,
+    wrap: BVec3,
     x: DVec3,
     x_next: DVec3,
 ) -> DVec3 {
     let g = &field.grid;
-    let (home, vf) = match finder.cell_of(x_next) {
-        Some(k) => (k, field.vf[k]),
-        None => {
-            let s = ((x_next - g.lo) / g.h).floor();
-            let c = s.clamp(DVec3::ZERO, g.n.as_dvec3() - 1.0).as_uvec3();
-            (g.index(c), 0.0)
-        }
+    let home = match finder.cell_of(x_next) {
+        Some(k) if field.vf[k] >= b.limit => return DVec3::ZERO,
+        Some(k) => g.coords(k).as_ivec3(),
+        None => match off_grid(g, field, wrap, x_next) {
+            (_, vf) if vf >= b.limit => return DVec3::ZERO,
+            (home, _) => home,
+        },
     };
-    if vf >= b.limit {
-        return DVec3::ZERO;
-    }
-    neighbour_pull(field, b, home, x)
+    neighbour_pull(field, b, wrap, home, x)
 }
 
-/// The sum of [`boundary_force`]'s pulls on a particle at `x` towards the neighbours of cell
-/// `home` that hold material (kept out of line: most particles never need it).
+/// The grid coordinates of a point `x` off the grid, unwrapped along the axes of `wrap` and
+/// clamped to the nearest cell along the others, and its volume fraction: that of the cell
+/// it wraps to, or 0 when it lies off the grid along an axis that does not wrap.
 #[inline(never)]
-fn neighbour_pull(field: &TargetField, b: BoundaryForce, home: usize, x: DVec3) -> DVec3 {
+fn off_grid(g: &EulerGrid, field: &TargetField, wrap: BVec3, x: DVec3) -> (IVec3, f64) {
+    let s = ((x - g.lo) / g.h).floor().as_ivec3();
+    let top = g.n.as_ivec3() - 1;
+    let c = IVec3::select(wrap, s, s.clamp(IVec3::ZERO, top));
+    let inside = IVec3::select(wrap, c, s) == c;
+    let vf = match wrapped_index(g, wrap, c) {
+        Some(k) if inside => field.vf[k],
+        _ => 0.0,
+    };
+    (c, vf)
+}
+
+/// The sum of [`boundary_force`]'s pulls on a particle at `x` towards the neighbours of the
+/// cell at grid coordinates `home` that hold material (kept out of line: most particles never
+/// need it).
+#[inline(never)]
+fn neighbour_pull(
+    field: &TargetField,
+    b: BoundaryForce,
+    wrap: BVec3,
+    home: IVec3,
+    x: DVec3,
+) -> DVec3 {
     let g = &field.grid;
-    let c = g.coords(home).as_ivec3();
-    let n = g.n.as_ivec3();
     let mut a = DVec3::ZERO;
     for dz in -1..=1 {
         for dy in -1..=1 {
             for dx in -1..=1 {
-                let q = c + IVec3::new(dx, dy, dz);
-                if (dx, dy, dz) == (0, 0, 0) || q.cmplt(IVec3::ZERO).any() || q.cmpge(n).any() {
+                let d = IVec3::new(dx, dy, dz);
+                if d == IVec3::ZERO {
                     continue;
                 }
-                let k = g.index(UVec3::new(q.x as u32, q.y as u32, q.z as u32));
-                if field.vf[k] > b.limit {
-                    a += b.factor * (g.center(k) - x).normalize_or_zero();
+                let q = home + d;
+                if let Some(k) = wrapped_index(g, wrap, q)
+                    && field.vf[k] > b.limit
+                {
+                    // The centre of the image of cell k next to `home`.
+                    let center = g.lo + (q.as_dvec3() + 0.5) * g.h;
+                    a += b.factor * (center - x).normalize_or_zero();
                 }
             }
         }

@@ -17,8 +17,7 @@
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
-use grist_core::{CounterRng, ParticleId, RngStream, SimClock, SimSeed, StepKey};
-use rand_distr::{Distribution, StandardNormal};
+use grist_core::{CounterRng, ParticleId, RngStream, SimClock, SimSeed, StepKey, ZIGGURAT};
 use serde::{Deserialize, Serialize};
 
 use crate::{fluctuation::OuStep, target::TargetField};
@@ -51,14 +50,24 @@ impl RandomWalk {
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Fluctuation(pub DVec3);
 
-/// Three independent standard normal deviates.
+/// Three independent standard normal deviates (two draws of the ziggurat of
+/// [`grist_core::normal`], the fourth deviate unused).
 #[inline]
 pub fn normal3(rng: &mut CounterRng) -> DVec3 {
-    DVec3::new(
-        StandardNormal.sample(rng),
-        StandardNormal.sample(rng),
-        StandardNormal.sample(rng),
-    )
+    let z = &*ZIGGURAT;
+    let (a, b) = rng.normal_pair(z);
+    let (c, _) = rng.normal_pair(z);
+    DVec3::new(a, b, c)
+}
+
+/// Two vectors of three independent standard normal deviates, from three draws.
+#[inline]
+pub fn normal6(rng: &mut CounterRng) -> (DVec3, DVec3) {
+    let z = &*ZIGGURAT;
+    let (a, b) = rng.normal_pair(z);
+    let (c, d) = rng.normal_pair(z);
+    let (e, f) = rng.normal_pair(z);
+    (DVec3::new(a, b, c), DVec3::new(d, e, f))
 }
 
 /// The particles that have no [`Fluctuation`] yet.
@@ -134,7 +143,7 @@ impl CellWalk {
     /// the displacement, m.
     #[inline]
     pub fn advance(&self, k: usize, eta: DVec3, rng: &mut CounterRng) -> (DVec3, DVec3) {
-        let (n1, n2) = (normal3(rng), normal3(rng));
+        let (n1, n2) = normal6(rng);
         let c = &self.cells[k];
         advance_with(&c.step, c.sigma, c.active, eta, n1, n2)
     }

@@ -5,7 +5,7 @@ use super::*;
 
 /// Defines a keyword struct with the Euler keywords shared by the averaging kinds
 /// (`id, nevery, cell_size_relative | cell_size_absolute, region, properties, deposition,
-/// cell_volume_correction, diffusivity_window`) plus the kind's own.
+/// cell_volume_correction, diffusivity_window, diffusivity_reference`) plus the kind's own.
 macro_rules! euler_keywords {
     ($(#[$doc:meta])* $name:ident { $($(#[$fdoc:meta])* $field:ident: $ty:ty $(= $default:literal)?),* $(,)? }) => {
         $(#[$doc])*
@@ -39,6 +39,10 @@ macro_rules! euler_keywords {
             /// to the mean flow is followed, s. Default 20 evaluations (`20 × nevery × dt`).
             #[serde(default)]
             pub diffusivity_window: Option<f64>,
+            /// `Diffusivity`: `MeanFlow` (default, Taylor's self-diffusivity) or `Neighbours`
+            /// (against the instantaneous mean velocity of the other particles in the cell).
+            #[serde(default)]
+            pub diffusivity_reference: Option<grist_euler::diffusivity::DiffusivityReference>,
             $($(#[$fdoc])* $(#[serde(default = $default)])? pub $field: $ty,)*
         }
 
@@ -57,6 +61,7 @@ macro_rules! euler_keywords {
                     steady: None,
                     display_proposed_values: false,
                     diffusivity_window: self.diffusivity_window,
+                    diffusivity_reference: self.diffusivity_reference,
                 })
             }
         }
