@@ -1,0 +1,271 @@
+//! Measures how close the contact-free step of `drum_extrapolate.ron` is to the plainest loops
+//! that do the same arithmetic.
+//!
+//! On the bundled extrapolation (5,000 beads, correlated walk, boundary force, density
+//! correction), one thread, it times:
+//! - `ecs`: the simulation's own step without the `Mixing` system and the forcing's own
+//!   averaging (which run every 7 steps and are not part of the per-step work);
+//! - `floor, 5 passes`: the same work on structure-of-arrays copies of the beads, in the
+//!   simulation's order of passes (first half kick and drift, periodic wrap, density count,
+//!   force, second half kick), with Grist's own [`StepForce::on`] and [`DensityField`];
+//! - `floor, 2 passes`: the same, fused into the two passes the density count allows (kick,
+//!   drift, wrap and count; then force and kick);
+//! - `floor, force only` and `floor, normals only` (the six Gaussian numbers of the walk).
+//!
+//! The difference between `ecs` and the floors is what the passes over the entities cost; the
+//! floors are what any loop over these beads pays for the arithmetic.
+//!
+//! `cargo run --release --example forcing_floor -- [STEPS]` (default 3000). Each figure is
+//! the fastest of five blocks of `STEPS / 5` steps.
+
+use std::{path::Path, time::Instant};
+
+use glam::BVec3;
+use grist::core::{RngStream, StepKey};
+use grist::prelude::*;
+use grist::steady::{
+    Fluctuation, SteadyTarget, TargetField,
+    density::DensityField,
+    step::{Particle, StepForce, wrapping_axes},
+    walk::{CellWalk, normal6},
+};
+
+#[path = "common/args.rs"]
+mod args;
+use args::positional as arg;
+
+/// The beads, one array per field.
+struct Beads {
+    id: Vec<u64>,
+    x: Vec<DVec3>,
+    v: Vec<DVec3>,
+    w: Vec<DVec3>,
+    f: Vec<DVec3>,
+    t: Vec<DVec3>,
+    m: Vec<f64>,
+    r: Vec<f64>,
+    eta: Vec<Fluctuation>,
+}
+
+impl Beads {
+    fn of(sim: &mut Simulation) -> Self {
+        let world = sim.world_mut();
+        let mut q = world.query::<(
+            &ParticleId,
+            &Position,
+            &Velocity,
+            &Omega,
+            &Mass,
+            &Radius,
+            &Fluctuation,
+        )>();
+        let mut b = Beads {
+            id: vec![],
+            x: vec![],
+            v: vec![],
+            w: vec![],
+            f: vec![],
+            t: vec![],
+            m: vec![],
+            r: vec![],
+            eta: vec![],
+        };
+        for (id, x, v, w, m, r, eta) in q.iter(world) {
+            b.id.push(id.0);
+            b.x.push(x.0);
+            b.v.push(v.0);
+            b.w.push(w.0);
+            b.f.push(DVec3::ZERO);
+            b.t.push(DVec3::ZERO);
+            b.m.push(m.0);
+            b.r.push(r.0);
+            b.eta.push(*eta);
+        }
+        b
+    }
+
+    /// `v += ½·dt·f/m`, `ω += ½·dt·τ/I` for bead `i`.
+    #[inline]
+    fn kick(&mut self, i: usize, half: f64) {
+        self.v[i] += self.f[i] * (half / self.m[i]);
+        self.w[i] += self.t[i] * (half / (0.4 * self.m[i] * self.r[i] * self.r[i]));
+    }
+}
+
+/// The simulation of the bundled extrapolation without its every-7-steps systems.
+fn simulation() -> anyhow::Result<Simulation> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let file = root.join("assets/scenarios/drum_extrapolate.ron");
+    let text = std::fs::read_to_string(&file)?
+        .lines()
+        .filter(|l| !l.contains("Mixing(") && !l.contains("DumpParticles"))
+        .filter(|l| !l.trim_start().starts_with("nevery") && !l.contains("properties: [Vf, Vel]"))
+        .filter(|l| !l.trim_start().starts_with("cell_size_relative"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let out = std::env::temp_dir().join(format!("grist_forcing_floor_{}", std::process::id()));
+    let mut sim = grist::scenario::load_str(&file, &text, Some(&out))?.build(1)?;
+    sim.run(10)?;
+    Ok(sim)
+}
+
+/// The fastest of five blocks of `steps / 5` calls of `step`, ns per bead and step.
+fn fastest(n: usize, steps: u64, mut step: impl FnMut(u64)) -> f64 {
+    let block = (steps / 5).max(1);
+    let mut best = f64::INFINITY;
+    for b in 0..5 {
+        let start = Instant::now();
+        for s in 0..block {
+            step(b * block + s);
+        }
+        best = best.min(start.elapsed().as_secs_f64());
+    }
+    best * 1e9 / (n as f64 * block as f64)
+}
+
+/// What every step of the floors shares.
+struct Ctx<'a> {
+    target: &'a SteadyTarget,
+    field: &'a TargetField,
+    domain: Domain,
+    wrap: BVec3,
+    dt: f64,
+    seed: u64,
+    scale: f64,
+}
+
+impl Ctx<'_> {
+    /// First half kick and drift of bead `i`, forces cleared, wrapped into the domain.
+    #[inline]
+    fn drift(&self, b: &mut Beads, i: usize) {
+        b.kick(i, 0.5 * self.dt);
+        b.x[i] += b.v[i] * self.dt;
+        b.f[i] = DVec3::ZERO;
+        b.t[i] = DVec3::ZERO;
+        if !self.domain.contains_half_open(b.x[i]) {
+            b.x[i] = self.domain.wrap(b.x[i]);
+        }
+    }
+
+    /// Counts bead `i` into `density`.
+    #[inline]
+    fn count(&self, b: &Beads, density: &mut DensityField, i: usize) {
+        if let Some(k) = self.field.grid.cell_of(b.x[i]) {
+            density.count(k, b.r[i], self.scale);
+        }
+    }
+
+    /// The density correction's update after the count.
+    fn update(&self, density: &mut DensityField) {
+        let d = self.target.config.density.expect("the density correction");
+        let f = self.field;
+        density.update(&f.grid, &f.filled, &f.vf, d, self.dt);
+    }
+
+    /// The forcing of step `s`, with the walk's key set.
+    fn forcing<'a>(
+        &'a self,
+        walk: &'a mut CellWalk,
+        density: &'a DensityField,
+        s: u64,
+    ) -> StepForce<'a> {
+        walk.key = StepKey::new(self.seed, s, RngStream::RandomWalk);
+        let mut shared = StepForce::new(self.field, &self.target.config, (self.seed, s), self.dt);
+        shared.walk = Some(walk);
+        shared.drift = Some(&density.drift);
+        shared.interior = self.target.interior.as_deref();
+        shared.wrap = self.wrap;
+        shared
+    }
+}
+
+/// The force of `shared` on bead `i`, added to its force.
+#[inline]
+fn force(shared: &StepForce, b: &mut Beads, i: usize) {
+    let p = Particle {
+        id: b.id[i],
+        x: b.x[i],
+        v: b.v[i],
+        m: b.m[i],
+    };
+    b.f[i] += shared.on(p, Some(&mut b.eta[i]));
+}
+
+/// The second half kick of bead `i` and the finite check.
+#[inline]
+fn finish(b: &mut Beads, i: usize, half: f64) {
+    b.kick(i, half);
+    assert!(b.x[i].is_finite() && b.v[i].is_finite() && b.w[i].is_finite());
+}
+
+fn main() -> anyhow::Result<()> {
+    let steps = arg(1, 3000);
+    let mut sim = simulation()?;
+    let ecs = fastest(sim.particle_count(), steps, |_| {
+        sim.run(1).expect("a step");
+    });
+    let mut b = Beads::of(&mut sim);
+    let world = sim.world_mut();
+    let domain = *world.resource::<Domain>();
+    let (dt, seed) = (
+        world.resource::<SimClock>().dt,
+        world.resource::<SimSeed>().0,
+    );
+    let mut q = world.query::<&SteadyTarget>();
+    let target = q.iter(world).next().expect("the forcing");
+    let field = target.field.as_ref().expect("a field");
+    let ctx = Ctx {
+        target,
+        field,
+        domain,
+        wrap: wrapping_axes(&field.grid, &domain),
+        dt,
+        seed,
+        scale: DensityField::scale(field.grid.cell_volume()),
+    };
+    let mut walk = target.walk.clone().expect("the correlated walk");
+    let mut density = target.density.clone();
+    let n = b.id.len();
+    let half = 0.5 * dt;
+    let five = fastest(n, steps, |s| {
+        (0..n).for_each(|i| ctx.drift(&mut b, i));
+        density.clear();
+        (0..n).for_each(|i| ctx.count(&b, &mut density, i));
+        ctx.update(&mut density);
+        let shared = ctx.forcing(&mut walk, &density, s);
+        (0..n).for_each(|i| force(&shared, &mut b, i));
+        (0..n).for_each(|i| finish(&mut b, i, half));
+    });
+    let two = fastest(n, steps, |s| {
+        density.clear();
+        for i in 0..n {
+            ctx.drift(&mut b, i);
+            ctx.count(&b, &mut density, i);
+        }
+        ctx.update(&mut density);
+        let shared = ctx.forcing(&mut walk, &density, s);
+        for i in 0..n {
+            force(&shared, &mut b, i);
+            finish(&mut b, i, half);
+        }
+    });
+    let alone = fastest(n, steps, |s| {
+        let shared = ctx.forcing(&mut walk, &density, s);
+        (0..n).for_each(|i| force(&shared, &mut b, i));
+    });
+    let mut sum = DVec3::ZERO;
+    let normals = fastest(n, steps, |s| {
+        let key = StepKey::new(seed, s, RngStream::RandomWalk);
+        for &id in &b.id {
+            let (n1, n2) = normal6(&mut key.particle(id));
+            sum += n1 + n2;
+        }
+    });
+    println!("{n} beads, dt = {dt} s, one thread, ns per bead and step (checksum {sum:.3}):");
+    println!("  ecs (the simulation's step)   {ecs:6.1}");
+    println!("  floor, 5 passes               {five:6.1}");
+    println!("  floor, 2 passes               {two:6.1}");
+    println!("  floor, force only             {alone:6.1}");
+    println!("  floor, normals only           {normals:6.1}");
+    Ok(())
+}
