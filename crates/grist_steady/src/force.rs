@@ -279,7 +279,6 @@ pub type Forced = (
     &'static Position,
     &'static Velocity,
     &'static Mass,
-    &'static Radius,
     &'static mut Force,
     Option<&'static Group>,
     Option<&'static mut Fluctuation>,
@@ -291,6 +290,7 @@ pub fn apply_steady_force(
     clock: Res<SimClock>,
     seed: Res<SimSeed>,
     mut particles: Query<Forced>,
+    counted: Query<(&Position, &Radius, Option<&Group>)>,
     mut targets: Query<&mut SteadyTarget>,
     fields: Query<&EulerField>,
     mut status: ResMut<SimStatus>,
@@ -360,7 +360,7 @@ pub fn apply_steady_force(
         }
         density.clear();
         let scale = DensityField::scale(field.grid.cell_volume());
-        for (_, x, _, _, r, _, g, _) in &particles {
+        for (x, r, g) in &counted {
             if selected(x.0, g)
                 && let Some(k) = finder.cell_of(x.0)
             {
@@ -376,7 +376,7 @@ pub fn apply_steady_force(
     shared.drift = c.density.map(|_| target.density.drift.as_slice());
     // Each particle's force depends on that particle alone: any split over threads gives
     // the same bits.
-    let force = |(id, x, v, m, _, mut f, g, eta): ForcedItem| {
+    let force = |(id, x, v, m, mut f, g, eta): ForcedItem| {
         if !selected(x.0, g) {
             return;
         }
@@ -404,7 +404,6 @@ type ForcedItem<'a> = (
     &'a Position,
     &'a Velocity,
     &'a Mass,
-    &'a Radius,
     Mut<'a, Force>,
     Option<&'a Group>,
     Option<Mut<'a, Fluctuation>>,
