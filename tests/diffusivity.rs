@@ -101,12 +101,7 @@ impl SimPlugin for ImposePlugin {
 /// rotation alone would give ~1e-4 m²/s.
 #[test]
 fn sampled_diffusivity_is_sigma_squared_tau_on_a_rotating_flow() {
-    let imposed = Imposed {
-        omega: 2.0,
-        sigma: 0.01,
-        tau: 2e-3,
-        common: (0.0, 0.0),
-    };
+    let imposed = rotating((0.0, 0.0));
     let exact = imposed.sigma * imposed.sigma * imposed.tau;
     for (c, a, d) in sampled(imposed, None) {
         let rel = d / exact - 1.0;
@@ -121,17 +116,12 @@ fn sampled_diffusivity_is_sigma_squared_tau_on_a_rotating_flow() {
 /// As above, with a second fluctuation that every particle shares (`σ = 2 mm/s`,
 /// `τ = 50 ms`, `D = 2e-7 m²/s`, slow against the evaluations so that the trapezoidal rule
 /// follows it): measured against the neighbours, `D` is the particles' own `σ²τ` within 5 %
-/// (the shared motion is in every cell's instantaneous mean); against the mean flow it holds
+/// (the shared motion is in every other particle's `v − u(x)`); against the mean flow it holds
 /// the shared motion too (expected `σ²τ + σ_c²τ_c (1 − τ_c/T)` = 3.5e-7 m²/s; asserted above
 /// 1.3 σ²τ).
 #[test]
 fn against_the_neighbours_the_shared_motion_is_left_out() {
-    let imposed = Imposed {
-        omega: 2.0,
-        sigma: 0.01,
-        tau: 2e-3,
-        common: (0.002, 0.05),
-    };
+    let imposed = rotating((0.002, 0.05));
     let exact = imposed.sigma * imposed.sigma * imposed.tau;
     let own = sampled(imposed, Some(DiffusivityReference::Neighbours));
     let all = sampled(imposed, None);
@@ -145,6 +135,17 @@ fn against_the_neighbours_the_shared_motion_is_left_out() {
             "cell {c}, component {a}: {d:e} against {exact:e}"
         );
         assert!(d_all > 1.3 * exact, "cell {c}, component {a}: {d_all:e}");
+    }
+}
+
+/// Rotation at 2 rad/s, `σ = 0.01 m/s`, `τ = 2 ms` per particle, and the shared fluctuation
+/// `common` (`σ`, `τ`).
+fn rotating(common: (f64, f64)) -> Imposed {
+    Imposed {
+        omega: 2.0,
+        sigma: 0.01,
+        tau: 2e-3,
+        common,
     }
 }
 
