@@ -1,7 +1,7 @@
-//! Measures how close the contact-free step of `drum_extrapolate.ron` is to the plainest loops
-//! that do the same arithmetic.
+//! Measures the contact-free step of the drum's extrapolation against plain-array loops.
 //!
-//! On the bundled extrapolation (5,000 beads, correlated walk, boundary force, density
+//! It shows how close that step is to the plainest loops that do the same arithmetic. On the
+//! bundled extrapolation (5,000 beads, correlated walk, boundary force, density
 //! correction), one thread, it times:
 //! - `ecs`: the simulation's own step without the `Mixing` system and the forcing's own
 //!   averaging (which run every 7 steps and are not part of the per-step work);

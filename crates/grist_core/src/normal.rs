@@ -63,7 +63,7 @@ impl Ziggurat {
 
     /// One deviate from the 32-bit half `bits`, drawing from `rng` when it misses the fast
     /// path.
-    #[inline]
+    #[inline(always)]
     fn deviate(&self, bits: u32, rng: &mut CounterRng) -> f64 {
         let layer = (bits & 0xff) as usize;
         let point = (bits as i32) >> 8;
@@ -114,7 +114,7 @@ pub static ZIGGURAT: LazyLock<Ziggurat> = LazyLock::new(Ziggurat::new);
 impl CounterRng {
     /// Two independent standard normal deviates from one 64-bit draw (more only in the ~1.4 %
     /// of cases that miss the ziggurat's fast path), with the tables `z` ([`ZIGGURAT`]).
-    #[inline]
+    #[inline(always)]
     pub fn normal_pair(&mut self, z: &Ziggurat) -> (f64, f64) {
         let bits = self.next_bits();
         let a = z.deviate((bits >> 32) as u32, self);

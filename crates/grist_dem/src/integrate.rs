@@ -4,6 +4,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use bevy_ecs::prelude::*;
+use glam::DVec3;
 use grist_core::parallel::one_batch_per_thread;
 use grist_core::{
     Domain, Force, Mass, Omega, ParticleId, Position, Radius, SimClock, SimError, SimStatus,
@@ -11,7 +12,8 @@ use grist_core::{
 };
 
 /// First half kick and drift: `v += ½·dt·f/m`, `ω += ½·dt·τ/I`, `x += dt·v`, with
-/// `I = 2/5·m·r²`; then clears `f` and `τ` for the force phase to accumulate into.
+/// `I = 2/5·m·r²`; then clears `f` and `τ` for the force phase to accumulate into. A zero
+/// torque leaves `ω` as it is without the division (contact-free runs have no torque).
 pub fn initial_integrate(
     mut particles: Query<(
         &mut Position,
@@ -37,7 +39,9 @@ pub fn initial_integrate(
         &Radius,
     )| {
         v.0 += f.0 * (half / m.0);
-        w.0 += t.0 * (half / m.sphere_inertia(r.0));
+        if t.0 != DVec3::ZERO {
+            w.0 += t.0 * (half / m.sphere_inertia(r.0));
+        }
         x.0 += v.0 * dt;
         f.0 = Default::default();
         t.0 = Default::default();
@@ -84,7 +88,9 @@ pub fn final_integrate(
         &Position,
     )| {
         v.0 += f.0 * (half / m.0);
-        w.0 += t.0 * (half / m.sphere_inertia(r.0));
+        if t.0 != DVec3::ZERO {
+            w.0 += t.0 * (half / m.sphere_inertia(r.0));
+        }
         if !(x.0.is_finite() && v.0.is_finite() && w.0.is_finite()) {
             broken.store(true, Ordering::Relaxed);
         }

@@ -18,7 +18,7 @@
 //! on particle order.
 
 use glam::DVec3;
-use grist_euler::EulerGrid;
+use grist_euler::{EulerGrid, grid::CellFinder};
 
 /// The keywords.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -31,6 +31,13 @@ pub struct DensityCorrection {
 
 /// Fixed-point unit of the summed volume fractions.
 const UNIT: f64 = 1e-15;
+
+/// Adds a sphere of radius `r` (m) to a cell's count; `scale` from [`DensityField::scale`].
+#[inline]
+fn add_units(cell: &mut u64, r: f64, scale: f64) {
+    let units = r * r * r * scale + 0.5;
+    *cell = cell.saturating_add(units as u64);
+}
 
 /// The live state of the correction.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -67,8 +74,25 @@ impl DensityField {
     /// Counts a particle of radius `r` (m) in cell `k`; `scale` from [`DensityField::scale`].
     #[inline]
     pub fn count(&mut self, k: usize, r: f64, scale: f64) {
-        let units = r * r * r * scale + 0.5;
-        self.volume[k] = self.volume[k].saturating_add(units as u64);
+        add_units(&mut self.volume[k], r, scale);
+    }
+
+    /// A new count of the particles `(position, radius)` (m) on the grid that `finder` looks
+    /// up; `scale` from [`DensityField::scale`]. The same as [`DensityField::clear`] and
+    /// [`DensityField::count`] for each, in one loop that keeps the cells at hand.
+    pub fn recount(
+        &mut self,
+        finder: &CellFinder,
+        scale: f64,
+        particles: impl Iterator<Item = (DVec3, f64)>,
+    ) {
+        self.clear();
+        let volume = &mut self.volume[..];
+        for (x, r) in particles {
+            if let Some(k) = finder.cell_of(x) {
+                add_units(&mut volume[k], r, scale);
+            }
+        }
     }
 
     /// Smooths the count into `vf` (weight `dt/time` per step, the first count taken as

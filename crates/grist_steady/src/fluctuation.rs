@@ -69,6 +69,24 @@ impl OuStep {
         s
     }
 
+    /// The step of the normalised fluctuation `η = v'/σ` for the fluctuation of `sigma` (m/s)
+    /// and `tau` (s): `η`'s update is the unit-`σ` one and the displacement's coefficients are
+    /// scaled by `sigma`, so that [`OuStep::advance`] gives the new `η` and the displacement in
+    /// metres. A component where `σ·τ` is not positive keeps `η` (`μ = 1`, no kick) and does
+    /// not move.
+    pub fn normalised(sigma: DVec3, tau: DVec3, dt: f64) -> Self {
+        let unit = Self::new(DVec3::ONE, tau, dt);
+        let on = (sigma * tau).cmpgt(DVec3::ZERO) & sigma.is_finite_mask() & tau.is_finite_mask();
+        let scaled = |c: DVec3| DVec3::select(on, c * sigma, DVec3::ZERO);
+        Self {
+            decay: DVec3::select(on, unit.decay, DVec3::ONE),
+            kick: DVec3::select(on, unit.kick, DVec3::ZERO),
+            carry: scaled(unit.carry),
+            shared: scaled(unit.shared),
+            own: scaled(unit.own),
+        }
+    }
+
     /// The fluctuation at the end of the step and the displacement over it (m), from the
     /// fluctuation `v` (m/s) at its start and two independent standard normal vectors.
     #[inline]

@@ -358,15 +358,12 @@ pub fn apply_steady_force(
         if density.vf.len() != field.grid.len() {
             *density = DensityField::new(&field.grid);
         }
-        density.clear();
         let scale = DensityField::scale(field.grid.cell_volume());
-        for (x, r, g) in &counted {
-            if selected(x.0, g)
-                && let Some(k) = finder.cell_of(x.0)
-            {
-                density.count(k, r.0, scale);
-            }
-        }
+        let counted = counted
+            .iter()
+            .filter(|(x, _, g)| selected(x.0, *g))
+            .map(|(x, r, _)| (x.0, r.0));
+        density.recount(&finder, scale, counted);
         density.update(&field.grid, &field.filled, &field.vf, d, dt);
     }
     let mut shared = StepForce::new(field, c, (seed.0, clock.step), dt);

@@ -11,7 +11,7 @@ use crate::{
     fluctuation::OuStep,
     force::{AddForceConfig, BoundaryForce},
     target::TargetField,
-    walk::{CellWalk, Fluctuation, RandomWalk, advance_with, normal3, normal6},
+    walk::{CellWalk, Fluctuation, RandomWalk, normal3, normal6},
 };
 
 /// One particle as the forcing sees it (SI units).
@@ -204,11 +204,9 @@ fn interpolated_walk(
     rng: &mut CounterRng,
 ) -> (DVec3, DVec3) {
     let sigma = var.max(DVec3::ZERO).sqrt();
-    let tau = tau.unwrap_or(DVec3::ZERO);
-    let step = OuStep::new(DVec3::ONE, tau, dt);
-    let active = DVec3::select((sigma * tau).cmpgt(DVec3::ZERO), DVec3::ONE, DVec3::ZERO);
+    let step = OuStep::normalised(sigma, tau.unwrap_or(DVec3::ZERO), dt);
     let (n1, n2) = normal6(rng);
-    advance_with(&step, sigma, active, eta, n1, n2)
+    step.advance(eta, n1, n2)
 }
 
 /// The force of SPEC section 5 on one particle `p` (N) without the density correction:

@@ -61,7 +61,7 @@ pub fn normal3(rng: &mut CounterRng) -> DVec3 {
 }
 
 /// Two vectors of three independent standard normal deviates, from three draws.
-#[inline]
+#[inline(always)]
 pub fn normal6(rng: &mut CounterRng) -> (DVec3, DVec3) {
     let z = &*ZIGGURAT;
     let (a, b) = rng.normal_pair(z);
@@ -94,25 +94,15 @@ pub fn attach_fluctuations(
     }
 }
 
-/// One cell's part of [`CellWalk`], kept together so that a particle's step reads one record.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CellStep {
-    /// The update of `η` (unit `σ`).
-    pub step: OuStep,
-    /// `σ`, m/s.
-    pub sigma: DVec3,
-    /// 1 where the component fluctuates, 0 where `η` is kept.
-    pub active: DVec3,
-}
-
-/// Per cell, the exact one-step update of the normalised fluctuation for the field's `τ` and
-/// the time step `dt`, and `σ`: computed once per field and time step.
+/// Per cell, the exact one-step update of the normalised fluctuation and its displacement for
+/// the field's `σ`, `τ` and the time step `dt` ([`OuStep::normalised`]): computed once per
+/// field and time step, one record per cell.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct CellWalk {
     /// The time step the table is for, s.
     pub dt: f64,
-    /// Per cell: the update, `σ` and which components fluctuate.
-    pub cells: Vec<CellStep>,
+    /// Per cell: the update.
+    pub cells: Vec<OuStep>,
     /// The random stream's key of the step being computed (set by the forcing each step).
     pub key: StepKey,
 }
@@ -124,12 +114,7 @@ impl CellWalk {
             .map(|k| {
                 let sigma = field.vel_var[k].max(DVec3::ZERO).sqrt();
                 let tau = field.tau.get(k).copied().unwrap_or(DVec3::ZERO);
-                let on = (sigma * tau).cmpgt(DVec3::ZERO);
-                CellStep {
-                    step: OuStep::new(DVec3::ONE, tau, dt),
-                    sigma,
-                    active: DVec3::select(on, DVec3::ONE, DVec3::ZERO),
-                }
+                OuStep::normalised(sigma, tau, dt)
             })
             .collect();
         Self {
@@ -144,23 +129,6 @@ impl CellWalk {
     #[inline]
     pub fn advance(&self, k: usize, eta: DVec3, rng: &mut CounterRng) -> (DVec3, DVec3) {
         let (n1, n2) = normal6(rng);
-        let c = &self.cells[k];
-        advance_with(&c.step, c.sigma, c.active, eta, n1, n2)
+        self.cells[k].advance(eta, n1, n2)
     }
-}
-
-/// One step of the normalised fluctuation `eta` with the unit-`σ` update `step`, scaled by
-/// `sigma`; components where `active` is 0 keep `η` and do not move.
-#[inline]
-pub fn advance_with(
-    step: &OuStep,
-    sigma: DVec3,
-    active: DVec3,
-    eta: DVec3,
-    n1: DVec3,
-    n2: DVec3,
-) -> (DVec3, DVec3) {
-    let (eta_new, dxi) = step.advance(eta, n1, n2);
-    let eta = active * eta_new + (DVec3::ONE - active) * eta;
-    (eta, sigma * dxi)
 }
