@@ -4,7 +4,6 @@
 //! step, and their fluctuation keeps the variance `σ²`.
 
 use glam::DVec3;
-use grist::euler::EulerGrid;
 use grist::prelude::*;
 use grist::steady::{
     AddForceConfig, AddForcePlugin, Fluctuation, RandomWalk, StateSource, TargetField,
@@ -16,16 +15,10 @@ mod common;
 /// A uniform state over the 10 mm box: no mean flow, velocity variance `σ²` and correlation
 /// time `τ` in every component.
 fn uniform(sigma: f64, tau: f64) -> TargetField {
-    let grid = EulerGrid::new(DVec3::ZERO, DVec3::splat(0.01), 2e-3, "g").unwrap();
-    let n = grid.len();
+    let field = common::uniform_field(DVec3::ZERO, DVec3::splat(sigma * sigma));
     TargetField {
-        grid,
-        filled: vec![true; n],
-        vf: vec![0.5; n],
-        vel: vec![DVec3::ZERO; n],
-        vel_var: vec![DVec3::splat(sigma * sigma); n],
-        tau: vec![DVec3::splat(tau); n],
-        reference: None,
+        tau: vec![DVec3::splat(tau); field.grid.len()],
+        ..field
     }
 }
 

@@ -50,7 +50,8 @@ pub enum DiffusivityReference {
     /// The mean flow `u(x)` from the cell means: Taylor's self-diffusivity.
     #[default]
     MeanFlow,
-    /// The instantaneous mean velocity of the other particles in the particle's cell.
+    /// The mean flow plus the motion the other particles of the particle's cell share at that
+    /// evaluation (the mass-weighted mean of their `v − u(x)`).
     Neighbours,
 }
 
@@ -119,7 +120,8 @@ impl Tracks {
 
     /// One evaluation `evaluation` at `time` (s) of the particles `seen` (ascending id):
     /// advances every open window with the reference velocity `flow(p)` of each particle
-    /// (`None` where no cell near it has mass), deposits the windows that end into `out`, and opens the next ones.
+    /// (`None` where no cell near it has mass), deposits the windows that end into `out`, and
+    /// opens the next ones.
     pub fn evaluate(
         &mut self,
         evaluation: u64,

@@ -293,7 +293,7 @@ fn boundary_force_with(
     let home = match finder.cell_of(x_next) {
         Some(k) if field.vf[k] >= b.limit => return DVec3::ZERO,
         Some(k) => g.coords(k).as_ivec3(),
-        None => match off_grid(g, field, wrap, x_next) {
+        None => match off_grid(field, wrap, x_next) {
             (_, vf) if vf >= b.limit => return DVec3::ZERO,
             (home, _) => home,
         },
@@ -305,7 +305,8 @@ fn boundary_force_with(
 /// clamped to the nearest cell along the others, and its volume fraction: that of the cell
 /// it wraps to, or 0 when it lies off the grid along an axis that does not wrap.
 #[inline(never)]
-fn off_grid(g: &EulerGrid, field: &TargetField, wrap: BVec3, x: DVec3) -> (IVec3, f64) {
+fn off_grid(field: &TargetField, wrap: BVec3, x: DVec3) -> (IVec3, f64) {
+    let g = &field.grid;
     let s = ((x - g.lo) / g.h).floor().as_ivec3();
     let top = g.n.as_ivec3() - 1;
     let c = IVec3::select(wrap, s, s.clamp(IVec3::ZERO, top));
