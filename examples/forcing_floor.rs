@@ -8,8 +8,8 @@
 //! - `floor, 5 passes`: the same work on structure-of-arrays copies of the beads, in the
 //!   simulation's order of passes (first half kick and drift, periodic wrap, density count,
 //!   force, second half kick), with Grist's own [`StepForce::on`] and [`DensityField`];
-//! - `floor, 2 passes`: the same, fused into the two passes the density count allows (kick,
-//!   drift, wrap and count; then force and kick);
+//! - `floor, 2 passes`: the same, fused into two passes (kick, drift and wrap; then force,
+//!   count and kick), with the drift from the count of the step before as the forcing has it;
 //! - `floor, force only` and `floor, normals only` (the six Gaussian numbers of the walk).
 //!
 //! The difference between `ecs` and the floors is what the passes over the entities cost; the
@@ -26,7 +26,7 @@ use grist::prelude::*;
 use grist::steady::{
     Fluctuation, SteadyTarget, TargetField,
     density::DensityField,
-    step::{Particle, StepForce, wrapping_axes},
+    step::{StepForce, wrapping_axes},
     walk::{CellWalk, normal6},
 };
 
@@ -163,32 +163,24 @@ impl Ctx<'_> {
     }
 
     /// The forcing of step `s`, with the walk's key set.
-    fn forcing<'a>(
-        &'a self,
-        walk: &'a mut CellWalk,
-        density: &'a DensityField,
-        s: u64,
-    ) -> StepForce<'a> {
+    fn forcing<'a>(&'a self, walk: &'a mut CellWalk, drift: &'a [DVec3], s: u64) -> StepForce<'a> {
         walk.key = StepKey::new(self.seed, s, RngStream::RandomWalk);
         let mut shared = StepForce::new(self.field, &self.target.config, (self.seed, s), self.dt);
         shared.walk = Some(walk);
-        shared.drift = Some(&density.drift);
-        shared.interior = self.target.interior.as_deref();
+        shared.drift = Some(drift);
+        shared.around = self.target.around.as_deref();
         shared.wrap = self.wrap;
         shared
     }
 }
 
-/// The force of `shared` on bead `i`, added to its force.
+/// The force of `shared` on bead `i`, added to its force; the bead's cell.
 #[inline]
-fn force(shared: &StepForce, b: &mut Beads, i: usize) {
-    let p = Particle {
-        id: b.id[i],
-        x: b.x[i],
-        v: b.v[i],
-        m: b.m[i],
-    };
-    b.f[i] += shared.on(p, Some(&mut b.eta[i]));
+fn force(shared: &StepForce, b: &mut Beads, i: usize) -> Option<usize> {
+    let eta = Some(&mut b.eta[i]);
+    let (f, home) = shared.on_parts(b.id[i], &b.x[i], &b.v[i], b.m[i], eta);
+    b.f[i] += f;
+    home
 }
 
 /// The second half kick of bead `i` and the finite check.
@@ -232,26 +224,33 @@ fn main() -> anyhow::Result<()> {
         density.clear();
         (0..n).for_each(|i| ctx.count(&b, &mut density, i));
         ctx.update(&mut density);
-        let shared = ctx.forcing(&mut walk, &density, s);
-        (0..n).for_each(|i| force(&shared, &mut b, i));
+        let shared = ctx.forcing(&mut walk, &density.drift, s);
+        (0..n).for_each(|i| {
+            force(&shared, &mut b, i);
+        });
         (0..n).for_each(|i| finish(&mut b, i, half));
     });
+    // As the forcing does: the drift from the count of the step before, and this step's count
+    // made in the force pass.
     let two = fastest(n, steps, |s| {
-        density.clear();
         for i in 0..n {
             ctx.drift(&mut b, i);
-            ctx.count(&b, &mut density, i);
         }
         ctx.update(&mut density);
-        let shared = ctx.forcing(&mut walk, &density, s);
+        let (drift, mut count) = density.drift_and_count(ctx.scale);
+        let shared = ctx.forcing(&mut walk, drift, s);
         for i in 0..n {
-            force(&shared, &mut b, i);
+            if let Some(k) = force(&shared, &mut b, i) {
+                count.add(k, b.r[i]);
+            }
             finish(&mut b, i, half);
         }
     });
     let alone = fastest(n, steps, |s| {
-        let shared = ctx.forcing(&mut walk, &density, s);
-        (0..n).for_each(|i| force(&shared, &mut b, i));
+        let shared = ctx.forcing(&mut walk, &density.drift, s);
+        (0..n).for_each(|i| {
+            force(&shared, &mut b, i);
+        });
     });
     let mut sum = DVec3::ZERO;
     let normals = fastest(n, steps, |s| {

@@ -7,7 +7,7 @@ use grist::euler::EulerGrid;
 use grist::prelude::*;
 use grist::steady::{
     AddForcePlugin, BoundaryForce, TargetField,
-    force::{Particle, boundary_force, interior_cells, steady_force, wrapping_axes},
+    force::{Particle, StepForce, boundary_force, material_around, steady_force, wrapping_axes},
 };
 
 mod common;
@@ -91,6 +91,66 @@ fn boundary_force_on_a_hand_built_block_matches_the_formula() {
     assert!((big.normalize() - want.normalize()).length() < 1e-12);
 }
 
+/// The shortcut of the forcing (a particle that moves into a cell its own cell's mask says
+/// holds material gets no boundary force) gives the same bits as the full evaluation, for
+/// particles everywhere on a grid with a free surface, moving up to a cell and a half per
+/// step in every direction, and round a periodic axis.
+#[test]
+fn the_material_mask_agrees_with_the_full_boundary_force() {
+    let grid = EulerGrid::new(DVec3::ZERO, DVec3::splat(4e-3), 1e-3, "g").unwrap();
+    let n = grid.len();
+    // A bed with a sloped surface, and one hole inside it.
+    let vf: Vec<f64> = (0..n)
+        .map(|k| {
+            let c = grid.coords(k);
+            let hole = (c.x, c.y, c.z) == (1, 2, 0);
+            if c.z <= c.x / 2 + 1 && !hole {
+                0.5
+            } else {
+                0.01
+            }
+        })
+        .collect();
+    let field = TargetField {
+        grid,
+        filled: vf.iter().map(|v| *v > 0.0).collect(),
+        vf,
+        vel: vec![DVec3::ZERO; n],
+        vel_var: vec![DVec3::ZERO; n],
+        tau: Vec::new(),
+        reference: None,
+    };
+    let mut c = config(field.clone(), 0.0, false);
+    c.boundary = Some(BoundaryForce {
+        limit: 0.3,
+        factor: 20.0,
+    });
+    let dt = 1e-3;
+    let mut rng = CounterRng::new(3, 0, 0, RngStream::User);
+    for wrap in [BVec3::FALSE, BVec3::new(false, true, false)] {
+        let around = material_around(&field, 0.3, wrap);
+        let mut full = StepForce::new(&field, &c, (0, 1), dt);
+        full.wrap = wrap;
+        let mut masked = full;
+        masked.around = Some(&around);
+        let (mut pushed, mut kept) = (0, 0);
+        for id in 0..20_000 {
+            let mut u = || rng.uniform();
+            let x = DVec3::new(u(), u(), u()) * 4e-3;
+            let v = (DVec3::new(u(), u(), u()) - 0.5) * 3e-3 / dt;
+            let p = Particle { id, x, v, m: 1.0 };
+            let want = full.on(p, None);
+            assert_eq!(masked.on(p, None), want, "x = {x}, v = {v}");
+            if want == DVec3::ZERO {
+                kept += 1;
+            } else {
+                pushed += 1;
+            }
+        }
+        assert!(pushed > 1000 && kept > 1000, "{pushed} pushed, {kept} not");
+    }
+}
+
 /// Along a periodic axis that the grid spans, the grid wraps round: a step across the face
 /// lands in the material on the other side (no force), the material across the face pulls
 /// from where its image lies, and cells next to the face can be interior.
@@ -129,8 +189,14 @@ fn the_boundary_force_wraps_round_periodic_axes() {
         boundary_force(&full, b, BVec3::FALSE, x, out).z < 0.0,
         "off the grid"
     );
-    let deep = interior_cells(&full, b.limit, wrap);
-    let plain = interior_cells(&full, b.limit, BVec3::FALSE);
+    // A cell is interior when all 27 bits of its mask are set.
+    let interior = |wrap| {
+        material_around(&full, b.limit, wrap)
+            .into_iter()
+            .map(|m| m == (1 << 27) - 1)
+            .collect::<Vec<_>>()
+    };
+    let (deep, plain) = (interior(wrap), interior(BVec3::FALSE));
     let column = |k: usize| (grid.coords(k).x, grid.coords(k).y) == (1, 1);
     assert!(
         (0..n).all(|k| deep[k] == column(k)),
@@ -140,7 +206,7 @@ fn the_boundary_force_wraps_round_periodic_axes() {
         (0..n).all(|k| plain[k] == (grid.coords(k) == UVec3::ONE)),
         "the centre only"
     );
-    let all = interior_cells(&full, b.limit, BVec3::TRUE);
+    let all = interior(BVec3::TRUE);
     assert!(
         all.iter().all(|d| *d),
         "a fully wrapped full grid is all interior"

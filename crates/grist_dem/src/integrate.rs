@@ -39,12 +39,14 @@ pub fn initial_integrate(
         &Radius,
     )| {
         v.0 += f.0 * (half / m.0);
+        // Without torque (a contact-free run) the rotation and the torque are left as they
+        // are, so neither is written.
         if t.0 != DVec3::ZERO {
             w.0 += t.0 * (half / m.sphere_inertia(r.0));
+            t.0 = Default::default();
         }
         x.0 += v.0 * dt;
         f.0 = Default::default();
-        t.0 = Default::default();
     };
     if !threads.parallel_pass(particles.iter().len()) {
         particles.iter_mut().for_each(kick);

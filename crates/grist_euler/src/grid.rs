@@ -204,14 +204,25 @@ impl CellFinder {
     /// The cell holding `x`, or `None` outside the grid.
     #[inline]
     pub fn cell_of(&self, x: DVec3) -> Option<usize> {
+        self.coords_of(x).map(|c| self.index(c))
+    }
+
+    /// The grid coordinates of the cell holding `x`, or `None` outside the grid.
+    #[inline]
+    pub fn coords_of(&self, x: DVec3) -> Option<UVec3> {
         let s = (x - self.lo) * self.inv_h;
         let n = self.n.as_dvec3();
         if !(s.cmpge(DVec3::ZERO).all() && s.cmple(n).all()) {
             return None;
         }
         // s ≥ 0 here, so truncation is the floor (and needs no libm call).
-        let c = s.as_uvec3().min(self.n - 1);
-        Some((c.x + self.n.x * (c.y + self.n.y * c.z)) as usize)
+        Some(s.as_uvec3().min(self.n - 1))
+    }
+
+    /// The linear index of the cell at grid coordinates `c` ([`EulerGrid::index`]).
+    #[inline]
+    pub fn index(&self, c: UVec3) -> usize {
+        (c.x + self.n.x * (c.y + self.n.y * c.z)) as usize
     }
 }
 

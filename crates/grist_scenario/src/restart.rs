@@ -390,7 +390,7 @@ pub fn apply(world: &mut World, s: &WorldState) -> Result<(), SimError> {
         if let Some(r) = s.targets.iter().find(|r| r.id == t.config.id) {
             t.field = r.field.clone();
             t.walk = None;
-            t.interior = None;
+            t.around = None;
             t.density = r.density.clone();
             t.seen = r.seen;
             if let (Some(mut c), Some(conv)) = (c, &r.convergence) {

@@ -16,6 +16,11 @@
 //! `−D·vf_ss·∇φ` that relaxes `vf` towards `vf_ss` over about `h²/D` (`h` the cell size).
 //! Volume fractions are summed in fixed point (units of 1e-15), so the counts do not depend
 //! on particle order.
+//!
+//! The drift of a step is computed from the count of the step before (the particles where
+//! the forcing saw them then; the first step counts its own), so that the forcing counts each
+//! particle in the same pass that forces it. The lag is one step in a smoothing over `time`
+//! (at the book's 7 ms and 0.1 s, a fourteenth of it).
 
 use glam::DVec3;
 use grist_euler::{EulerGrid, grid::CellFinder};
@@ -39,8 +44,31 @@ fn add_units(cell: &mut u64, r: f64, scale: f64) {
     *cell = cell.saturating_add(units as u64);
 }
 
-/// The live state of the correction.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+/// A count being made: the particles' volumes summed into their cells.
+pub struct Count<'a> {
+    volume: &'a mut [u64],
+    scale: f64,
+}
+
+impl Count<'_> {
+    /// Counts a particle of radius `r` (m) in cell `k`.
+    #[inline]
+    pub fn add(&mut self, k: usize, r: f64) {
+        add_units(&mut self.volume[k], r, self.scale);
+    }
+
+    /// Counts the particles `(position, radius)` (m) on the grid that `finder` looks up.
+    pub fn all(&mut self, finder: &CellFinder, particles: impl Iterator<Item = (DVec3, f64)>) {
+        for (x, r) in particles {
+            if let Some(k) = finder.cell_of(x) {
+                self.add(k, r);
+            }
+        }
+    }
+}
+
+/// The live state of the correction (equal when the saved parts are).
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct DensityField {
     /// Per cell: the volume fraction counted this step, in units of 1e-15.
     pub volume: Vec<u64>,
@@ -48,6 +76,16 @@ pub struct DensityField {
     pub vf: Vec<f64>,
     /// Per cell: the drift velocity `−D·∇φ`, m/s.
     pub drift: Vec<DVec3>,
+    /// Per cell: `φ = vf / vf_ss` of the last update, NaN where it is not defined (scratch,
+    /// not saved).
+    #[serde(skip)]
+    phi: Vec<f64>,
+}
+
+impl PartialEq for DensityField {
+    fn eq(&self, other: &Self) -> bool {
+        (&self.volume, &self.vf, &self.drift) == (&other.volume, &other.vf, &other.drift)
+    }
 }
 
 impl DensityField {
@@ -57,12 +95,32 @@ impl DensityField {
             volume: vec![0; grid.len()],
             vf: vec![f64::NAN; grid.len()],
             drift: vec![DVec3::ZERO; grid.len()],
+            phi: Vec::with_capacity(grid.len()),
         }
     }
 
     /// Starts a new count.
     pub fn clear(&mut self) {
         self.volume.iter_mut().for_each(|v| *v = 0);
+    }
+
+    /// Whether a count has been made and smoothed (not before the first step), so that
+    /// [`DensityField::volume`] holds the count of the step before.
+    pub fn has_count(&self) -> bool {
+        self.vf.first().is_some_and(|v| !v.is_nan())
+    }
+
+    /// The drift per cell (m/s) for this step's forcing and a new, empty count for the same
+    /// pass to fill; `scale` from [`DensityField::scale`].
+    pub fn drift_and_count(&mut self, scale: f64) -> (&[DVec3], Count<'_>) {
+        self.clear();
+        (
+            &self.drift,
+            Count {
+                volume: &mut self.volume,
+                scale,
+            },
+        )
     }
 
     /// The factor [`DensityField::count`] takes for cells of volume `cell` (m³): a sphere's
@@ -78,21 +136,14 @@ impl DensityField {
     }
 
     /// A new count of the particles `(position, radius)` (m) on the grid that `finder` looks
-    /// up; `scale` from [`DensityField::scale`]. The same as [`DensityField::clear`] and
-    /// [`DensityField::count`] for each, in one loop that keeps the cells at hand.
+    /// up; `scale` from [`DensityField::scale`].
     pub fn recount(
         &mut self,
         finder: &CellFinder,
         scale: f64,
         particles: impl Iterator<Item = (DVec3, f64)>,
     ) {
-        self.clear();
-        let volume = &mut self.volume[..];
-        for (x, r) in particles {
-            if let Some(k) = finder.cell_of(x) {
-                add_units(&mut volume[k], r, scale);
-            }
-        }
+        self.drift_and_count(scale).1.all(finder, particles);
     }
 
     /// Smooths the count into `vf` (weight `dt/time` per step, the first count taken as
@@ -110,32 +161,46 @@ impl DensityField {
             let now = v as f64 * UNIT;
             *s = if s.is_nan() { now } else { *s + w * (now - *s) };
         }
+        // φ per cell, NaN where state_0 has no material to compare with.
         let valid = |k: usize| filled[k] && vf_ss[k] > 0.0;
-        let phi = |k: usize| self.vf[k] / vf_ss[k];
-        let n = grid.n.as_ivec3();
-        for k in 0..grid.len() {
-            if !valid(k) {
-                self.drift[k] = DVec3::ZERO;
-                continue;
+        self.phi.clear();
+        self.phi.extend((0..grid.len()).map(|k| match valid(k) {
+            true => self.vf[k] / vf_ss[k],
+            false => f64::NAN,
+        }));
+        let n = grid.n;
+        let stride = [1, n.x as usize, (n.x * n.y) as usize];
+        let (inv_h, inv_2h) = (grid.h.recip(), (2.0 * grid.h).recip());
+        let mut k = 0;
+        for z in 0..n.z {
+            for y in 0..n.y {
+                for x in 0..n.x {
+                    let at = [x, y, z];
+                    let mut grad = DVec3::ZERO;
+                    for a in 0..3 {
+                        let phi = &self.phi;
+                        let side = |lo_side: bool| {
+                            let j = match lo_side {
+                                true if at[a] > 0 => k - stride[a],
+                                false if at[a] + 1 < n[a] => k + stride[a],
+                                _ => return None,
+                            };
+                            Some(phi[j]).filter(|p| !p.is_nan())
+                        };
+                        grad[a] = match (side(true), side(false)) {
+                            (Some(lo), Some(hi)) => (hi - lo) * inv_2h[a],
+                            (None, Some(hi)) => (hi - phi[k]) * inv_h[a],
+                            (Some(lo), None) => (phi[k] - lo) * inv_h[a],
+                            (None, None) => 0.0,
+                        };
+                    }
+                    self.drift[k] = match self.phi[k].is_nan() {
+                        true => DVec3::ZERO,
+                        false => -c.diffusivity * grad,
+                    };
+                    k += 1;
+                }
             }
-            let at = grid.coords(k).as_ivec3();
-            let mut grad = DVec3::ZERO;
-            for a in 0..3 {
-                let side = |d: i32| {
-                    let mut q = at;
-                    q[a] += d;
-                    (q[a] >= 0 && q[a] < n[a])
-                        .then(|| grid.index(q.as_uvec3()))
-                        .filter(|&j| valid(j))
-                };
-                grad[a] = match (side(-1), side(1)) {
-                    (Some(lo), Some(hi)) => (phi(hi) - phi(lo)) / (2.0 * grid.h[a]),
-                    (None, Some(hi)) => (phi(hi) - phi(k)) / grid.h[a],
-                    (Some(lo), None) => (phi(k) - phi(lo)) / grid.h[a],
-                    (None, None) => 0.0,
-                };
-            }
-            self.drift[k] = -c.diffusivity * grad;
         }
     }
 }

@@ -154,10 +154,10 @@ pub struct SteadyTarget {
     /// The correlated walk's per-cell update for the field in use and the time step
     /// (rebuilt from them when either changes; not saved).
     pub walk: Option<CellWalk>,
-    /// Per cell of the field in use, with the boundary force: whether it and its 26
-    /// neighbours all hold material (`vf ≥ limit`), so that a particle there that moves less
-    /// than a cell in a step gets no boundary force (rebuilt with the field; not saved).
-    pub interior: Option<Vec<bool>>,
+    /// Per cell of the field in use, with the boundary force: which of it and its 26
+    /// neighbours hold material (`vf ≥ limit`, [`material_around`]), so that a particle
+    /// that moves into one of them gets no boundary force (rebuilt with the field; not saved).
+    pub around: Option<Vec<u32>>,
 }
 
 /// Adds one forcing system to the `PostForce` phase.
@@ -180,7 +180,7 @@ impl SimPlugin for AddForcePlugin {
                 density: DensityField::default(),
                 seen: None,
                 walk: None,
-                interior: None,
+                around: None,
             })
             .id();
         let force = (move || owner).pipe(apply_steady_force);
@@ -279,6 +279,7 @@ pub type Forced = (
     &'static Position,
     &'static Velocity,
     &'static Mass,
+    &'static Radius,
     &'static mut Force,
     Option<&'static Group>,
     Option<&'static mut Fluctuation>,
@@ -315,7 +316,7 @@ pub fn apply_steady_force(
                 Ok(field) => {
                     target.field = Some(field);
                     target.walk = None;
-                    target.interior = None;
+                    target.around = None;
                 }
                 Err(p) => {
                     status.fail(SimError::config(
@@ -342,9 +343,9 @@ pub fn apply_steady_force(
     }
     let wrap = wrapping_axes(&field.grid, &domain);
     if let Some(b) = c.boundary
-        && target.interior.is_none()
+        && target.around.is_none()
     {
-        target.interior = Some(interior_cells(field, b.limit, wrap));
+        target.around = Some(material_around(field, b.limit, wrap));
     }
     let walk = target.walk.as_ref();
     let selected = |x: DVec3, g: Option<&Group>| {
@@ -353,45 +354,62 @@ pub fn apply_steady_force(
             && c.region.as_ref().is_none_or(|r| r.contains(x))
     };
     let finder = field.grid.finder();
+    let scale = DensityField::scale(field.grid.cell_volume());
+    let counted = || {
+        counted
+            .iter()
+            .filter(|(x, _, g)| selected(x.0, *g))
+            .map(|(x, r, _)| (x.0, r.0))
+    };
+    let density = &mut target.density;
     if let Some(d) = c.density {
-        let density = &mut target.density;
         if density.vf.len() != field.grid.len() {
             *density = DensityField::new(&field.grid);
         }
-        let scale = DensityField::scale(field.grid.cell_volume());
-        let counted = counted
-            .iter()
-            .filter(|(x, _, g)| selected(x.0, *g))
-            .map(|(x, r, _)| (x.0, r.0));
-        density.recount(&finder, scale, counted);
+        if !density.has_count() {
+            density.recount(&finder, scale, counted());
+        }
         density.update(&field.grid, &field.filled, &field.vf, d, dt);
     }
+    let (drift, mut count) = density.drift_and_count(scale);
     let mut shared = StepForce::new(field, c, (seed.0, clock.step), dt);
     shared.walk = walk;
-    shared.interior = target.interior.as_deref();
+    shared.around = target.around.as_deref();
     shared.wrap = wrap;
-    shared.drift = c.density.map(|_| target.density.drift.as_slice());
+    shared.drift = c.density.map(|_| drift);
     // Each particle's force depends on that particle alone: any split over threads gives
     // the same bits.
-    let force = |(id, x, v, m, mut f, g, eta): ForcedItem| {
+    let force = |(id, x, v, m, _, mut f, g, eta): ForcedItem| {
         if !selected(x.0, g) {
-            return;
+            return None;
         }
-        let particle = Particle {
-            id: id.0,
-            x: x.0,
-            v: v.0,
-            m: m.0,
-        };
-        f.0 += shared.on(particle, eta.map(Mut::into_inner));
+        let (force, home) = shared.on_parts(id.0, &x.0, &v.0, m.0, eta.map(Mut::into_inner));
+        f.0 += force;
+        home
     };
     if threads.parallel_pass(particles.iter().len()) {
         particles
             .par_iter_mut()
             .batching_strategy(one_batch_per_thread())
-            .for_each(force);
+            .for_each(|p| {
+                force(p);
+            });
+        if c.density.is_some() {
+            // The same count as the serial pass's, in fixed point.
+            count.all(&finder, counted());
+        }
+    } else if c.density.is_some() {
+        // The count of the next step's drift, made in the pass that forces.
+        for p in particles.iter_mut() {
+            let r = p.4.0;
+            if let Some(k) = force(p) {
+                count.add(k, r);
+            }
+        }
     } else {
-        particles.iter_mut().for_each(force);
+        particles.iter_mut().for_each(|p| {
+            force(p);
+        });
     }
 }
 
@@ -401,11 +419,13 @@ type ForcedItem<'a> = (
     &'a Position,
     &'a Velocity,
     &'a Mass,
+    &'a Radius,
     Mut<'a, Force>,
     Option<&'a Group>,
     Option<Mut<'a, Fluctuation>>,
 );
 
 pub use crate::step::{
-    Particle, StepForce, boundary_force, interior_cells, steady_force, wrapping_axes,
+    Particle, StepForce, boundary_force, material_around, neighbour_bit, steady_force,
+    wrapping_axes,
 };

@@ -2,7 +2,7 @@
 //! steady state's `u` with the random walk, the density correction's drift and the boundary
 //! force, with what every particle of a step shares computed once ([`StepForce`]).
 
-use glam::{BVec3, DVec3, IVec3};
+use glam::{BVec3, DVec3, IVec3, UVec3};
 use grist_core::Domain;
 use grist_core::{CounterRng, RngStream};
 use grist_euler::{EulerGrid, grid::CellFinder};
@@ -39,9 +39,9 @@ pub struct StepForce<'a> {
     pub walk: Option<&'a CellWalk>,
     /// The density correction's drift per cell, m/s, when it is on.
     pub drift: Option<&'a [DVec3]>,
-    /// Per cell, whether the boundary force is zero for any move of less than a cell
-    /// ([`interior_cells`]); `None`: always evaluate it.
-    pub interior: Option<&'a [bool]>,
+    /// Per cell, which of it and its 26 neighbours hold material ([`material_around`]), so
+    /// that a move into one of them needs no boundary force; `None`: always evaluate it.
+    pub around: Option<&'a [u32]>,
     /// The grid's axes that wrap round ([`wrapping_axes`]).
     pub wrap: BVec3,
     /// The run's seed and the step, for the random walk.
@@ -65,7 +65,7 @@ impl<'a> StepForce<'a> {
             config,
             walk: None,
             drift: None,
-            interior: None,
+            around: None,
             wrap: BVec3::FALSE,
             rng,
             dt,
@@ -76,13 +76,37 @@ impl<'a> StepForce<'a> {
 
     /// The force of SPEC section 5 on one particle `p` (N): the velocity force towards `u`
     /// (with the random walk, advancing the particle's fluctuation `eta` for the correlated
-    /// one), the density correction's drift and the boundary force. The particle's cell is
-    /// looked up once.
+    /// one), the density correction's drift and the boundary force.
     #[inline]
     pub fn on(&self, p: Particle, eta: Option<&mut Fluctuation>) -> DVec3 {
+        self.on_parts(p.id, &p.x, &p.v, p.m, eta).0
+    }
+
+    /// [`StepForce::on`] for the particle `id` at `x` (m) with velocity `v` (m/s) and mass
+    /// `m` (kg), read where they are stored (a copy through the stack stalls the loads
+    /// that follow it), and the index of the cell that holds it (`None` off the grid). The
+    /// cell is looked up once.
+    #[inline]
+    pub fn on_parts(
+        &self,
+        id: u64,
+        x: &DVec3,
+        v: &DVec3,
+        m: f64,
+        eta: Option<&mut Fluctuation>,
+    ) -> (DVec3, Option<usize>) {
+        let p = Particle {
+            id,
+            x: *x,
+            v: *v,
+            m,
+        };
         let (field, c) = (self.field, self.config);
-        let home = self.finder.cell_of(p.x);
-        let cell = home.filter(|&k| field.filled[k]);
+        let home = self
+            .finder
+            .coords_of(p.x)
+            .map(|c| (c, self.finder.index(c)));
+        let cell = home.map(|(_, k)| k).filter(|&k| field.filled[k]);
         // The mean flow, and (only where a walk needs them) the variance and `τ`: from the
         // interpolation, or read from the particle's cell.
         let target = if c.interpolate {
@@ -124,23 +148,37 @@ impl<'a> StepForce<'a> {
             f += drift[k] * per_step;
         }
         if let Some(b) = c.boundary {
-            let step = p.v * self.dt;
-            let inside = match (self.interior, home) {
-                (Some(deep), Some(k)) => deep[k] && step.abs().cmplt(field.grid.h).all(),
-                _ => false,
-            };
-            if !inside {
-                let a = boundary_force_with(field, &self.finder, b, self.wrap, p.x, p.x + step);
+            let next = p.x + p.v * self.dt;
+            if !self.lands_in_material(home, next) {
+                let a = boundary_force_with(field, &self.finder, b, self.wrap, p.x, next);
                 if a != DVec3::ZERO {
                     f += self.capped(a) * p.m;
                 }
             }
         }
-        f
+        (f, home.map(|(_, k)| k))
     }
 }
 
 impl StepForce<'_> {
+    /// Whether a particle in the cell `home` (grid coordinates and index) that moves to
+    /// `next` ends in a cell next to it (or in it) that holds material, by the cell's
+    /// [`material_around`] mask; `false` when it cannot tell (no mask, off the grid, a move
+    /// of more than a cell), so that [`boundary_force`] decides.
+    #[inline]
+    fn lands_in_material(&self, home: Option<(UVec3, usize)>, next: DVec3) -> bool {
+        let (Some(around), Some((c, k))) = (self.around, home) else {
+            return false;
+        };
+        let Some(to) = self.finder.coords_of(next) else {
+            return false;
+        };
+        let d = to.as_ivec3() - c.as_ivec3() + IVec3::ONE;
+        d.cmpge(IVec3::ZERO).all()
+            && d.cmple(IVec3::splat(2)).all()
+            && (around[k] >> neighbour_bit(d)) & 1 == 1
+    }
+
     /// The boundary acceleration `a` (m/s²), scaled down where over one step it would move a
     /// particle by more than a quarter of the smallest cell edge (`|a|·dt² > h/4`). The
     /// reference's force is meant for DEM time steps, where `|a|·dt²` is tiny; summed over up
@@ -173,23 +211,34 @@ fn wrapped_index(g: &EulerGrid, wrap: BVec3, q: IVec3) -> Option<usize> {
     (q.cmpge(IVec3::ZERO).all() && q.cmplt(n).all()).then(|| g.index(q.as_uvec3()))
 }
 
-/// Per cell of `field`: whether it and its 26 neighbours (round the axes of `wrap`) are all
-/// on the grid with a volume fraction of at least `limit`. A particle in such a cell that
-/// moves less than a cell edge along every axis in a step ends in one of them, where
-/// [`boundary_force`] is zero.
-pub fn interior_cells(field: &TargetField, limit: f64, wrap: BVec3) -> Vec<bool> {
+/// The bit of [`material_around`]'s mask for the neighbour at offset `d − 1` (`d` in
+/// `{0, 1, 2}³`; bit 13 is the cell itself).
+#[inline]
+pub fn neighbour_bit(d: IVec3) -> i32 {
+    d.x + 3 * d.y + 9 * d.z
+}
+
+/// Per cell of `field`: a mask of which of it and its 26 neighbours (round the axes of
+/// `wrap`, bit [`neighbour_bit`]) lie on the grid with a volume fraction of at least `limit`.
+/// A particle that moves into one of them needs no [`boundary_force`]: most particles are
+/// told so by one bit of their own cell's mask.
+pub fn material_around(field: &TargetField, limit: f64, wrap: BVec3) -> Vec<u32> {
     let g = &field.grid;
     (0..g.len())
         .map(|k| {
-            let c = g.coords(k).as_ivec3();
-            (-1..=1).all(|dz| {
-                (-1..=1).all(|dy| {
-                    (-1..=1).all(|dx| {
-                        wrapped_index(g, wrap, c + IVec3::new(dx, dy, dz))
-                            .is_some_and(|q| field.vf[q] >= limit)
-                    })
-                })
-            })
+            let c = g.coords(k).as_ivec3() - IVec3::ONE;
+            let mut mask = 0;
+            for dz in 0..3 {
+                for dy in 0..3 {
+                    for dx in 0..3 {
+                        let d = IVec3::new(dx, dy, dz);
+                        if wrapped_index(g, wrap, c + d).is_some_and(|q| field.vf[q] >= limit) {
+                            mask |= 1 << neighbour_bit(d);
+                        }
+                    }
+                }
+            }
+            mask
         })
         .collect()
 }
