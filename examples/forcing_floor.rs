@@ -10,7 +10,10 @@
 //!   force, second half kick), with Grist's own [`StepForce::on`] and [`DensityField`];
 //! - `floor, 2 passes`: the same, fused into two passes (kick, drift and wrap; then force,
 //!   count and kick), with the drift from the count of the step before as the forcing has it;
-//! - `floor, force only` and `floor, normals only` (the six Gaussian numbers of the walk).
+//! - `floor, force only`: the force pass alone;
+//! - `floor, bare force`: the force of the bundled mode with every option decided beforehand
+//!   (no group, region, interpolation or mode to test per bead), from Grist's own pieces;
+//! - `floor, normals only` (the six Gaussian numbers of the walk).
 //!
 //! The difference between `ecs` and the floors is what the passes over the entities cost; the
 //! floors are what any loop over these beads pays for the arithmetic.
@@ -20,13 +23,14 @@
 
 use std::{path::Path, time::Instant};
 
-use glam::BVec3;
+use glam::{BVec3, IVec3};
 use grist::core::{RngStream, StepKey};
+use grist::euler::grid::CellFinder;
 use grist::prelude::*;
 use grist::steady::{
-    Fluctuation, SteadyTarget, TargetField,
+    BoundaryForce, Fluctuation, SteadyTarget, TargetField,
     density::DensityField,
-    step::{StepForce, wrapping_axes},
+    step::{StepForce, boundary_force, neighbour_bit, wrapping_axes},
     walk::{CellWalk, normal6},
 };
 
@@ -190,6 +194,54 @@ fn finish(b: &mut Beads, i: usize, half: f64) {
     assert!(b.x[i].is_finite() && b.v[i].is_finite() && b.w[i].is_finite());
 }
 
+/// What the bare force of the bundled mode reads of the field, per cell.
+struct Bare<'a> {
+    finder: CellFinder,
+    walk: &'a CellWalk,
+    around: &'a [u32],
+    field: &'a TargetField,
+    drift: &'a [DVec3],
+    boundary: BoundaryForce,
+    wrap: BVec3,
+    dt: f64,
+}
+
+impl Bare<'_> {
+    /// The bundled mode's force on bead `i` with every option decided beforehand: the cell
+    /// looked up once, the walk's step ([`CellWalk::advance`]), the mean flow and the drift,
+    /// and the boundary force's mask ([`neighbour_bit`]), with [`boundary_force`] (uncapped)
+    /// where the mask cannot tell, for about 1 % of the beads.
+    #[inline(always)]
+    fn force(&self, b: &mut Beads, i: usize) {
+        let (x, v) = (&b.x[i], &b.v[i]);
+        let Some(c) = self.finder.coords_of(*x) else {
+            return;
+        };
+        let k = self.finder.index(c);
+        if !self.field.filled[k] {
+            return;
+        }
+        let (eta, dx) = self
+            .walk
+            .advance(k, b.eta[i].0, &mut self.walk.key.particle(b.id[i]));
+        b.eta[i].0 = eta;
+        let inv_dt = 1.0 / self.dt;
+        let u = self.field.vel[k] + self.drift[k] + dx * inv_dt;
+        let mut f = (u - *v) * (b.m[i] * inv_dt);
+        let next = *x + *v * self.dt;
+        let lands = self.finder.coords_of(next).is_some_and(|to| {
+            let d = to.as_ivec3() - c.as_ivec3() + IVec3::ONE;
+            d.cmpge(IVec3::ZERO).all()
+                && d.cmple(IVec3::splat(2)).all()
+                && (self.around[k] >> neighbour_bit(d)) & 1 == 1
+        });
+        if !lands {
+            f += boundary_force(self.field, self.boundary, self.wrap, *x, next) * b.m[i];
+        }
+        b.f[i] += f;
+    }
+}
+
 fn main() -> anyhow::Result<()> {
     let steps = arg(1, 3000);
     let mut sim = simulation()?;
@@ -252,6 +304,20 @@ fn main() -> anyhow::Result<()> {
             force(&shared, &mut b, i);
         });
     });
+    let bare = fastest(n, steps, |s| {
+        walk.key = StepKey::new(seed, s, RngStream::RandomWalk);
+        let bare = Bare {
+            finder: field.grid.finder(),
+            walk: &walk,
+            around: target.around.as_deref().expect("the boundary force's mask"),
+            field,
+            drift: &density.drift,
+            boundary: target.config.boundary.expect("the boundary force"),
+            wrap: ctx.wrap,
+            dt,
+        };
+        (0..n).for_each(|i| bare.force(&mut b, i));
+    });
     let mut sum = DVec3::ZERO;
     let normals = fastest(n, steps, |s| {
         let key = StepKey::new(seed, s, RngStream::RandomWalk);
@@ -265,6 +331,7 @@ fn main() -> anyhow::Result<()> {
     println!("  floor, 5 passes               {five:6.1}");
     println!("  floor, 2 passes               {two:6.1}");
     println!("  floor, force only             {alone:6.1}");
+    println!("  floor, bare force             {bare:6.1}");
     println!("  floor, normals only           {normals:6.1}");
     Ok(())
 }

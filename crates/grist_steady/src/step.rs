@@ -114,8 +114,13 @@ impl<'a> StepForce<'a> {
         } else {
             cell.map(|k| (field.vel[k], None))
         };
-        let mut f = DVec3::ZERO;
         let per_step = c.force_vel_factor * p.m * self.inv_dt;
+        // The density correction's drift is part of the target velocity.
+        let drift = match (self.drift, cell) {
+            (Some(drift), Some(k)) => drift[k],
+            _ => DVec3::ZERO,
+        };
+        let mut f = drift * per_step;
         if let Some((mut u, around)) = target {
             match (c.random_walk, self.walk.zip(eta)) {
                 (RandomWalk::White, _) => {
@@ -142,10 +147,7 @@ impl<'a> StepForce<'a> {
                 }
                 _ => {}
             }
-            f += (u - p.v) * per_step;
-        }
-        if let (Some(drift), Some(k)) = (self.drift, cell) {
-            f += drift[k] * per_step;
+            f = (u + drift - p.v) * per_step;
         }
         if let Some(b) = c.boundary {
             let next = p.x + p.v * self.dt;
@@ -328,8 +330,9 @@ pub fn boundary_force(
     boundary_force_with(field, &field.grid.finder(), b, wrap, x, x_next)
 }
 
-/// [`boundary_force`] with the grid's cell lookup made once for many particles.
-#[inline]
+/// [`boundary_force`] with the grid's cell lookup made once for many particles (kept out of
+/// line: the mask of [`material_around`] spares most particles the call).
+#[inline(never)]
 fn boundary_force_with(
     field: &TargetField,
     finder: &CellFinder,
