@@ -83,7 +83,7 @@ impl Ziggurat {
                 return self.tail(point < 0, rng);
             }
             let below = self.f[layer] + rng.uniform() * (self.f[layer - 1] - self.f[layer]);
-            if below < (-0.5 * x * x).exp() {
+            if self.under_curve(layer, x, below) {
                 return x;
             }
             let bits = rng.next_bits() as u32;
@@ -92,6 +92,46 @@ impl Ziggurat {
             if point.unsigned_abs() < self.k[layer] {
                 return f64::from(point) * self.w[layer];
             }
+        }
+    }
+
+    /// Whether the point `(x, y)` of layer `i`'s wedge lies under the density, `y <
+    /// e^{−x²/2}`: by [`Ziggurat::bounds_decide`] where it can, by the exponential where not.
+    #[inline]
+    fn under_curve(&self, i: usize, x: f64, y: f64) -> bool {
+        self.bounds_decide(i, x, y)
+            .unwrap_or_else(|| y < (-0.5 * x * x).exp())
+    }
+
+    /// Whether `(x, y)` of layer `i`'s wedge lies under the density, where cheap bounds tell.
+    /// Between the wedge's edges `a < |x| < b` the density lies between its chord and its
+    /// tangents at `a` and `b` (below the chord and above the tangents where it is convex,
+    /// `|x| ≥ 1`; the other way round where it is concave): a point clearly below the lower
+    /// bound or above the upper one is decided, the rest (the thin band between the bounds,
+    /// and the wedge across `|x| = 1`) is `None`. The margin keeps every decision the
+    /// exponential's, to the bit.
+    #[inline]
+    fn bounds_decide(&self, i: usize, x: f64, y: f64) -> Option<bool> {
+        const MARGIN: f64 = 1e-9;
+        let x = x.abs();
+        let a = if i == 1 { 0.0 } else { self.w[i - 1] * SCALE };
+        let b = self.w[i] * SCALE;
+        if !(a < x && x < b && (a >= 1.0 || b <= 1.0)) {
+            return None;
+        }
+        let (fa, fb) = (self.f[i - 1], self.f[i]);
+        let chord = fa + (x - a) * (fb - fa) / (b - a);
+        let (ta, tb) = (fa * (1.0 - a * (x - a)), fb * (1.0 - b * (x - b)));
+        let (lower, upper) = match a >= 1.0 {
+            true => (ta.max(tb), chord),
+            false => (chord, ta.min(tb)),
+        };
+        if y < lower - MARGIN {
+            Some(true)
+        } else if y > upper + MARGIN {
+            Some(false)
+        } else {
+            None
         }
     }
 
@@ -177,6 +217,35 @@ mod tests {
 
     /// The tables close: the layers' edges rise from the top layer's to `R`, and the top
     /// layer, `[0, x₁] × [f(x₁), 1]`, has the area of every other layer.
+    /// The wedge test decides as the exponential does, for points all over every layer's
+    /// wedge, and the bounds spare the exponential for most of them.
+    #[test]
+    fn the_wedge_test_is_the_exponentials() {
+        let z = &*ZIGGURAT;
+        let mut rng = CounterRng::new(5, 0, 0, RngStream::User);
+        let (mut n, mut spared) = (0, 0);
+        for i in 1..LAYERS {
+            let a = if i == 1 { 0.0 } else { z.w[i - 1] * SCALE };
+            let b = z.w[i] * SCALE;
+            for _ in 0..2000 {
+                let x = a + rng.uniform() * (b - a);
+                let y = z.f[i] + rng.uniform() * (z.f[i - 1] - z.f[i]);
+                let exact = y < (-0.5 * x * x).exp();
+                for x in [x, -x] {
+                    let decided = z.bounds_decide(i, x, y);
+                    assert!(
+                        decided.is_none_or(|d| d == exact),
+                        "layer {i}, x = {x}, y = {y}"
+                    );
+                    assert_eq!(z.under_curve(i, x, y), exact);
+                    n += 1;
+                    spared += usize::from(decided.is_some());
+                }
+            }
+        }
+        assert!(spared as f64 > 0.95 * n as f64, "{spared} of {n}");
+    }
+
     #[test]
     fn the_tables_close() {
         let z = &*ZIGGURAT;
