@@ -14,6 +14,20 @@ mod common;
 
 use common::forcing as config;
 
+/// A steady state at rest on `grid` with the volume fractions `vf` (filled where > 0).
+fn at_rest(grid: EulerGrid, vf: Vec<f64>) -> TargetField {
+    let n = grid.len();
+    TargetField {
+        grid,
+        filled: vf.iter().map(|v| *v > 0.0).collect(),
+        vf,
+        vel: vec![DVec3::ZERO; n],
+        vel_var: vec![DVec3::ZERO; n],
+        tau: Vec::new(),
+        reference: None,
+    }
+}
+
 #[test]
 fn boundary_force_on_a_hand_built_block_matches_the_formula() {
     let grid = EulerGrid::new(DVec3::ZERO, DVec3::splat(3e-3), 1e-3, "g").unwrap();
@@ -30,15 +44,7 @@ fn boundary_force_on_a_hand_built_block_matches_the_formula() {
             }
         })
         .collect();
-    let field = TargetField {
-        grid,
-        filled: vf.iter().map(|v| *v > 0.0).collect(),
-        vf: vf.clone(),
-        vel: vec![DVec3::ZERO; n],
-        vel_var: vec![DVec3::ZERO; n],
-        tau: Vec::new(),
-        reference: None,
-    };
+    let field = at_rest(grid, vf.clone());
     let b = BoundaryForce {
         limit: 0.3,
         factor: 20.0,
@@ -111,15 +117,7 @@ fn the_material_mask_agrees_with_the_full_boundary_force() {
             }
         })
         .collect();
-    let field = TargetField {
-        grid,
-        filled: vf.iter().map(|v| *v > 0.0).collect(),
-        vf,
-        vel: vec![DVec3::ZERO; n],
-        vel_var: vec![DVec3::ZERO; n],
-        tau: Vec::new(),
-        reference: None,
-    };
+    let field = at_rest(grid, vf);
     let mut c = config(field.clone(), 0.0, false);
     c.boundary = Some(BoundaryForce {
         limit: 0.3,
@@ -171,15 +169,7 @@ fn the_boundary_force_wraps_round_periodic_axes() {
         limit: 0.3,
         factor: 20.0,
     };
-    let field = |vf: Vec<f64>| TargetField {
-        grid,
-        filled: vf.iter().map(|v| *v > 0.0).collect(),
-        vf,
-        vel: vec![DVec3::ZERO; n],
-        vel_var: vec![DVec3::ZERO; n],
-        tau: Vec::new(),
-        reference: None,
-    };
+    let field = |vf: Vec<f64>| at_rest(grid, vf);
     // All full: a step out through the top face lands in the bottom layer.
     let full = field(vec![0.55; n]);
     let x = DVec3::new(1.5e-3, 1.5e-3, 2.99e-3);
