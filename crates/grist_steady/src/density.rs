@@ -25,6 +25,8 @@
 use glam::DVec3;
 use grist_euler::{EulerGrid, grid::CellFinder};
 
+use crate::target::TargetField;
+
 /// The keywords.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DensityCorrection {
@@ -144,6 +146,26 @@ impl DensityField {
         particles: impl Iterator<Item = (DVec3, f64)>,
     ) {
         self.drift_and_count(scale).1.all(finder, particles);
+    }
+
+    /// Readies the correction for a step on `field`: sized to its grid, counted from
+    /// `particles` (`(position, radius)`, m) when there is no count of the step before
+    /// ([`DensityField::has_count`]), then updated ([`DensityField::update`]).
+    pub fn prepare<I: Iterator<Item = (DVec3, f64)>>(
+        &mut self,
+        field: &TargetField,
+        c: DensityCorrection,
+        dt: f64,
+        particles: impl FnOnce() -> I,
+    ) {
+        if self.vf.len() != field.grid.len() {
+            *self = DensityField::new(&field.grid);
+        }
+        if !self.has_count() {
+            let scale = DensityField::scale(field.grid.cell_volume());
+            self.recount(&field.grid.finder(), scale, particles());
+        }
+        self.update(&field.grid, &field.filled, &field.vf, c, dt);
     }
 
     /// Smooths the count into `vf` (weight `dt/time` per step, the first count taken as

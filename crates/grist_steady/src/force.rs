@@ -4,12 +4,12 @@
 
 use crate::{
     compare::{Comparison, OwnAveraging, compare_with_state_0, grid_difference},
-    density::{DensityCorrection, DensityField},
+    density::{Count, DensityCorrection, DensityField},
     target::TargetField,
     walk::{CellWalk, Fluctuation, RandomWalk, attach_fluctuations},
 };
 use bevy_ecs::prelude::*;
-use glam::DVec3;
+use glam::{BVec3, DVec3};
 use grist_core::{
     Domain, Force, GlobalScalars, Group, Mass, ParticleId, Position, Radius, RngStream, SimClock,
     SimError, SimPlugin, SimSeed, SimStatus, SimStep, Simulation, StepKey, StepSystems, Threads,
@@ -160,6 +160,56 @@ pub struct SteadyTarget {
     pub around: Option<Vec<u32>>,
 }
 
+impl SteadyTarget {
+    /// With a live `state_0`, takes the field from its system when that has evaluated since
+    /// the last time (the walk's and the boundary force's tables are then rebuilt). `false`
+    /// while there is no field to force with; an error when the system cannot give one.
+    fn take_live_field(&mut self, fields: &Query<&EulerField>) -> Result<bool, SimError> {
+        let StateSource::System(id) = &self.config.state_0 else {
+            return Ok(true);
+        };
+        let Some(f) = fields.iter().find(|f| f.config.id == *id) else {
+            return Ok(false);
+        };
+        if self.seen == Some(f.evaluations) {
+            return Ok(true);
+        }
+        let at = format!("{}.state_0", self.config.id);
+        let Some(t) = &f.temporal else {
+            return Err(SimError::config(at, format!("`{id}` has no time averages")));
+        };
+        let field = TargetField::from_temporal(&f.grid, &f.layout, t, self.config.random_walk)
+            .map_err(|p| SimError::config(at, format!("`{id}` does not average `{p}`")))?;
+        self.field = Some(field);
+        self.walk = None;
+        self.around = None;
+        self.seen = Some(f.evaluations);
+        Ok(true)
+    }
+
+    /// Builds what the step's force reads besides the field, where missing: the correlated
+    /// walk's table for `dt` (s), with the step's random key `key`, and the boundary force's
+    /// mask. Returns the grid's wrapping axes in `domain`, or `None` without a field.
+    fn prepare_tables(&mut self, dt: f64, key: StepKey, domain: &Domain) -> Option<BVec3> {
+        let field = self.field.as_ref()?;
+        let c = &self.config;
+        if c.random_walk == RandomWalk::Correlated && self.walk.as_ref().is_none_or(|w| w.dt != dt)
+        {
+            self.walk = Some(CellWalk::new(field, dt));
+        }
+        if let Some(w) = &mut self.walk {
+            w.key = key;
+        }
+        let wrap = wrapping_axes(&field.grid, domain);
+        if let Some(b) = c.boundary
+            && self.around.is_none()
+        {
+            self.around = Some(material_around(field, b.limit, wrap));
+        }
+        Some(wrap)
+    }
+}
+
 /// Adds one forcing system to the `PostForce` phase.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AddForcePlugin(pub AddForceConfig);
@@ -300,53 +350,20 @@ pub fn apply_steady_force(
     let Ok(mut target) = targets.get_mut(owner) else {
         return;
     };
-    if let StateSource::System(id) = &target.config.state_0 {
-        let Some(f) = fields.iter().find(|f| f.config.id == *id) else {
-            return;
-        };
-        if target.seen != Some(f.evaluations) {
-            let Some(t) = &f.temporal else {
-                status.fail(SimError::config(
-                    format!("{}.state_0", target.config.id),
-                    format!("`{id}` has no time averages"),
-                ));
-                return;
-            };
-            match TargetField::from_temporal(&f.grid, &f.layout, t, target.config.random_walk) {
-                Ok(field) => {
-                    target.field = Some(field);
-                    target.walk = None;
-                    target.around = None;
-                }
-                Err(p) => {
-                    status.fail(SimError::config(
-                        format!("{}.state_0", target.config.id),
-                        format!("`{id}` does not average `{p}`"),
-                    ));
-                    return;
-                }
-            }
-            target.seen = Some(f.evaluations);
-        }
+    match target.take_live_field(&fields) {
+        Ok(true) => {}
+        Ok(false) => return,
+        Err(e) => return status.fail(e),
     }
     let target = &mut *target;
+    let key = StepKey::new(seed.0, clock.step, RngStream::RandomWalk);
+    let Some(wrap) = target.prepare_tables(clock.dt, key, &domain) else {
+        return;
+    };
     let Some(field) = &target.field else {
         return;
     };
-    let c = &target.config;
-    let dt = clock.dt;
-    if c.random_walk == RandomWalk::Correlated && target.walk.as_ref().is_none_or(|w| w.dt != dt) {
-        target.walk = Some(CellWalk::new(field, dt));
-    }
-    if let Some(w) = &mut target.walk {
-        w.key = StepKey::new(seed.0, clock.step, RngStream::RandomWalk);
-    }
-    let wrap = wrapping_axes(&field.grid, &domain);
-    if let Some(b) = c.boundary
-        && target.around.is_none()
-    {
-        target.around = Some(material_around(field, b.limit, wrap));
-    }
+    let (c, dt) = (&target.config, clock.dt);
     let walk = target.walk.as_ref();
     let selected = |x: DVec3, g: Option<&Group>| {
         c.group
@@ -363,13 +380,7 @@ pub fn apply_steady_force(
     };
     let density = &mut target.density;
     if let Some(d) = c.density {
-        if density.vf.len() != field.grid.len() {
-            *density = DensityField::new(&field.grid);
-        }
-        if !density.has_count() {
-            density.recount(&finder, scale, counted());
-        }
-        density.update(&field.grid, &field.filled, &field.vf, d, dt);
+        density.prepare(field, d, dt, counted);
     }
     let (drift, mut count) = density.drift_and_count(scale);
     let mut shared = StepForce::new(field, c, (seed.0, clock.step), dt);
@@ -387,29 +398,48 @@ pub fn apply_steady_force(
         f.0 += force;
         home
     };
-    if threads.parallel_pass(particles.iter().len()) {
-        particles
-            .par_iter_mut()
-            .batching_strategy(one_batch_per_thread())
-            .for_each(|p| {
+    let parallel = threads.parallel_pass(particles.iter().len());
+    let counting = c.density.is_some().then_some(&mut count);
+    if force_pass(&mut particles, parallel, force, counting) {
+        // The same count as the serial pass's, in fixed point.
+        count.all(&finder, counted());
+    }
+}
+
+/// Runs `force` on every particle, over threads when `parallel`; with `count`, counts each
+/// particle into the cell `force` returns, in the same pass when it is serial. Returns
+/// whether the count is still to be made (a parallel pass does not count).
+fn force_pass(
+    particles: &mut Query<Forced>,
+    parallel: bool,
+    force: impl Fn(ForcedItem) -> Option<usize> + Sync,
+    count: Option<&mut Count<'_>>,
+) -> bool {
+    match (parallel, count) {
+        (true, count) => {
+            particles
+                .par_iter_mut()
+                .batching_strategy(one_batch_per_thread())
+                .for_each(|p| {
+                    force(p);
+                });
+            count.is_some()
+        }
+        (false, Some(count)) => {
+            for p in particles.iter_mut() {
+                let r = p.4.0;
+                if let Some(k) = force(p) {
+                    count.add(k, r);
+                }
+            }
+            false
+        }
+        (false, None) => {
+            particles.iter_mut().for_each(|p| {
                 force(p);
             });
-        if c.density.is_some() {
-            // The same count as the serial pass's, in fixed point.
-            count.all(&finder, counted());
+            false
         }
-    } else if c.density.is_some() {
-        // The count of the next step's drift, made in the pass that forces.
-        for p in particles.iter_mut() {
-            let r = p.4.0;
-            if let Some(k) = force(p) {
-                count.add(k, r);
-            }
-        }
-    } else {
-        particles.iter_mut().for_each(|p| {
-            force(p);
-        });
     }
 }
 
