@@ -119,10 +119,8 @@ fn check(file: &std::path::Path) -> Result<(), RunError> {
     for w in sim.warnings() {
         eprintln!("warning: {w}");
     }
-    println!("{:<18} {:<16} kind", "phase", "id");
-    for e in &loaded.plan.schedule {
-        println!("{:<18} {:<16} {}", format!("{:?}", e.phase), e.id, e.kind);
-    }
+    // The step schedule as the simulation built it, in run order.
+    print!("{}", grist_core::schedule_table(sim.schedule()));
     let stages = &loaded.plan.scenario.stages;
     println!("{} stage(s), {} particle(s) at step 0", stages.len(), {
         let mut sim = sim;

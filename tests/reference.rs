@@ -216,17 +216,29 @@ fn every_page_states_the_phases_the_code_schedules() {
         }
     }
     let mut seen = BTreeSet::new();
+    let out = std::env::temp_dir().join(format!("grist_reference_{}", std::process::id()));
     for file in files {
-        let loaded = grist::scenario::load(&file, None)
+        let loaded = grist::scenario::load(&file, Some(&out))
+            .unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        let sim = loaded
+            .build(1)
             .unwrap_or_else(|e| panic!("{}: {e}", file.display()));
         for def in &loaded.plan.scenario.systems {
-            let phases: Vec<String> = def
-                .spec()
-                .phases()
-                .iter()
-                .map(|p| format!("`{p:?}`"))
-                .collect();
-            let line = format!("**Phases:** {}", phases.join(", "));
+            // The phases the simulation built for this entry, in run order.
+            let id = def.spec().id();
+            let mut phases: Vec<String> = Vec::new();
+            for slot in sim.schedule() {
+                let this = slot.plugin.kind == def.kind() && slot.plugin.id.as_deref() == id;
+                let phase = format!("`{}`", slot.phase);
+                if this && phases.last() != Some(&phase) {
+                    phases.push(phase);
+                }
+            }
+            // A kind without systems in the step (the run acts for it) says so.
+            let line = match phases.is_empty() {
+                true => "**Phases:** none".to_owned(),
+                false => format!("**Phases:** {}", phases.join(", ")),
+            };
             let page = book(&format!("reference/{}.md", def.kind()));
             // A kind whose phases depend on its keywords has one line per case, the case in
             // parentheses.
@@ -237,6 +249,7 @@ fn every_page_states_the_phases_the_code_schedules() {
             seen.insert(def.kind());
         }
     }
+    let _ = std::fs::remove_dir_all(&out);
     let all: BTreeSet<&str> = SYSTEM_KINDS.iter().copied().collect();
     assert_eq!(seen, all, "the bundled scenarios must use every kind");
 }
@@ -310,4 +323,21 @@ fn the_scenario_page_has_every_top_level_wall_and_insertion_keyword() {
     expected.extend(variant_keywords::<InsertDef>());
     let page = book("reference/scenario.md");
     assert_eq!(sections(&page), expected);
+}
+
+/// The schedule the tutorial shows is the one `settle.ron` builds.
+#[test]
+fn the_first_run_shows_the_schedule_the_simulation_builds() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = std::env::temp_dir().join(format!("grist_first_run_{}", std::process::id()));
+    let loaded = grist::scenario::load(&root.join("assets/scenarios/settle.ron"), Some(&out))
+        .expect("settle.ron loads");
+    let sim = loaded.build(1).expect("settle.ron builds");
+    let _ = std::fs::remove_dir_all(&out);
+    let table = grist::core::schedule_table(sim.schedule());
+    let page = book("first_run.md");
+    assert!(
+        page.contains(&format!("```text\n{table}```")),
+        "first_run.md must show:\n{table}"
+    );
 }

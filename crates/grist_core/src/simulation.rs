@@ -15,6 +15,7 @@ use crate::{
     domain::Domain,
     error::{SimError, SimStatus},
     parallel::Threads,
+    report::{BuiltSchedule, PluginLabel, ScheduledSlot, built_schedule},
     scalars::GlobalScalars,
     schedule::{
         SimClock, SimStartup, SimStep, StepSystems, new_startup_schedule, new_step_schedule,
@@ -33,11 +34,21 @@ pub struct SimSeed(pub u64);
 pub trait SimPlugin {
     /// Adds this plugin's resources and systems; a configuration error names its field.
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError>;
+
+    /// The plugin's kind and id in the schedule report ([`Simulation::schedule`]); by
+    /// default named after its type, without an id.
+    fn label(&self) -> PluginLabel {
+        PluginLabel::of::<Self>()
+    }
 }
 
 impl<P: SimPlugin + ?Sized> SimPlugin for std::sync::Arc<P> {
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         (**self).build(sim)
+    }
+
+    fn label(&self) -> PluginLabel {
+        (**self).label()
     }
 }
 
@@ -83,11 +94,7 @@ impl SimulationBuilder {
 
     /// Builds every plugin, the schedules, and runs [`SimStartup`].
     pub fn build(self) -> Result<Simulation, SimError> {
-        let mut sim = Simulation {
-            world: World::new(),
-            plugin: 0,
-            last_slot: HashMap::new(),
-        };
+        let mut sim = Simulation::new(World::new());
         self.build_plugins(&mut sim)?;
         Ok(sim)
     }
@@ -97,11 +104,7 @@ impl SimulationBuilder {
     /// [`step_world`]. On an error the world keeps what was built before it and the error in
     /// [`SimStatus`], so [`step_world`] refuses to step.
     pub fn build_on(self, world: &mut World) -> Result<(), SimError> {
-        let mut sim = Simulation {
-            world: std::mem::take(world),
-            plugin: 0,
-            last_slot: HashMap::new(),
-        };
+        let mut sim = Simulation::new(std::mem::take(world));
         let result = self.build_plugins(&mut sim);
         *world = sim.world;
         if let Err(e) = &result {
@@ -139,8 +142,10 @@ impl SimulationBuilder {
         world.add_schedule(new_step_schedule());
         world.add_schedule(new_startup_schedule());
         sim.add_systems_in(SimStep, StepSystems::First, advance_clock);
+        sim.labels.push(PluginLabel::new("Clock", None));
         for (k, plugin) in self.plugins.iter().enumerate() {
             sim.plugin = k + 1;
+            sim.labels.push(plugin.label());
             plugin.build(sim)?;
         }
         sim.plugin = self.plugins.len() + 1;
@@ -152,6 +157,7 @@ impl SimulationBuilder {
                     .map_err(|e| SimError::Schedule(e.to_string(schedule.graph(), world)))
             })?;
         }
+        sim.record_schedule();
         sim.world.run_schedule(SimStartup);
         sim.check_status()
     }
@@ -176,9 +182,46 @@ pub struct Simulation {
     plugin: usize,
     /// Per (schedule, set): the last plugin that added systems to it.
     last_slot: HashMap<(Interned<dyn ScheduleLabel>, Interned<dyn SystemSet>), usize>,
+    /// Every (schedule, set, plugin) slot, in the order the plugins added them.
+    slots: Vec<(Interned<dyn ScheduleLabel>, Interned<dyn SystemSet>, usize)>,
+    /// Per plugin (0: the core's clock), its label.
+    labels: Vec<PluginLabel>,
 }
 
 impl Simulation {
+    fn new(world: World) -> Self {
+        Self {
+            world,
+            plugin: 0,
+            last_slot: HashMap::new(),
+            slots: Vec::new(),
+            labels: Vec::new(),
+        }
+    }
+
+    /// Reads the built [`SimStep`] schedule into the [`BuiltSchedule`] resource.
+    fn record_schedule(&mut self) {
+        let step = SimStep.intern();
+        let slots: Vec<_> = (self.slots.iter())
+            .filter(|(label, _, _)| *label == step)
+            .map(|&(_, set, plugin)| (set, plugin))
+            .collect();
+        let labels = self.labels.clone();
+        let built = self.world.schedule_scope(step, |_, schedule| {
+            let slot_set = |set, plugin| PluginSlot { set, plugin }.intern();
+            built_schedule(schedule, &slots, slot_set, &labels)
+        });
+        self.world.insert_resource(built);
+    }
+
+    /// The step schedule as built, in run order: per phase, the plugins (kind and id) that
+    /// have systems there.
+    pub fn schedule(&self) -> &[ScheduledSlot] {
+        self.world
+            .get_resource::<BuiltSchedule>()
+            .map_or(&[], |b| &b.0)
+    }
+
     /// A builder with `dt = 1e-5` s, a unit box, seed 0 and one thread.
     pub fn builder() -> SimulationBuilder {
         SimulationBuilder {
@@ -204,6 +247,9 @@ impl Simulation {
             plugin: self.plugin,
         };
         let previous = self.last_slot.insert((label, set), self.plugin);
+        if previous != Some(self.plugin) {
+            self.slots.push((label, set, self.plugin));
+        }
         let configs: ScheduleConfigs<ScheduleSystem> = systems.in_set(slot.clone()).into_configs();
         self.world.schedule_scope(label, |_, schedule| {
             match previous {
@@ -331,6 +377,7 @@ pub fn state_hash(world: &mut World) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::report::Labelled;
 
     #[derive(Resource, Default)]
     struct Trace(Vec<u32>);
@@ -364,5 +411,36 @@ mod tests {
     fn plugin_order_is_run_order_within_a_phase() {
         assert_eq!(trace(&[1, 2, 3]), vec![1, 2, 3]);
         assert_eq!(trace(&[3, 1, 2]), vec![3, 1, 2]);
+    }
+
+    /// The schedule report lists what the schedule holds, in run order, with each plugin's
+    /// label: the clock first, then the plugins of one phase in plugin order.
+    #[test]
+    fn the_schedule_report_is_the_built_schedule() {
+        let named = |k: u32, id: &str| Labelled {
+            label: PluginLabel::new("Push", Some(id)),
+            plugin: Push(k),
+        };
+        let sim = Simulation::builder()
+            .plugin(named(2, "b"))
+            .plugin(Push(1))
+            .plugin(named(3, "c"))
+            .build()
+            .unwrap();
+        let lines: Vec<(String, String, Option<String>)> = (sim.schedule().iter())
+            .map(|s| (s.phase.clone(), s.plugin.kind.clone(), s.plugin.id.clone()))
+            .collect();
+        let line = |phase: &str, kind: &str, id: Option<&str>| {
+            (phase.to_owned(), kind.to_owned(), id.map(str::to_owned))
+        };
+        assert_eq!(
+            lines,
+            vec![
+                line("First", "Clock", None),
+                line("PostForce", "Push", Some("b")),
+                line("PostForce", "Push", None),
+                line("PostForce", "Push", Some("c")),
+            ]
+        );
     }
 }

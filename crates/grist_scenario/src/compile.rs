@@ -6,7 +6,7 @@ use std::{
     sync::Arc,
 };
 
-use grist_core::{Domain, Group, SimError, SimPlugin, StepSystems};
+use grist_core::{Domain, Group, Labelled, PluginLabel, SimError, SimPlugin};
 use grist_dem::{DemPlugin, Insert, MaterialId, Materials};
 use grist_io::ThermoPlugin;
 
@@ -227,27 +227,15 @@ pub fn problem_of(e: SimError) -> Problem {
     }
 }
 
-/// One line of the ordered schedule `grist check` prints.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct ScheduleEntry {
-    /// The phase.
-    pub phase: StepSystems,
-    /// The system's id (`-` when it has none).
-    pub id: String,
-    /// The kind.
-    pub kind: String,
-}
-
 /// A checked scenario, ready to build.
 pub struct Plan {
     /// The scenario as parsed.
     pub scenario: Scenario,
     /// The output folder.
     pub out_dir: PathBuf,
-    /// Plugins in build order: the DEM base, then the systems in list order, then `thermo`.
-    pub plugins: Vec<Arc<dyn SimPlugin>>,
-    /// The ordered schedule.
-    pub schedule: Vec<ScheduleEntry>,
+    /// Plugins in build order, each with the label the schedule report gives it: the DEM
+    /// base, then the systems in list order (their kind and id), then `thermo`.
+    pub plugins: Vec<Labelled<Arc<dyn SimPlugin>>>,
     /// The stages, resolved.
     pub stages: Vec<Resolved>,
     /// Group names (`Group(k)` is `groups[k - 1]`).
@@ -255,15 +243,6 @@ pub struct Plan {
     /// The domain.
     pub domain: Domain,
 }
-
-/// The systems every scenario has, with the phases they run in.
-const BASE: &[(StepSystems, &str, &str)] = &[
-    (StepSystems::InitialIntegrate, "dem", "InitialIntegrate"),
-    (StepSystems::PostIntegrate, "dem", "PeriodicWrap"),
-    (StepSystems::PostIntegrate, "dem", "MoveWalls"),
-    (StepSystems::Neighbor, "dem", "Pour"),
-    (StepSystems::FinalIntegrate, "dem", "FinalIntegrate"),
-];
 
 /// Checks and converts `scenario`; `base_dir` is the scenario's folder, `out_dir` the output
 /// folder. All problems are reported at once.
@@ -327,15 +306,6 @@ pub fn compile(scenario: Scenario, base_dir: &Path, out_dir: &Path) -> Result<Pl
             cx.group(Some(group));
         }
     }
-    let mut plugins: Vec<Arc<dyn SimPlugin>> = Vec::new();
-    let mut schedule: Vec<ScheduleEntry> = BASE
-        .iter()
-        .map(|(phase, id, kind)| ScheduleEntry {
-            phase: *phase,
-            id: (*id).into(),
-            kind: (*kind).into(),
-        })
-        .collect();
     let mut systems = Vec::new();
     for (k, def) in s.systems.iter().enumerate() {
         let at = format!("systems[{k}]");
@@ -343,23 +313,11 @@ pub fn compile(scenario: Scenario, base_dir: &Path, out_dir: &Path) -> Result<Pl
         if let Some(id) = spec.id() {
             cx.claim_id(&at, id);
         }
-        for phase in spec.phases() {
-            schedule.push(ScheduleEntry {
-                phase: *phase,
-                id: spec.id().unwrap_or("-").into(),
-                kind: def.kind().into(),
-            });
-        }
-        if let Some(p) = spec.plugin(&at, &mut cx) {
-            systems.push(p);
+        if let Some(plugin) = spec.plugin(&at, &mut cx) {
+            let label = PluginLabel::new(def.kind(), spec.id());
+            systems.push(Labelled { label, plugin });
         }
     }
-    schedule.push(ScheduleEntry {
-        phase: StepSystems::Output,
-        id: "thermo".into(),
-        kind: "Thermo".into(),
-    });
-    schedule.sort_by_key(|e| StepSystems::ALL.iter().position(|p| *p == e.phase));
     let mut stages = Vec::new();
     for (k, stage) in s.stages.iter().enumerate() {
         match stage.resolve(s.dt.max(f64::MIN_POSITIVE), out_dir) {
@@ -391,20 +349,23 @@ pub fn compile(scenario: Scenario, base_dir: &Path, out_dir: &Path) -> Result<Pl
     if !cx.problems.is_empty() {
         return Err(cx.problems);
     }
-    plugins.push(Arc::new(DemPlugin {
+    let labelled = |plugin: Arc<dyn SimPlugin>| Labelled {
+        label: plugin.label(),
+        plugin,
+    };
+    let mut plugins = vec![labelled(Arc::new(DemPlugin {
         materials: cx.materials.clone(),
         walls,
         insert,
-    }));
+    }))];
     plugins.extend(systems);
-    plugins.push(Arc::new(ThermoPlugin {
+    plugins.push(labelled(Arc::new(ThermoPlugin {
         every: s.thermo_every,
         path: out_dir.join("thermo.csv"),
-    }));
+    })));
     Ok(Plan {
         out_dir: out_dir.to_path_buf(),
         plugins,
-        schedule,
         stages,
         groups: cx.groups,
         domain,

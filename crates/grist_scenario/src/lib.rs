@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 
 use grist_core::{SimError, Simulation};
 
-pub use compile::{Plan, Problem, ScheduleEntry};
+pub use compile::{Plan, Problem};
 pub use error::{Diagnostic, ScenarioError};
 pub use locate::Locator;
 pub use run::{LAST_GOOD_RESTART, Progress, RunError, RunReport, Runner, Silent};

@@ -137,9 +137,6 @@ impl SystemKind for EulerAverageDef {
     fn id(&self) -> Option<&str> {
         Some(&self.id)
     }
-    fn phases(&self) -> &'static [StepSystems] {
-        &[StepSystems::Measure]
-    }
     fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
         let c = self.base(at, cx)?;
         euler_plugin(c, at, cx)
@@ -149,9 +146,6 @@ impl SystemKind for EulerAverageDef {
 impl SystemKind for TemporalAverageDef {
     fn id(&self) -> Option<&str> {
         Some(&self.id)
-    }
-    fn phases(&self) -> &'static [StepSystems] {
-        &[StepSystems::Measure]
     }
     fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
         let mut c = self.base(at, cx)?;
@@ -163,9 +157,6 @@ impl SystemKind for TemporalAverageDef {
 impl SystemKind for SteadyStateDef {
     fn id(&self) -> Option<&str> {
         Some(&self.id)
-    }
-    fn phases(&self) -> &'static [StepSystems] {
-        &[StepSystems::Measure]
     }
     fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
         let mut c = self.base(at, cx)?;
@@ -204,9 +195,6 @@ fn default_euler_path() -> String {
 impl SystemKind for DumpEulerDef {
     fn id(&self) -> Option<&str> {
         self.id.as_deref()
-    }
-    fn phases(&self) -> &'static [StepSystems] {
-        &[StepSystems::Output]
     }
     fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
         cx.refer(format!("{at}.source"), &self.source, 0);

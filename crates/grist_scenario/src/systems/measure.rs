@@ -35,9 +35,6 @@ impl SystemKind for MixingDef {
     fn id(&self) -> Option<&str> {
         Some(&self.id)
     }
-    fn phases(&self) -> &'static [StepSystems] {
-        &[StepSystems::Measure]
-    }
     fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
         let cell_size = cell_size(self.cell_size_relative, self.cell_size_absolute, at, cx)?;
         let [a, b] = self.groups.as_slice() else {
@@ -89,9 +86,6 @@ impl SystemKind for ResidenceDef {
     fn id(&self) -> Option<&str> {
         Some(&self.id)
     }
-    fn phases(&self) -> &'static [StepSystems] {
-        &[StepSystems::Measure, StepSystems::Output]
-    }
     fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
         let group = match &self.group {
             None => None,
@@ -128,9 +122,6 @@ pub struct RestartDef {
 impl SystemKind for RestartDef {
     fn id(&self) -> Option<&str> {
         self.id.as_deref()
-    }
-    fn phases(&self) -> &'static [StepSystems] {
-        &[StepSystems::Output]
     }
     fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
         if self.every == 0 {

@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use glam::DVec3;
-use grist_core::{SimPlugin, StepSystems};
+use grist_core::SimPlugin;
 use grist_dem::{ContactConfig, ContactModel, ContactPlugin, GravityPlugin};
 use grist_euler::{
     CellSize, Deposition, EulerConfig, EulerPlugin, MixingConfig, MixingPlugin, Property,
@@ -24,8 +24,6 @@ use crate::compile::Context;
 pub trait SystemKind {
     /// The entry's `id`, if it has one.
     fn id(&self) -> Option<&str>;
-    /// The phases of the timestep its systems run in, in timestep order.
-    fn phases(&self) -> &'static [StepSystems];
     /// Validates the keywords (problems are reported to `cx` under the path `at`) and returns
     /// the plugin, or `None` when a problem was found.
     fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>>;
@@ -100,9 +98,6 @@ impl SystemKind for GravityDef {
     fn id(&self) -> Option<&str> {
         self.id.as_deref()
     }
-    fn phases(&self) -> &'static [StepSystems] {
-        &[StepSystems::PostForce]
-    }
     fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
         let p = GravityPlugin { g: self.g };
         cx.check(p.validate(at))?;
@@ -136,9 +131,6 @@ fn default_skin() -> f64 {
 impl SystemKind for ContactsDef {
     fn id(&self) -> Option<&str> {
         self.id.as_deref()
-    }
-    fn phases(&self) -> &'static [StepSystems] {
-        &[StepSystems::Neighbor, StepSystems::Force]
     }
     fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
         let config = ContactConfig {
@@ -174,9 +166,6 @@ fn default_particles_path() -> String {
 impl SystemKind for DumpParticlesDef {
     fn id(&self) -> Option<&str> {
         self.id.as_deref()
-    }
-    fn phases(&self) -> &'static [StepSystems] {
-        &[StepSystems::Output]
     }
     fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
         let p = DumpParticlesPlugin {

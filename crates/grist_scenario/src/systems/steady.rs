@@ -208,12 +208,6 @@ impl SystemKind for AddForceSteadyStateDef {
     fn id(&self) -> Option<&str> {
         Some(&self.id)
     }
-    fn phases(&self) -> &'static [StepSystems] {
-        match self.nevery {
-            None => &[StepSystems::PostForce],
-            Some(_) => &[StepSystems::PostForce, StepSystems::Measure],
-        }
-    }
     fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
         let averaging = self.averaging(at, cx).ok()?;
         let walk = self.random_walk.0;
