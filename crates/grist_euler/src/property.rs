@@ -2,36 +2,39 @@
 
 use serde::{Deserialize, Serialize};
 
-/// A per-cell property (`ave/euler/custom` keywords).
+/// A per-cell property (`ave/euler/custom` keywords). Each has an explicit code, the one state
+/// files store ([`Property::code`]): a new property takes the next free code, and no code is
+/// ever reused or changed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Deserialize, Serialize)]
+#[repr(u8)]
 pub enum Property {
     /// Number of particles (weighted by the deposition), -.
-    Count,
+    Count = 0,
     /// Particle mass, kg.
-    Mass,
+    Mass = 1,
     /// Solid volume fraction, -.
-    Vf,
+    Vf = 2,
     /// Bulk density (particle mass per cell volume), kg/m³.
-    BulkDensity,
+    BulkDensity = 3,
     /// Favre (mass-weighted) mean velocity, m/s.
-    Vel,
+    Vel = 4,
     /// Favre mean of the component-wise squared velocity, m²/s².
-    VelMsq,
+    VelMsq = 5,
     /// Mean radius, m.
-    Radius,
+    Radius = 6,
     /// Favre mean angular velocity, rad/s.
-    Omega,
+    Omega = 7,
     /// Stress tensor `-P` (components xx, yy, zz, xy, xz, yz; negative in compression, as
     /// LIGGGHTS), with `P = (1/V)·Σ [m·(v−u)⊗(v−u) − Σ_k b_k⊗f_k]`: the kinetic part about the
     /// cell's Favre velocity `u` plus the contact virial (walls included), Pa.
-    Stress,
+    Stress = 8,
     /// Mean pressure `trace(P)/3`, positive in compression, Pa.
-    Pressure,
+    Pressure = 9,
     /// Self-diffusivity per component, `D_i = ⟨X'_i²⟩ / (2T)`, m²/s: the growth of each
     /// particle's displacement relative to the mean flow, `X' = ∫ (v − u(x)) dt`, over windows
     /// of length `T` (`diffusivity_window`), deposited in the cell where the window started
     /// and weighted by the mass of the windows that ended (see [`crate::diffusivity`]).
-    Diffusivity,
+    Diffusivity = 10,
 }
 
 impl Property {
@@ -92,14 +95,14 @@ impl Property {
         self == Property::Diffusivity
     }
 
-    /// A stable code for binary files.
+    /// The property's stable code in binary files (its explicit discriminant).
     pub fn code(self) -> u8 {
         self as u8
     }
 
-    /// The property with code `c`.
+    /// The property with code `c`, if any.
     pub fn from_code(c: u8) -> Option<Self> {
-        Self::ALL.get(c as usize).copied()
+        Self::ALL.into_iter().find(|p| p.code() == c)
     }
 }
 
@@ -158,5 +161,39 @@ impl Layout {
     /// Whether `p` is in the layout.
     pub fn has(&self, p: Property) -> bool {
         self.properties.contains(&p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The codes state files hold never change: this table is what files of every version
+    /// were written with, and every property has its own code.
+    #[test]
+    fn every_property_keeps_its_code() {
+        let written = [
+            (Property::Count, 0),
+            (Property::Mass, 1),
+            (Property::Vf, 2),
+            (Property::BulkDensity, 3),
+            (Property::Vel, 4),
+            (Property::VelMsq, 5),
+            (Property::Radius, 6),
+            (Property::Omega, 7),
+            (Property::Stress, 8),
+            (Property::Pressure, 9),
+            (Property::Diffusivity, 10),
+        ];
+        assert_eq!(
+            written.len(),
+            Property::ALL.len(),
+            "a new property needs a line here"
+        );
+        for (p, code) in written {
+            assert_eq!(p.code(), code, "{p:?}");
+            assert_eq!(Property::from_code(code), Some(p));
+        }
+        assert_eq!(Property::from_code(200), None);
     }
 }
