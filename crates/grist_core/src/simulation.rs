@@ -332,7 +332,7 @@ impl Simulation {
     }
 }
 
-/// Advances the simulation in `world` (built by [`SimulationBuilder::build_in`]) by one
+/// Advances the simulation in `world` (built by [`SimulationBuilder::build_on`]) by one
 /// timestep: runs [`SimStep`] unless an earlier error stopped it, and returns the first error.
 pub fn step_world(world: &mut World) -> Result<(), SimError> {
     check_status(world)?;

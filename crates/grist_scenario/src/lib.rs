@@ -166,7 +166,7 @@ impl Loaded {
     }
 
     /// The builder of this scenario's simulation: its timestep, seed, domain and plugins in
-    /// order (build it with `build_in` on a host application's world).
+    /// order (build it with `build_on` on a host application's world).
     pub fn builder(&self, threads: usize) -> grist_core::SimulationBuilder {
         let s = &self.plan.scenario;
         let mut b = Simulation::builder()

@@ -19,7 +19,7 @@ const PAIRS_PER_PARTICLE: usize = 8;
 /// their change ticks, the entity's row and metadata, table columns counted at twice their
 /// length, which a doubling `Vec` may reach), its record in the contact working set (the
 /// dense copies, forces, build positions, neighbour list and tangential histories of
-/// [`PAIRS_PER_PARTICLE`] pairs and of every wall), its share of an insertion's placement
+/// `PAIRS_PER_PARTICLE` pairs and of every wall), its share of an insertion's placement
 /// index, and what a `.vtu` dump of it costs while it is written (its fields, then their
 /// base64 text).
 pub fn bytes_per_particle(walls: usize) -> f64 {

@@ -1,6 +1,6 @@
 //! The system kinds a scenario's `systems: [...]` list may hold. Each kind is a keyword struct
 //! that validates itself and becomes one plugin; adding a kind means adding one line to
-//! [`system_kinds!`] and one [`SystemKind`] implementation.
+//! `system_kinds!` and one [`SystemKind`] implementation.
 
 use std::sync::Arc;
 

@@ -86,7 +86,7 @@ impl<'de> Deserialize<'de> for RandomWalkDef {
 /// optional own averaging (the reference's "minor feature"): `nevery`, `cell_size_relative` |
 /// `cell_size_absolute`, `properties` [`[Vf, Vel]`], `deposition`, `cell_volume_correction`,
 /// and its comparison with `state_0`: `convergence_ratios` [0.9 each], `variances` [2.0
-/// each], `nconverged` [1], `window_size` [1].
+/// each], `nconverged` \[1\], `window_size` \[1\].
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct AddForceSteadyStateDef {
