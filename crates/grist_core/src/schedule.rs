@@ -37,14 +37,17 @@ pub struct SimStartup;
 /// The phases of one timestep, run in this order (with the LAMMPS stage each mirrors):
 ///
 /// 0. `First`: advance [`SimClock`].
-/// 1. `InitialIntegrate` (LAMMPS `initial_integrate`): half kick, drift (translation and rotation).
+/// 1. `InitialIntegrate` (LAMMPS `initial_integrate`): half kick, drift (translation and
+///    rotation), then the forces and torques cleared for this step's phases to add into.
 /// 2. `PostIntegrate` (LAMMPS `post_integrate`): periodic wrap, moving-wall update.
-/// 3. `Neighbor` (LAMMPS `pre_neighbor`): insertion, neighbour rebuild when a particle has moved more
-///    than half the skin, particle → Euler-cell binning.
-/// 4. `Force` (LAMMPS `force`): clear forces, contact forces (particle and wall).
+/// 3. `Neighbor` (LAMMPS `pre_neighbor`), in two sub-phases (`grist_dem::NeighborSystems`):
+///    `Insert`, pouring; `Lists`, the neighbour rebuild when a particle has moved more than
+///    half the skin.
+/// 4. `Force` (LAMMPS `force`): contact forces (particle and wall).
 /// 5. `PostForce` (LAMMPS `post_force`): gravity, steady-state forcing, other body forces.
 /// 6. `FinalIntegrate` (LAMMPS `final_integrate`): second half kick, non-finite check.
-/// 7. `Measure` (LAMMPS `end_of_step`): Euler and temporal averaging, global scalars.
+/// 7. `Measure` (LAMMPS `end_of_step`): Euler and temporal averaging (each averaging system
+///    bins the particles into its cells when it evaluates), global scalars.
 /// 8. `Output`: dumps, time series, restart files.
 /// 9. `Last`: diagnostics, counters.
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -73,16 +76,13 @@ pub enum StepSystems {
 
 /// The phases of [`SimStartup`], in order.
 ///
-/// 0. `Prepare`: walls, grids, material tables, timestep checks.
-/// 1. `Insert`: initial particles.
-/// 2. `Neighbor`: first neighbour build.
-/// 3. `Force`: first contact forces.
-/// 4. `PostForce`: first body forces.
-/// 5. `Finish`: anything that needs the complete initial state.
+/// 0. `Insert`: initial particles.
+/// 1. `Neighbor`: first neighbour build.
+/// 2. `Force`: first contact forces.
+/// 3. `PostForce`: first body forces.
+/// 4. `Finish`: anything that needs the complete initial state (the timestep check).
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum StartupSystems {
-    /// Walls, grids, tables, checks.
-    Prepare,
     /// Initial insertion.
     Insert,
     /// First neighbour build.
@@ -136,7 +136,6 @@ pub fn new_startup_schedule() -> Schedule {
     schedule.set_build_settings(strict_settings());
     schedule.configure_sets(
         (
-            StartupSystems::Prepare,
             StartupSystems::Insert,
             StartupSystems::Neighbor,
             StartupSystems::Force,

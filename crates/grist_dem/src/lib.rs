@@ -29,8 +29,6 @@ pub enum NeighborSystems {
     Insert,
     /// Neighbour lists (the contact plugin).
     Lists,
-    /// Particle → cell binning of averaging systems.
-    Bin,
 }
 
 /// The DEM base every granular simulation needs: materials, walls, insertion, velocity-Verlet
@@ -75,11 +73,7 @@ impl SimPlugin for DemPlugin {
         world.init_resource::<insert::NextParticleId>();
         world.schedule_scope(SimStep, |_, s| {
             s.configure_sets(
-                (
-                    NeighborSystems::Insert,
-                    NeighborSystems::Lists,
-                    NeighborSystems::Bin,
-                )
+                (NeighborSystems::Insert, NeighborSystems::Lists)
                     .chain()
                     .in_set(StepSystems::Neighbor),
             );
