@@ -2,32 +2,10 @@
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
+pub use grist_core::Axis;
 use grist_core::{Domain, SimClock, SimError, check};
 
 use crate::material::MaterialId;
-
-/// A coordinate axis (`X`, `Y` or `Z` in a scenario).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
-pub enum Axis {
-    /// x.
-    X,
-    /// y.
-    Y,
-    /// z.
-    Z,
-}
-
-impl Axis {
-    /// 0, 1 or 2.
-    pub fn index(self) -> usize {
-        self as usize
-    }
-
-    /// The unit vector along this axis.
-    pub fn unit(self) -> DVec3 {
-        DVec3::AXES[self.index()]
-    }
-}
 
 /// The shape of a wall primitive.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -2,8 +2,9 @@
 
 use bevy_ecs::world::World;
 use glam::{DVec3, UVec3};
+use grist_core::Region;
 use grist_core::SimError;
-use grist_dem::{Region, insert::Insertions};
+use grist_dem::insert::Insertions;
 
 use crate::average::CellSize;
 

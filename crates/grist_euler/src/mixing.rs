@@ -10,10 +10,10 @@
 //! whatever the cell counts.
 
 use bevy_ecs::prelude::*;
+use grist_core::Region;
 use grist_core::{
     GlobalScalars, Group, Position, SimClock, SimError, SimPlugin, SimStep, Simulation, StepSystems,
 };
-use grist_dem::Region;
 
 use crate::{average::CellSize, grid::EulerGrid};
 

@@ -7,11 +7,11 @@
 use std::{collections::BTreeMap, path::PathBuf};
 
 use bevy_ecs::prelude::*;
+use grist_core::Region;
 use grist_core::{
     GlobalScalars, Group, ParticleId, Position, SimClock, SimError, SimPlugin, SimStatus, SimStep,
     Simulation, StepSystems,
 };
-use grist_dem::Region;
 
 use crate::{
     atomic::append_whole,

@@ -2,8 +2,9 @@
 //! walls and insertion commands.
 
 use glam::DVec3;
+use grist_core::Region;
 use grist_core::SimError;
-use grist_dem::{Insert, PackTarget, RadiusDistribution, Region, Template, Wall};
+use grist_dem::{Insert, PackTarget, RadiusDistribution, Template, Wall};
 
 use crate::{
     compile::Context,

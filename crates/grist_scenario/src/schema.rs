@@ -4,7 +4,8 @@
 use std::fmt;
 
 use glam::DVec3;
-use grist_dem::{Axis, Material, Region};
+use grist_core::{Axis, Region};
+use grist_dem::Material;
 use serde::{Deserialize, Deserializer, de};
 
 use crate::{stage::Stage, systems::SystemDef};

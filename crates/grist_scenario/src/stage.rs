@@ -52,7 +52,7 @@ pub enum Stage {
         /// The group's name (created if no insertion names it).
         group: String,
         /// Where.
-        region: grist_dem::Region,
+        region: grist_core::Region,
     },
 }
 
@@ -84,7 +84,7 @@ pub enum Resolved {
         /// The group's name.
         group: String,
         /// Where.
-        region: grist_dem::Region,
+        region: grist_core::Region,
     },
 }
 

@@ -10,12 +10,12 @@ use crate::{
 };
 use bevy_ecs::prelude::*;
 use glam::{BVec3, DVec3};
+use grist_core::Region;
 use grist_core::{
     Domain, Force, GlobalScalars, Group, Mass, ParticleId, Position, Radius, RngStream, SimClock,
     SimError, SimPlugin, SimSeed, SimStatus, SimStep, Simulation, StepKey, StepSystems, Threads,
     Velocity, parallel::one_batch_per_thread,
 };
-use grist_dem::Region;
 use grist_euler::{
     Convergence, EulerConfig, EulerField, EulerGrid, Property, average::average_cells,
 };

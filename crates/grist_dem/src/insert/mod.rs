@@ -5,7 +5,6 @@ pub mod memory;
 mod order;
 mod overlap;
 pub mod radius;
-pub mod region;
 mod validate;
 
 use bevy_ecs::prelude::*;
@@ -19,9 +18,9 @@ use crate::{
     contact::ContactSlot,
     material::{MaterialId, Materials},
 };
+pub use grist_core::Region;
 use overlap::OverlapIndex;
 pub use radius::RadiusDistribution;
-pub use region::Region;
 
 /// One particle to create.
 #[derive(Clone, Debug, PartialEq)]

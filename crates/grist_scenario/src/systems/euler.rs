@@ -26,7 +26,7 @@ macro_rules! euler_keywords {
             /// Only particles inside count; the grid covers its bounding box. Default: the
             /// domain.
             #[serde(default)]
-            pub region: Option<grist_dem::Region>,
+            pub region: Option<grist_core::Region>,
             /// What to compute.
             pub properties: Vec<Property>,
             /// `Center` (default) or `Trilinear`.

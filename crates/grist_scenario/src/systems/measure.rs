@@ -19,7 +19,7 @@ pub struct MixingDef {
     pub cell_size_absolute: Option<f64>,
     /// Only particles inside count; the cells cover its bounding box. Default: the domain.
     #[serde(default)]
-    pub region: Option<grist_dem::Region>,
+    pub region: Option<grist_core::Region>,
     /// Cells with fewer particles of the two groups are not counted (≥ 2). Default 10.
     #[serde(default = "default_min_count")]
     pub min_count: u32,
@@ -67,9 +67,9 @@ pub struct ResidenceDef {
     /// Identifier.
     pub id: String,
     /// Where particles are tagged.
-    pub inlet: grist_dem::Region,
+    pub inlet: grist_core::Region,
     /// Where tagged particles are timed.
-    pub outlet: grist_dem::Region,
+    pub outlet: grist_core::Region,
     /// Only particles of this group. Default: all.
     #[serde(default)]
     pub group: Option<String>,

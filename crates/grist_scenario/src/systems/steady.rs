@@ -97,7 +97,7 @@ pub struct AddForceSteadyStateDef {
     pub group: Option<String>,
     /// Only particles inside. Default: everywhere.
     #[serde(default)]
-    pub region: Option<grist_dem::Region>,
+    pub region: Option<grist_core::Region>,
     /// The steady state.
     pub state_0: StateZeroDef,
     /// Fraction of the velocity error removed per step, in [0, 1]. Default 1.

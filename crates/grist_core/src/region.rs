@@ -1,11 +1,34 @@
-//! Insertion regions: boxes, cylinders and spheres.
+//! Regions of space (boxes, cylinders and spheres) and the coordinate axes: shapes that
+//! insertion, walls, averaging and forcing share, so they live in the core.
 
 use glam::DVec3;
-use grist_core::{CounterRng, SimError, check};
 
-use crate::wall::Axis;
+use crate::{CounterRng, SimError, check};
 
-/// A region of space particles are inserted into: in a scenario `Box(lo, hi)`,
+/// A coordinate axis (`X`, `Y` or `Z` in a scenario).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+pub enum Axis {
+    /// x.
+    X,
+    /// y.
+    Y,
+    /// z.
+    Z,
+}
+
+impl Axis {
+    /// 0, 1 or 2.
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// The unit vector along this axis.
+    pub fn unit(self) -> DVec3 {
+        DVec3::AXES[self.index()]
+    }
+}
+
+/// A region of space (where particles are inserted, averaged, forced or counted): in a scenario `Box(lo, hi)`,
 /// `Cylinder(axis, center: (a, b), radius, lo, hi)` or `Sphere(center, radius)`.
 #[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
