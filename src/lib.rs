@@ -6,6 +6,8 @@
 //! `summary.json`), [`scenario`] (RON scenarios and their stages) and [`steady`] (steady-state
 //! forcing).
 
+pub mod cli;
+
 pub use grist_core as core;
 pub use grist_dem as dem;
 pub use grist_euler as euler;

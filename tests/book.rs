@@ -3,6 +3,10 @@
 //! heading) that exists, every page is in `SUMMARY.md`, and every scenario file the book
 //! includes builds and runs a few steps.
 
+#[path = "../examples/custom_kind.rs"]
+#[allow(dead_code)] // its `main` is the example's; the book's scenarios use its kind
+mod custom_kind;
+
 use std::{
     collections::BTreeSet,
     path::{Path, PathBuf},
@@ -198,7 +202,8 @@ fn every_scenario_the_book_includes_runs_a_few_steps() {
             file.file_stem().unwrap().to_string_lossy(),
             std::process::id()
         ));
-        let loaded = grist::scenario::load(&file, Some(&out))
+        // The bundled kinds and the custom kind of the developers' guide.
+        let loaded = grist::scenario::load_with(&file, Some(&out), &custom_kind::kinds())
             .unwrap_or_else(|e| panic!("{}: {e}", file.display()));
         let mut sim = loaded
             .build(2)

@@ -6,7 +6,7 @@
 use std::collections::BTreeSet;
 
 use grist::euler::Property;
-use grist::scenario::{SYSTEM_KINDS, systems::*};
+use grist::scenario::Kinds;
 use serde::de::{self, DeserializeOwned, Deserializer, Visitor};
 
 /// A deserializer that records the field list a struct's `Deserialize` asks for, then stops.
@@ -139,23 +139,6 @@ fn variant_keywords<T: DeserializeOwned>() -> Vec<(String, BTreeSet<String>)> {
         .collect()
 }
 
-/// Every kind with the keywords its deserializer accepts.
-fn accepted() -> Vec<(&'static str, BTreeSet<String>)> {
-    vec![
-        ("Gravity", keywords::<GravityDef>()),
-        ("Contacts", keywords::<ContactsDef>()),
-        ("DumpParticles", keywords::<DumpParticlesDef>()),
-        ("EulerAverage", keywords::<EulerAverageDef>()),
-        ("TemporalAverage", keywords::<TemporalAverageDef>()),
-        ("SteadyState", keywords::<SteadyStateDef>()),
-        ("DumpEuler", keywords::<DumpEulerDef>()),
-        ("AddForceSteadyState", keywords::<AddForceSteadyStateDef>()),
-        ("Mixing", keywords::<MixingDef>()),
-        ("Residence", keywords::<ResidenceDef>()),
-        ("Restart", keywords::<RestartDef>()),
-    ]
-}
-
 fn book(path: &str) -> String {
     let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("book/src")
@@ -174,24 +157,30 @@ fn table_names(page: &str) -> BTreeSet<String> {
 
 #[test]
 fn every_kind_has_a_page_with_exactly_the_keywords_the_code_accepts() {
-    let kinds = accepted();
-    let listed: Vec<&str> = kinds.iter().map(|k| k.0).collect();
+    let kinds = Kinds::bundled();
     assert_eq!(
-        listed, SYSTEM_KINDS,
+        kinds.names(),
+        [
+            "Gravity",
+            "Contacts",
+            "DumpParticles",
+            "EulerAverage",
+            "TemporalAverage",
+            "SteadyState",
+            "DumpEuler",
+            "AddForceSteadyState",
+            "Mixing",
+            "Residence",
+            "Restart"
+        ],
         "a system kind was added: give it a page and a line here"
     );
     let index = book("reference/index.md");
     let summary = book("SUMMARY.md");
-    for (kind, accepted) in &kinds {
+    for kind in kinds.names() {
         let page = book(&format!("reference/{kind}.md"));
-        assert!(page.starts_with(&format!("# `{kind}`\n")), "{kind}: title");
-        let documented = table_names(&page);
-        let missing: Vec<_> = accepted.difference(&documented).collect();
-        let unknown: Vec<_> = documented.difference(accepted).collect();
-        assert!(
-            missing.is_empty() && unknown.is_empty(),
-            "{kind}: keywords missing from its page {missing:?}, on its page but not accepted {unknown:?}"
-        );
+        let problems = kinds.page_problems(kind, &page);
+        assert!(problems.is_empty(), "{problems:#?}");
         assert!(
             index.contains(&format!("[`{kind}`]({kind}.md)")),
             "{kind}: index"
@@ -246,11 +235,12 @@ fn every_page_states_the_phases_the_code_schedules() {
                 .lines()
                 .any(|l| l == line || l.starts_with(&format!("{line} (")));
             assert!(stated, "{}: expected {line}", def.kind());
-            seen.insert(def.kind());
+            seen.insert(def.kind().to_owned());
         }
     }
     let _ = std::fs::remove_dir_all(&out);
-    let all: BTreeSet<&str> = SYSTEM_KINDS.iter().copied().collect();
+    let kinds = Kinds::bundled();
+    let all: BTreeSet<String> = kinds.names().into_iter().map(String::from).collect();
     assert_eq!(seen, all, "the bundled scenarios must use every kind");
 }
 

@@ -12,6 +12,7 @@ pub mod compile;
 mod entries;
 pub mod error;
 pub mod from_file;
+pub mod kinds;
 pub mod locate;
 pub mod restart;
 pub mod run;
@@ -25,10 +26,11 @@ use grist_core::{SimError, Simulation};
 
 pub use compile::{Plan, Problem};
 pub use error::{Diagnostic, ScenarioError};
+pub use kinds::{KindError, Kinds};
 pub use locate::Locator;
 pub use run::{LAST_GOOD_RESTART, Progress, RunError, RunReport, Runner, Silent};
 pub use schema::Scenario;
-pub use systems::{SYSTEM_KINDS, SystemDef, SystemKind};
+pub use systems::{SystemDef, SystemKind};
 
 /// Largest scenario file read, bytes.
 const MAX_SCENARIO_BYTES: u64 = 16 << 20;
@@ -41,6 +43,10 @@ pub struct Loaded {
     pub plan: Plan,
     /// Positions of the file's values.
     pub locator: Locator,
+    /// The scenario's text, as read (a restart file keeps it).
+    pub text: String,
+    /// The system kinds it was read with (a resumed or replayed run reads it again with them).
+    pub kinds: Kinds,
 }
 
 /// The RON options scenarios are read with: `Some(..)` may be omitted around optional values,
@@ -51,9 +57,15 @@ pub fn ron_options() -> ron::Options {
         .with_default_extension(ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES)
 }
 
-/// Parses the scenario text `text` of `file`.
+/// Parses the scenario text `text` of `file` with the bundled system kinds.
 pub fn parse(file: &Path, text: &str) -> Result<Scenario, ScenarioError> {
-    ron_options().from_str::<Scenario>(text).map_err(|e| {
+    parse_with(file, text, &Kinds::bundled())
+}
+
+/// Parses the scenario text `text` of `file`, its `systems` of the kinds `kinds`: first the
+/// whole text with each entry's kind name only, then each entry as its kind's keywords.
+pub fn parse_with(file: &Path, text: &str, kinds: &Kinds) -> Result<Scenario, ScenarioError> {
+    let located = |e: ron::error::SpannedError| {
         let p = e.span.start;
         let pos = locate::Position {
             line: p.line,
@@ -61,7 +73,30 @@ pub fn parse(file: &Path, text: &str) -> Result<Scenario, ScenarioError> {
         };
         let (at, message) = parse_message(text, pos, &e.code);
         ScenarioError::single(file, Some((at.line, at.col)), message)
-    })
+    };
+    let mut scenario = ron_options().from_str::<Scenario>(text).map_err(located)?;
+    let locator = Locator::new(text);
+    for (k, name) in std::mem::take(&mut scenario.kind_names)
+        .into_iter()
+        .enumerate()
+    {
+        let path = format!("systems[{k}]");
+        let at = locator.find(&path).map(|p| (p.line, p.col));
+        let bytes = locator.bytes(&path).unwrap_or(0..text.len());
+        let entry = kinds.parse(&name.0, &kinds::blank_outside(text, bytes));
+        match entry {
+            Ok(def) => scenario.systems.push(def),
+            Err(kinds::EntryError::Ron(e)) => return Err(located(e)),
+            Err(kinds::EntryError::Unknown(m)) => {
+                return Err(ScenarioError::single(
+                    file,
+                    at,
+                    format!("invalid `{path}`: {m}"),
+                ));
+            }
+        }
+    }
+    Ok(scenario)
 }
 
 /// The message of the parser error `code` at `pos`, naming the keyword it is about: the value
@@ -131,18 +166,37 @@ fn looks_numeric(v: &str) -> bool {
     v.starts_with(|c: char| c.is_ascii_digit() || c == '.') || v == "NaN" || v == "inf"
 }
 
-/// Reads, parses and checks the scenario `file`. The output folder is `out_dir`, or
-/// `out/<name>` when `None`. Nothing is written.
+/// Reads, parses and checks the scenario `file` with the bundled system kinds. The output
+/// folder is `out_dir`, or `out/<name>` when `None`. Nothing is written.
 pub fn load(file: &Path, out_dir: Option<&Path>) -> Result<Loaded, ScenarioError> {
+    load_with(file, out_dir, &Kinds::bundled())
+}
+
+/// As [`load`], its `systems` of the kinds `kinds` (the bundled ones and a library user's).
+pub fn load_with(
+    file: &Path,
+    out_dir: Option<&Path>,
+    kinds: &Kinds,
+) -> Result<Loaded, ScenarioError> {
     let text = grist_io::read::read_text_bounded(file, MAX_SCENARIO_BYTES)
         .map_err(|e| ScenarioError::single(file, None, e))?;
-    load_str(file, &text, out_dir)
+    load_str_with(file, &text, out_dir, kinds)
 }
 
 /// As [`load`], for a scenario text already read (`file` names it in messages and sets the
 /// folder relative reads start from).
 pub fn load_str(file: &Path, text: &str, out_dir: Option<&Path>) -> Result<Loaded, ScenarioError> {
-    let scenario = parse(file, text)?;
+    load_str_with(file, text, out_dir, &Kinds::bundled())
+}
+
+/// As [`load_str`], its `systems` of the kinds `kinds`.
+pub fn load_str_with(
+    file: &Path,
+    text: &str,
+    out_dir: Option<&Path>,
+    kinds: &Kinds,
+) -> Result<Loaded, ScenarioError> {
+    let scenario = parse_with(file, text, kinds)?;
     let locator = Locator::new(text);
     let base = file.parent().unwrap_or(Path::new("")).to_path_buf();
     let out = out_dir
@@ -154,6 +208,8 @@ pub fn load_str(file: &Path, text: &str, out_dir: Option<&Path>) -> Result<Loade
         file: file.to_path_buf(),
         plan,
         locator,
+        text: text.to_owned(),
+        kinds: kinds.clone(),
     })
 }
 

@@ -75,6 +75,11 @@ impl Locator {
 }
 
 impl Locator {
+    /// The byte offsets of the value at `path`, when it is in the document.
+    pub fn bytes(&self, path: &str) -> Option<std::ops::Range<usize>> {
+        self.spans.get(path).map(|s| s.bytes.clone())
+    }
+
     /// The path of the first value that starts at or after `pos` (the deepest of those that
     /// start there): what a parser error at `pos` is about.
     pub fn path_at(&self, pos: Position) -> Option<&str> {

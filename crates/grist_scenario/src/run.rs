@@ -65,8 +65,6 @@ pub struct Runner {
     pub loaded: Loaded,
     /// The simulation.
     pub sim: Simulation,
-    /// The scenario's text (saved in restart files).
-    text: String,
     /// Where the stages start: stage index and steps of it already done (a resumed run).
     start: Option<(usize, u64)>,
     /// Set (by a signal handler) to stop the run after the current step with a restart file.
@@ -87,11 +85,9 @@ impl Runner {
     /// Builds the simulation of `loaded` on `threads` threads; nothing is written yet.
     pub fn new(loaded: Loaded, threads: usize) -> Result<Self, RunError> {
         let sim = loaded.build(threads)?;
-        let text = std::fs::read_to_string(&loaded.file).unwrap_or_default();
         Ok(Self {
             loaded,
             sim,
-            text,
             start: None,
             interrupt: None,
             threads,
@@ -104,6 +100,16 @@ impl Runner {
     /// threads and set to the saved state; it writes into `out` (default: the folder the
     /// original run wrote into), where it first rewrites the CSVs as they were.
     pub fn resume(file: &Path, out: Option<&Path>, threads: usize) -> Result<Self, RunError> {
+        Self::resume_with(file, out, threads, &crate::Kinds::bundled())
+    }
+
+    /// As [`Runner::resume`], the saved scenario read with the system kinds `kinds`.
+    pub fn resume_with(
+        file: &Path,
+        out: Option<&Path>,
+        threads: usize,
+        kinds: &crate::Kinds,
+    ) -> Result<Self, RunError> {
         let invalid = |m: String| {
             RunError::Invalid(ScenarioError::located(
                 file,
@@ -118,12 +124,16 @@ impl Runner {
         };
         let saved = restart::read(file).map_err(invalid)?;
         let out = out.map_or_else(|| saved.out_dir.clone(), Path::to_path_buf);
-        let loaded = crate::load_str(&saved.scenario_file, &saved.scenario_text, Some(&out))?;
+        let loaded = crate::load_str_with(
+            &saved.scenario_file,
+            &saved.scenario_text,
+            Some(&out),
+            kinds,
+        )?;
         let sim = loaded.build(threads)?;
         let mut runner = Self {
             loaded,
             sim,
-            text: saved.scenario_text.clone(),
             start: Some((saved.stage, saved.done)),
             interrupt: None,
             threads,
@@ -186,7 +196,7 @@ impl Runner {
         let world = self.sim.world_mut();
         let saved = restart::Restart {
             scenario_file: self.loaded.file.clone(),
-            scenario_text: self.text.clone(),
+            scenario_text: self.loaded.text.clone(),
             out_dir: self.loaded.plan.out_dir.clone(),
             stage,
             done,
@@ -263,11 +273,17 @@ impl Runner {
         let scratch = out.join(".replay");
         let _ = std::fs::remove_dir_all(&scratch);
         let mut replay = match &self.last_restart {
-            Some(file) => Self::resume(file, Some(&scratch), self.threads)?,
+            Some(file) => {
+                Self::resume_with(file, Some(&scratch), self.threads, &self.loaded.kinds)?
+            }
             None => {
-                let loaded = crate::load_str(&self.loaded.file, &self.text, Some(&scratch))?;
+                let loaded = crate::load_str_with(
+                    &self.loaded.file,
+                    &self.loaded.text,
+                    Some(&scratch),
+                    &self.loaded.kinds,
+                )?;
                 let mut replay = Self::new(loaded, self.threads)?;
-                replay.text = self.text.clone();
                 std::fs::create_dir_all(&scratch)
                     .map_err(|e| grist_io::atomic::output_error(&scratch, e))?;
                 replay.sim.world_mut().resource_mut::<OutputFiles>().root = scratch.clone();

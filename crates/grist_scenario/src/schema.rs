@@ -8,11 +8,15 @@ use grist_core::{Axis, Region};
 use grist_dem::Material;
 use serde::{Deserialize, Deserializer, de};
 
-use crate::{stage::Stage, systems::SystemDef};
+use crate::{kinds::KindName, stage::Stage, systems::SystemDef};
 
 /// A whole scenario: `Scenario(name: ..., dt: ..., ...)`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+///
+/// Read it with [`crate::parse_with`]: `systems` is filled by the second pass, which reads each
+/// entry as its registered kind.
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
+#[non_exhaustive]
 pub struct Scenario {
     /// Name; the default output folder is `out/<name>`.
     pub name: String,
@@ -36,8 +40,11 @@ pub struct Scenario {
     #[serde(default)]
     pub insert: Vec<InsertDef>,
     /// The systems, in run order within each phase.
-    #[serde(default)]
+    #[serde(skip)]
     pub systems: Vec<SystemDef>,
+    /// The first pass's view of `systems`: each entry's kind name.
+    #[serde(default, rename = "systems")]
+    pub(crate) kind_names: Vec<KindName>,
     /// The stages of the run, executed in order.
     pub stages: Vec<Stage>,
 }

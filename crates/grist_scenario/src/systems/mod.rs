@@ -1,8 +1,8 @@
-//! The system kinds a scenario's `systems: [...]` list may hold. Each kind is a keyword struct
-//! that validates itself and becomes one plugin; adding a kind means adding one line to
-//! `system_kinds!` and one [`SystemKind`] implementation.
+//! The bundled system kinds a scenario's `systems: [...]` list may hold. Each kind is a
+//! keyword struct that validates itself and becomes one plugin; it is registered by name in
+//! [`Kinds::bundled`] (a library user's kind the same way, through [`Kinds::with`]).
 
-use std::sync::Arc;
+use std::{any::Any, fmt, sync::Arc};
 
 use glam::DVec3;
 use grist_core::SimPlugin;
@@ -18,10 +18,12 @@ use grist_steady::{
 };
 use serde::Deserialize;
 
-use crate::compile::Context;
+use crate::{Kinds, compile::Context};
 
-/// What every system kind provides.
-pub trait SystemKind {
+/// What every system kind provides: its keyword struct validates itself and builds its
+/// plugin. Register the struct with [`Kinds::with`] to use it from RON; a caller that knows
+/// the struct's type gets it back with `(spec as &dyn Any).downcast_ref()`.
+pub trait SystemKind: Any + fmt::Debug + Send + Sync {
     /// The entry's `id`, if it has one.
     fn id(&self) -> Option<&str>;
     /// Validates the keywords (problems are reported to `cx` under the path `at`) and returns
@@ -29,58 +31,63 @@ pub trait SystemKind {
     fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>>;
 }
 
-macro_rules! system_kinds {
-    ($($(#[$doc:meta])* $kind:ident($def:ty)),* $(,)?) => {
-        /// One entry of `systems: [...]`.
-        #[derive(Clone, Debug, Deserialize, PartialEq)]
-        pub enum SystemDef {
-            $($(#[$doc])* $kind($def),)*
-        }
-
-        impl SystemDef {
-            /// The kind's keyword.
-            pub fn kind(&self) -> &'static str {
-                match self {
-                    $(SystemDef::$kind(_) => stringify!($kind),)*
-                }
-            }
-
-            /// The kind's behaviour.
-            pub fn spec(&self) -> &dyn SystemKind {
-                match self {
-                    $(SystemDef::$kind(d) => d,)*
-                }
-            }
-        }
-
-        /// Every kind's keyword, in declaration order.
-        pub const SYSTEM_KINDS: &[&str] = &[$(stringify!($kind)),*];
-    };
+/// One entry of `systems: [...]`: its kind's RON name and its keywords.
+#[derive(Clone, Debug)]
+pub struct SystemDef {
+    kind: String,
+    def: Arc<dyn SystemKind>,
 }
 
-system_kinds! {
-    /// Uniform gravity (`PostForce`).
-    Gravity(GravityDef),
-    /// Particle-particle and particle-wall contacts (`Neighbor`, `Force`).
-    Contacts(ContactsDef),
-    /// VTK particle dumps with a `.pvd` collection (`Output`).
-    DumpParticles(DumpParticlesDef),
-    /// Cell averages (`Measure`).
-    EulerAverage(EulerAverageDef),
-    /// Cell averages and their running time averages (`Measure`).
-    TemporalAverage(TemporalAverageDef),
-    /// Time averages with steady-state detection (`Measure`).
-    SteadyState(SteadyStateDef),
-    /// VTK image-data dumps of an averaging system with a `.pvd` collection (`Output`).
-    DumpEuler(DumpEulerDef),
-    /// Steady-state forcing (`PostForce`).
-    AddForceSteadyState(AddForceSteadyStateDef),
-    /// The Lacey mixing index of two groups (`Measure`).
-    Mixing(MixingDef),
-    /// Residence times from an inlet to an outlet region, to a CSV (`Measure`, `Output`).
-    Residence(ResidenceDef),
-    /// A restart file every `every` steps (`Output`).
-    Restart(RestartDef),
+impl SystemDef {
+    /// The entry of kind `kind` with the keywords `def`.
+    pub fn new(kind: impl Into<String>, def: Arc<dyn SystemKind>) -> Self {
+        Self {
+            kind: kind.into(),
+            def,
+        }
+    }
+
+    /// The kind's RON name.
+    pub fn kind(&self) -> &str {
+        &self.kind
+    }
+
+    /// The kind's behaviour.
+    pub fn spec(&self) -> &dyn SystemKind {
+        self.def.as_ref()
+    }
+}
+
+/// `kinds` with the bundled kinds registered, in the order the reference lists them.
+pub(crate) fn bundled(kinds: Kinds) -> Kinds {
+    let all = || -> Result<Kinds, crate::kinds::KindError> {
+        kinds
+            // Uniform gravity (`PostForce`).
+            .with::<GravityDef>("Gravity")?
+            // Particle-particle and particle-wall contacts (`Neighbor`, `Force`).
+            .with::<ContactsDef>("Contacts")?
+            // VTK particle dumps with a `.pvd` collection (`Output`).
+            .with::<DumpParticlesDef>("DumpParticles")?
+            // Cell averages (`Measure`).
+            .with::<EulerAverageDef>("EulerAverage")?
+            // Cell averages and their running time averages (`Measure`).
+            .with::<TemporalAverageDef>("TemporalAverage")?
+            // Time averages with steady-state detection (`Measure`).
+            .with::<SteadyStateDef>("SteadyState")?
+            // VTK image-data dumps of an averaging system (`Output`).
+            .with::<DumpEulerDef>("DumpEuler")?
+            // Steady-state forcing (`PostForce`).
+            .with::<AddForceSteadyStateDef>("AddForceSteadyState")?
+            // The Lacey mixing index of two groups (`Measure`).
+            .with::<MixingDef>("Mixing")?
+            // Residence times from an inlet to an outlet region (`Measure`, `Output`).
+            .with::<ResidenceDef>("Residence")?
+            // A restart file every `every` steps (`Output`).
+            .with::<RestartDef>("Restart")
+    };
+    // The bundled names are distinct identifiers and their types keyword structs (a unit
+    // test checks it), so registering them cannot fail.
+    all().unwrap_or_else(|e| unreachable!("bundled kinds: {e}"))
 }
 
 /// `Gravity(g: (x, y, z))`.
