@@ -30,7 +30,7 @@ fn main() -> anyhow::Result<()> {
         out_dir: std::env::temp_dir(),
         stage: 0,
         done: 0,
-        world: restart::capture(sim.world_mut()),
+        world: restart::capture(sim.world_mut())?,
     };
     let capture = t.elapsed().as_secs_f64();
     let bytes = restart::to_bytes(&saved)?;
@@ -43,7 +43,7 @@ fn main() -> anyhow::Result<()> {
     // is set; only the setting is timed.
     let mut again = bench_bed::build(1)?;
     let t = Instant::now();
-    restart::apply(again.world_mut(), &read.world)?;
+    restart::restore(again.world_mut(), &read.world)?;
     let apply = t.elapsed().as_secs_f64();
     sim.run(200)?;
     again.run(200)?;

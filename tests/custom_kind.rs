@@ -6,6 +6,7 @@
 #[allow(dead_code)] // its `main` is the example's, not the test's
 mod custom_kind;
 
+use grist::core::GlobalScalars;
 use grist::scenario::{Kinds, Runner, Silent};
 
 fn text() -> String {
@@ -16,16 +17,23 @@ fn out(tag: &str) -> std::path::PathBuf {
     std::env::temp_dir().join(format!("grist_custom_kind_{tag}_{}", std::process::id()))
 }
 
-/// The bead falls at `m·g/c` within 0.1 %: the user's plugin ran in the step.
+/// The bead falls at `m·g/c` within 0.1 %: the user's plugin ran in the step. The energy it
+/// lost, `m·g·Δz`, is its kinetic energy plus what the drag dissipated, within 1e-4 (the drag
+/// sees the half-step velocity; measured 1.3e-5).
 #[test]
 fn the_custom_kind_runs_from_ron() {
     let out = out("run");
-    let (v, terminal) = custom_kind::fall(&out).unwrap();
+    let f = custom_kind::fall(&out).unwrap();
     let _ = std::fs::remove_dir_all(&out);
     assert!(
-        (v - terminal).abs() < 1e-3 * terminal.abs(),
-        "{v} {terminal}"
+        (f.v - f.terminal).abs() < 1e-3 * f.terminal.abs(),
+        "{} {}",
+        f.v,
+        f.terminal
     );
+    let balance = (f.potential - f.kinetic - f.dissipated) / f.potential;
+    eprintln!("energy balance {balance:.2e}");
+    assert!(balance.abs() < 1e-4, "{balance}");
 }
 
 /// Without the registration the kind is unknown, and the message lists what is registered;
@@ -92,7 +100,8 @@ fn the_custom_kind_is_checked_and_located() {
 }
 
 /// A run with the custom kind resumes from a restart file read with the same kinds, and a
-/// resume without them is refused at the kind.
+/// resume without them is refused at the kind. The kind's own saved state (the dissipated
+/// energy, section `drag:drag`) continues: the resumed run ends with the same sum to the bit.
 #[test]
 fn a_run_with_the_custom_kind_resumes() {
     let out = out("resume");
@@ -106,7 +115,23 @@ fn a_run_with_the_custom_kind_resumes() {
     let mut whole = Runner::new(loaded, 1).unwrap();
     whole.run(&mut Silent).unwrap();
     let end = whole.sim.state_hash();
+    let dissipated = |r: &Runner| {
+        r.sim
+            .world()
+            .resource::<GlobalScalars>()
+            .get("drag.dissipated")
+    };
+    let total = dissipated(&whole).unwrap();
     let restart = out.join("half.restart");
+    let saved = grist::scenario::restart::read(&restart).unwrap();
+    let section = saved
+        .world
+        .sections
+        .iter()
+        .find(|s| s.key == "drag:drag")
+        .unwrap();
+    let half: f64 = ron::from_str(&section.data).unwrap();
+    assert!(half > 0.0 && half < 0.6 * total, "{half} of {total}");
     let refused = Runner::resume(&restart, Some(&out.join("plain")), 1)
         .err()
         .unwrap();
@@ -119,6 +144,10 @@ fn a_run_with_the_custom_kind_resumes() {
     let mut resumed = Runner::resume_with(&restart, Some(&out.join("again")), 1, &kinds).unwrap();
     resumed.run(&mut Silent).unwrap();
     assert_eq!(resumed.sim.state_hash(), end);
+    assert_eq!(
+        dissipated(&resumed).map(f64::to_bits),
+        Some(total.to_bits())
+    );
     let _ = std::fs::remove_dir_all(&out);
 }
 

@@ -12,18 +12,6 @@ use grist::scenario::restart;
 
 const SCENARIO: &str = "tests/scenarios/good/restart_small.ron";
 
-mod erased {
-    /// Anything serialisable, as RON text (where NaN equals NaN).
-    pub trait Text {
-        fn text(&self) -> String;
-    }
-    impl<T: serde::Serialize> Text for T {
-        fn text(&self) -> String {
-            ron::to_string(self).unwrap()
-        }
-    }
-}
-
 fn grist(args: &[&str], extra: &[&Path]) -> Output {
     let mut c = Command::new(env!("CARGO_BIN_EXE_grist"));
     c.args(args);
@@ -87,33 +75,19 @@ fn a_resumed_run_is_the_run_that_never_stopped_on_one_and_two_threads() {
             again.world.particles, end.world.particles,
             "{threads} thread(s): particles differ"
         );
-        assert_eq!(
-            ron::to_string(&again.world.contacts).unwrap(),
-            ron::to_string(&end.world.contacts).unwrap(),
-            "{threads} thread(s): contact state differs"
-        );
-        // Compared as text: the steady-state test holds NaN (no previous sample) in places.
-        let text = |v: &dyn erased::Text| v.text();
-        assert_eq!(
-            text(&again.world.fields),
-            text(&end.world.fields),
-            "averages differ"
-        );
-        assert_eq!(
-            text(&again.world.targets),
-            text(&end.world.targets),
-            "forcing differs"
-        );
-        assert_eq!(
-            text(&again.world.mixing),
-            text(&end.world.mixing),
-            "mixing differs"
-        );
-        assert_eq!(
-            text(&again.world.residence),
-            text(&end.world.residence),
-            "residence differs"
-        );
+        // Every plugin's section (the contact state, averages, forcing, mixing, residence,
+        // outputs), compared as text: the steady-state test holds NaN (no previous sample)
+        // in places.
+        let keys = |w: &restart::WorldState| -> Vec<String> {
+            w.sections.iter().map(|s| s.key.clone()).collect()
+        };
+        assert_eq!(keys(&again.world), keys(&end.world));
+        // Two are compared below instead: the list of files written (the resumed run did not
+        // write the restart file it started from) and `thermo.csv` (its wall-time column).
+        let compared = again.world.sections.iter().zip(&end.world.sections);
+        for (a, b) in compared.filter(|(a, _)| !["outputs", "thermo"].contains(&&*a.key)) {
+            assert_eq!(a.data, b.data, "{threads} thread(s): `{}` differs", a.key);
+        }
         assert_eq!(state_hash(&resumed), state_hash(&whole));
         assert_eq!(
             std::fs::read(resumed.join("end.csv")).unwrap(),
@@ -141,7 +115,8 @@ fn damaged_restart_files_are_refused_with_a_clear_error() {
     assert!(o.status.success());
     let good = std::fs::read(dir.join("restart/r.restart")).unwrap();
     let mut version = good.clone();
-    version[8] = 2;
+    // A restart file of the layout before the plugins' sections.
+    version[8] = 1;
     let mut flipped = good.clone();
     flipped[good.len() / 2] ^= 0x20;
     let mut magic = good.clone();
@@ -156,7 +131,7 @@ fn damaged_restart_files_are_refused_with_a_clear_error() {
         (
             "version",
             version,
-            "of layout version 2; this build reads version 1",
+            "of layout version 1; this build reads version 2",
         ),
         ("magic", magic, "not a Grist restart file (bad magic)"),
         (
@@ -169,20 +144,57 @@ fn damaged_restart_files_are_refused_with_a_clear_error() {
             "not a Grist restart file (bad magic)",
         ),
     ];
-    // A file that passes its checksum but does not fit its scenario.
-    let mut unfit = restart::from_bytes(&good).unwrap();
-    unfit.world.particles[0].slot = 1_000_000;
-    let unfit = restart::to_bytes(&unfit).unwrap();
+    // Files that pass their checksum but do not fit their scenario: a particle's contact
+    // slot out of range (the DEM's own check), a section missing, one of another scenario,
+    // one of another version.
+    let edited = |edit: &dyn Fn(&mut restart::WorldState)| {
+        let mut r = restart::from_bytes(&good).unwrap();
+        edit(&mut r.world);
+        restart::to_bytes(&r).unwrap()
+    };
+    let slot = edited(&|w| {
+        let dem = w.sections.iter_mut().find(|s| s.key == "dem").unwrap();
+        // The first particle's `(id, material, slot)`.
+        let text = &dem.data;
+        let at = text.find("particles:[(").unwrap() + "particles:[(".len();
+        let end = at + text[at..].find(')').unwrap();
+        let (id, material, _) = {
+            let f: Vec<&str> = text[at..end].split(',').collect();
+            (f[0], f[1], f[2])
+        };
+        let text = format!("{}{id},{material},1000000{}", &text[..at], &text[end..]);
+        dem.data = text;
+    });
+    let missing = edited(&|w| w.sections.retain(|s| s.key != "thermo"));
+    let other = edited(&|w| w.sections[1].key = "euler:nope".into());
+    let newer = edited(&|w| w.sections[0].version = 9);
     let cases: Vec<(&str, Vec<u8>, &str)> = cases
         .into_iter()
-        .chain([(
-            "unfit",
-            unfit,
-            "does not fit its scenario: a particle slot beyond",
-        )])
+        .chain([
+            (
+                "unfit",
+                slot,
+                "does not fit its scenario: state of `dem`: a particle slot beyond",
+            ),
+            (
+                "missing",
+                missing,
+                "does not fit its scenario: it holds no state of `thermo`",
+            ),
+            (
+                "other",
+                other,
+                "it holds state of `euler:nope`, which this scenario does not have",
+            ),
+            (
+                "newer",
+                newer,
+                "its state of `dem` is of version 9; this build reads version 1",
+            ),
+        ])
         .collect();
     for (name, bytes, message) in cases {
-        if name != "unfit" {
+        if !["unfit", "missing", "other", "newer"].contains(&name) {
             let e = restart::from_bytes(&bytes).unwrap_err();
             assert!(e.contains(message), "{name}: {e}");
         }

@@ -58,7 +58,7 @@ pub fn build(threads: usize) -> Result<Simulation, SimError> {
 /// profiling skips the settling (the state is the restart file's, so the run continues
 /// exactly as it would have).
 pub fn settled(threads: usize, settle: u64) -> anyhow::Result<Simulation> {
-    use grist::scenario::restart::{WorldState, apply, capture};
+    use grist::scenario::restart::{WorldState, capture, restore};
     let mut sim = build(threads)?;
     let Ok(prefix) = std::env::var("GRIST_BENCH_CACHE") else {
         sim.run(settle)?;
@@ -67,10 +67,10 @@ pub fn settled(threads: usize, settle: u64) -> anyhow::Result<Simulation> {
     let path = format!("{prefix}.{settle}");
     if let Ok(text) = std::fs::read_to_string(&path) {
         let state: WorldState = ron::from_str(&text)?;
-        apply(sim.world_mut(), &state)?;
+        restore(sim.world_mut(), &state)?;
         return Ok(sim);
     }
     sim.run(settle)?;
-    std::fs::write(&path, ron::to_string(&capture(sim.world_mut()))?)?;
+    std::fs::write(&path, ron::to_string(&capture(sim.world_mut())?)?)?;
     Ok(sim)
 }

@@ -4,16 +4,18 @@ use bevy_ecs::world::World;
 use grist_core::SimError;
 use grist_scenario::restart::{self, WorldState};
 
-/// Everything a restart file holds about the world (particles with every component, contact
-/// histories, walls as moved, clock, averages, forcing, recorders), kept in memory.
+/// Everything a restart file holds about the world (particles, clock, scalars and every
+/// plugin's saved state: contact histories, walls as moved, averages, forcing, recorders),
+/// kept in memory.
 /// Restoring it continues exactly as the run did from that step.
 #[derive(Clone, Debug)]
 pub struct Snapshot(pub WorldState);
 
 impl Snapshot {
-    /// The current state of the simulation on `world`.
-    pub fn take(world: &mut World) -> Self {
-        Self(restart::capture(world))
+    /// The current state of the simulation on `world`; an error when a plugin cannot save
+    /// its state.
+    pub fn take(world: &mut World) -> Result<Self, SimError> {
+        restart::capture(world).map(Self)
     }
 
     /// The completed steps at which the snapshot was taken.
@@ -24,6 +26,6 @@ impl Snapshot {
     /// Puts `world` back to this state; refused (nothing changed) when the snapshot does not
     /// fit the world's systems.
     pub fn restore(&self, world: &mut World) -> Result<(), SimError> {
-        restart::apply(world, &self.0)
+        restart::restore(world, &self.0)
     }
 }

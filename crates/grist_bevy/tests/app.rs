@@ -59,13 +59,28 @@ fn ticks_of_the_app_are_simulation_run_to_the_bit() {
     let world = app.world_mut();
     assert_eq!(grist_core::state_hash(world), sim.state_hash());
     // Every component of every particle, and the contact histories.
-    let (x, y) = (restart::capture(world), restart::capture(sim.world_mut()));
-    assert_eq!(x.particles, y.particles);
-    // As serialised (the entity handles of the two worlds differ).
-    assert!(
-        ron::to_string(&x.contacts).unwrap() == ron::to_string(&y.contacts).unwrap(),
-        "contact state differs"
+    let (x, y) = (
+        restart::capture(world).unwrap(),
+        restart::capture(sim.world_mut()).unwrap(),
     );
+    assert_eq!(x.particles, y.particles);
+    // Every plugin's section as serialised (the entity handles of the two worlds differ),
+    // but the list of files written (the App's go to its own folder, checked below) and
+    // `thermo.csv` (its wall-time column).
+    let text = |w: &restart::WorldState| -> Vec<(String, String)> {
+        w.sections
+            .iter()
+            .map(|s| (s.key.clone(), s.data.clone()))
+            .collect()
+    };
+    let (x, y) = (text(&x), text(&y));
+    for (a, b) in x
+        .iter()
+        .zip(&y)
+        .filter(|(a, _)| !["outputs", "thermo"].contains(&&*a.0))
+    {
+        assert!(a == b, "saved state of `{}` differs", a.0);
+    }
     // The scenario's dumps went to the App's output folder, from step 0 on, as `grist run`
     // writes them.
     let pvd = std::fs::read_to_string(a.join("particles.pvd")).unwrap();
@@ -92,7 +107,7 @@ fn a_tool_without_the_driver_steps_pauses_and_scrubs() {
     for _ in 0..40 {
         grist_bevy::step(world).unwrap();
     }
-    let at_40 = Snapshot::take(world);
+    let at_40 = Snapshot::take(world).unwrap();
     for _ in 0..60 {
         grist_bevy::step(world).unwrap();
     }

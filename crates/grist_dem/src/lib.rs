@@ -8,6 +8,7 @@ pub mod insert;
 pub mod integrate;
 pub mod material;
 pub mod measure;
+pub mod saved;
 pub mod timestep;
 pub mod wall;
 
@@ -71,6 +72,8 @@ impl SimPlugin for DemPlugin {
         );
         world.insert_resource(insertions);
         world.init_resource::<insert::NextParticleId>();
+        sim.save_state("dem", saved::VERSION, saved::DemState)?;
+        let world = sim.world_mut();
         world.schedule_scope(SimStep, |_, s| {
             s.configure_sets(
                 (NeighborSystems::Insert, NeighborSystems::Lists)

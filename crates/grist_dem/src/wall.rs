@@ -140,7 +140,12 @@ impl Wall {
     /// (`walls.<id>.point`, `.normal`, `.center`, `.radius`, `.velocity`,
     /// `.angular_velocity`).
     pub fn validate(&self) -> Result<(), SimError> {
-        let field = |name: &str| format!("walls.{}.{name}", self.id);
+        self.validate_as(&|name| format!("walls.{}.{name}", self.id))
+    }
+
+    /// [`Wall::validate`], errors naming the field `name` as `field(name)` gives it (a
+    /// scenario's `walls[2].radius`).
+    pub fn validate_as(&self, field: &dyn Fn(&str) -> String) -> Result<(), SimError> {
         match &self.shape {
             WallShape::Plane { point, normal } => {
                 check::finite(&field("point"), *point)?;
@@ -168,12 +173,21 @@ impl Wall {
     /// cylinder across one stays inside the domain along it. Errors name `walls.<id>.normal`
     /// or `walls.<id>.radius` and the axis.
     pub fn check_periodic(&self, domain: &Domain) -> Result<(), SimError> {
+        self.check_periodic_as(domain, &|name| format!("walls.{}.{name}", self.id))
+    }
+
+    /// [`Wall::check_periodic`], errors naming the field `name` as `field(name)` gives it.
+    pub fn check_periodic_as(
+        &self,
+        domain: &Domain,
+        field: &dyn Fn(&str) -> String,
+    ) -> Result<(), SimError> {
         const NAMES: [&str; 3] = ["x", "y", "z"];
         for a in (0..3).filter(|&a| domain.periodic[a]) {
             match self.shape {
                 WallShape::Plane { normal, .. } if normal[a].abs() > 1e-12 => {
                     return Err(SimError::config(
-                        format!("walls.{}.normal", self.id),
+                        field("normal"),
                         format!(
                             "`{}` faces along the periodic {} axis (normal {:?}): a wall cannot cut a periodic axis (as in LAMMPS); make the axis non-periodic or drop the wall",
                             self.id,
@@ -191,7 +205,7 @@ impl Wall {
                     && (center[a] - radius < domain.lo[a] || center[a] + radius > domain.hi[a]) =>
                 {
                     return Err(SimError::config(
-                        format!("walls.{}.radius", self.id),
+                        field("radius"),
                         format!(
                             "the cylinder (axis {:?}, spanning {}..{} m along {}) crosses the periodic {} boundaries at {} and {} m: a wall cannot cross a periodic axis; make its axis the periodic one or keep it inside the domain",
                             axis,

@@ -208,9 +208,9 @@ pub struct EulerField {
     /// Step of the last evaluation.
     pub last_step: Option<u64>,
     /// `Diffusivity`: the open particle windows.
-    pub tracks: Option<Tracks>,
+    pub(crate) tracks: Option<Tracks>,
     /// `Diffusivity`: the last evaluation's mass of the windows that ended per cell, kg.
-    pub current_window_mass: Vec<f64>,
+    pub(crate) current_window_mass: Vec<f64>,
     pub(crate) window_sums: Vec<DVec3>,
     pub(crate) seen: Vec<Seen>,
     samples: Vec<Sample>,
@@ -358,6 +358,13 @@ impl EulerField {
         let temporal_system = c.temporal.is_some();
         let owner = world.spawn(field).id();
         crate::cells::spawn_cells(world, owner, &grid, &c.properties, temporal_system);
+        world
+            .get_resource_or_init::<grist_core::StateRegistry>()
+            .register(
+                format!("euler:{}", c.id),
+                crate::saved::FIELD_VERSION,
+                crate::saved::FieldState { owner },
+            )?;
         let mut scalars = world.resource_mut::<GlobalScalars>();
         let published = Published {
             samples: temporal_system.then(|| scalars.register(format!("{at}.samples"))),

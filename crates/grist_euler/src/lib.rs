@@ -10,6 +10,7 @@ pub mod diffusivity;
 pub mod grid;
 pub mod mixing;
 pub mod property;
+pub mod saved;
 pub mod steady;
 pub mod temporal;
 

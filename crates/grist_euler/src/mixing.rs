@@ -146,6 +146,11 @@ impl SimPlugin for MixingPlugin {
                 scalar,
             })
             .id();
+        sim.save_state(
+            format!("mixing:{}", c.id),
+            crate::saved::MIXING_VERSION,
+            crate::saved::MixingState { owner },
+        )?;
         sim.add_systems_in(
             SimStep,
             StepSystems::Measure,

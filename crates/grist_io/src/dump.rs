@@ -40,6 +40,9 @@ pub fn add_output_system<M>(
 ) {
     let world = sim.world_mut();
     world.init_resource::<OutputFiles>();
+    world
+        .get_resource_or_init::<grist_core::StateRegistry>()
+        .register_once("outputs", crate::saved::VERSION, crate::saved::OutputsState);
     if !world
         .resource::<Schedules>()
         .contains(InitialOutput.intern())

@@ -9,6 +9,7 @@ pub mod particles_csv;
 pub mod pvd;
 pub mod read;
 pub mod residence;
+pub mod saved;
 pub mod state;
 pub mod summary;
 pub mod thermo;

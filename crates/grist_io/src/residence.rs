@@ -58,15 +58,15 @@ pub struct ResidenceRecorder {
     /// The configuration.
     pub config: ResidenceConfig,
     /// Tagged particles: id → tagging time, s.
-    pub tagged: BTreeMap<u64, f64>,
+    pub(crate) tagged: BTreeMap<u64, f64>,
     /// Exits not yet written.
-    pub pending: Vec<Exit>,
+    pub(crate) pending: Vec<Exit>,
     /// Exits so far.
     pub exits: u64,
     /// Sum of the residence times so far, s.
-    pub total_time: f64,
+    pub(crate) total_time: f64,
     /// Whether the CSV's header is written.
-    pub rows_written: bool,
+    pub(crate) rows_written: bool,
     scalars: [usize; 2],
 }
 
@@ -95,6 +95,11 @@ impl SimPlugin for ResidencePlugin {
                 scalars: ids,
             })
             .id();
+        sim.save_state(
+            format!("residence:{}", c.id),
+            crate::saved::VERSION,
+            crate::saved::ResidenceState { owner },
+        )?;
         sim.add_systems_in(
             SimStep,
             StepSystems::Measure,

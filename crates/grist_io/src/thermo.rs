@@ -44,6 +44,7 @@ impl SimPlugin for ThermoPlugin {
             last_step: None,
             started: Instant::now(),
         });
+        sim.save_state("thermo", crate::saved::VERSION, crate::saved::ThermoState)?;
         let every = self.every;
         add_output_system(sim, move |world: &mut World| {
             let step = world.resource::<SimClock>().step;

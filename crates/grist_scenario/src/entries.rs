@@ -3,7 +3,6 @@
 
 use glam::DVec3;
 use grist_core::Region;
-use grist_core::SimError;
 use grist_dem::{Insert, PackTarget, RadiusDistribution, Template, Wall};
 
 use crate::{
@@ -94,25 +93,18 @@ pub(crate) fn compile_walls(defs: &[WallDef], cx: &mut Context) -> Vec<Wall> {
         for w in walls {
             let w = w.moving(velocity).rotating(angular_velocity);
             // A box face's normal is the box's orientation, which has no keyword: the box.
-            let remap = |e: SimError| match e {
-                SimError::Config { field, message } => SimError::Config {
-                    field: if is_box && field.ends_with(".normal") {
-                        at.clone()
-                    } else {
-                        field.replacen(&format!("walls.{}", w.id), &at, 1)
-                    },
-                    message,
-                },
-                e => e,
+            let field = |name: &str| match is_box && name == "normal" {
+                true => at.clone(),
+                false => format!("{at}.{name}"),
             };
-            let checked = w.validate().and_then(|()| {
+            let checked = w.validate_as(&field).and_then(|()| {
                 if cx.domain_ok {
-                    w.check_periodic(&cx.domain)
+                    w.check_periodic_as(&cx.domain, &field)
                 } else {
                     Ok(())
                 }
             });
-            if cx.check(checked.map_err(remap)).is_some() {
+            if cx.check(checked).is_some() {
                 out.push(w);
             }
         }

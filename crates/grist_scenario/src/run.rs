@@ -148,7 +148,7 @@ impl Runner {
                 runner.loaded.plan.stages.len()
             )));
         }
-        restart::check(runner.sim.world_mut(), &saved.world).map_err(|m| {
+        let restored = restart::check(runner.sim.world_mut(), &saved.world).map_err(|m| {
             invalid(format!(
                 "restart file `{}` does not fit its scenario: {m}",
                 file.display()
@@ -157,7 +157,7 @@ impl Runner {
         std::fs::create_dir_all(&out).map_err(|e| grist_io::atomic::output_error(&out, e))?;
         let world = runner.sim.world_mut();
         world.resource_mut::<OutputFiles>().root = out;
-        restart::apply(world, &saved.world)?;
+        restart::apply(world, &saved.world, restored)?;
         Ok(runner)
     }
 
@@ -200,7 +200,7 @@ impl Runner {
             out_dir: self.loaded.plan.out_dir.clone(),
             stage,
             done,
-            world: restart::capture(world),
+            world: restart::capture(world)?,
         };
         grist_io::write_atomic(path, &restart::to_bytes(&saved)?)?;
         world.resource_mut::<OutputFiles>().record(path);

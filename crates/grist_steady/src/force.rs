@@ -13,8 +13,8 @@ use glam::{BVec3, DVec3};
 use grist_core::Region;
 use grist_core::{
     Domain, Force, GlobalScalars, Group, Mass, ParticleId, Position, Radius, RngStream, SimClock,
-    SimError, SimPlugin, SimSeed, SimStatus, SimStep, Simulation, StepKey, StepSystems, Threads,
-    Velocity, parallel::one_batch_per_thread,
+    SimError, SimPlugin, SimSeed, SimStatus, SimStep, Simulation, StateRegistry, StepKey,
+    StepSystems, Threads, Velocity, parallel::one_batch_per_thread,
 };
 use grist_euler::{
     Convergence, EulerConfig, EulerField, EulerGrid, Property, average::average_cells,
@@ -233,8 +233,21 @@ impl SimPlugin for AddForcePlugin {
                 around: None,
             })
             .id();
+        sim.save_state(
+            format!("forcing:{}", c.id),
+            crate::saved::TARGET_VERSION,
+            crate::saved::TargetState { owner },
+        )?;
         let force = (move || owner).pipe(apply_steady_force);
         if c.random_walk == RandomWalk::Correlated {
+            // One section for the fluctuations of every correlated forcing.
+            sim.world_mut()
+                .get_resource_or_init::<StateRegistry>()
+                .register_once(
+                    "fluctuations",
+                    crate::saved::FLUCTUATION_VERSION,
+                    crate::saved::FluctuationState,
+                );
             sim.add_systems_in(
                 SimStep,
                 StepSystems::PostForce,

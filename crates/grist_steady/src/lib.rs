@@ -6,6 +6,7 @@ pub mod compare;
 pub mod density;
 pub mod fluctuation;
 pub mod force;
+pub mod saved;
 pub mod step;
 pub mod target;
 pub mod walk;

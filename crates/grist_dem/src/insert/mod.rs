@@ -163,7 +163,7 @@ pub struct Insertions {
     /// Commands, in order.
     pub commands: Vec<Insert>,
     /// Particles poured so far by each command (zero for non-pour commands).
-    pub poured: Vec<u64>,
+    pub(crate) poured: Vec<u64>,
     /// The `insert[k].inserted` scalar of each pour command (`None` for the others).
     pub scalars: Vec<Option<usize>>,
 }

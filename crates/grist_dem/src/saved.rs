@@ -1,0 +1,116 @@
+//! What the DEM saves in a restart file (section `dem`): each particle's material and contact
+//! slot, the contact working set whole (slot order, neighbour list with the positions of its
+//! build, tangential histories, build count), so that a resumed run rebuilds on the same
+//! steps and sums its forces in the same order; the walls as moved; the pour progress and the
+//! next particle id.
+
+use std::collections::HashMap;
+
+use bevy_ecs::{entity::Entity, world::World};
+use grist_core::{ParticleId, SaveState, SimError, saved::Unfit};
+use serde::{Deserialize, Serialize};
+
+use crate::{
+    ContactState, MaterialId, Materials, Walls,
+    contact::ContactSlot,
+    insert::{Insertions, NextParticleId},
+};
+
+/// The layout version of the `dem` section.
+pub const VERSION: u32 = 1;
+
+/// The `dem` section.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct DemSaved {
+    /// `(particle id, material, contact slot)`, in particle table order.
+    particles: Vec<(u64, u16, u32)>,
+    /// The contact working set, when there are contacts.
+    contacts: Option<ContactState>,
+    /// The walls, as moved so far.
+    walls: Walls,
+    /// Pour progress per insertion command.
+    poured: Vec<u64>,
+    /// The next unused particle id.
+    next_id: u64,
+}
+
+/// The [`SaveState`] of the DEM plugin.
+pub(crate) struct DemState;
+
+impl SaveState for DemState {
+    type Saved = DemSaved;
+
+    fn save(&self, world: &mut World) -> Result<DemSaved, Unfit> {
+        let mut q = world.query::<(&ParticleId, &MaterialId, &ContactSlot)>();
+        Ok(DemSaved {
+            particles: q.iter(world).map(|(id, m, s)| (id.0, m.0, s.0)).collect(),
+            contacts: world.get_resource::<ContactState>().cloned(),
+            walls: world.resource::<Walls>().clone(),
+            poured: world.resource::<Insertions>().poured.clone(),
+            next_id: world.resource::<NextParticleId>().0,
+        })
+    }
+
+    fn check(&self, world: &mut World, s: &DemSaved) -> Result<(), Unfit> {
+        if let Some(c) = &s.contacts {
+            c.check_consistency()?;
+            let n = c.len();
+            let slots = s.particles.iter().map(|p| p.2);
+            if s.particles.len() != n && slots.clone().all(|k| k != ContactSlot::NEW.0) {
+                return Err(
+                    format!("{} particles for {n} contact slots", s.particles.len()).into(),
+                );
+            }
+            if slots
+                .clone()
+                .any(|k| k != ContactSlot::NEW.0 && k as usize >= n)
+            {
+                return Err("a particle slot beyond the contact slots".into());
+            }
+        }
+        if s.walls.0.len() != world.resource::<Walls>().0.len() {
+            return Err("another number of walls than the scenario's".into());
+        }
+        if s.poured.len() != world.resource::<Insertions>().poured.len() {
+            return Err("another number of insertion commands than the scenario's".into());
+        }
+        let materials = world.resource::<Materials>().len();
+        if s.particles.iter().any(|p| p.1 as usize >= materials) {
+            return Err("a particle of a material the scenario does not define".into());
+        }
+        Ok(())
+    }
+
+    fn restore(&self, world: &mut World, s: DemSaved) -> Result<(), SimError> {
+        let saved: HashMap<u64, (u16, u32)> =
+            s.particles.iter().map(|&(id, m, k)| (id, (m, k))).collect();
+        // In table order, so that the particles keep their order when they move tables.
+        let mut q = world.query::<(Entity, &ParticleId)>();
+        let particles: Vec<(Entity, u64)> = q.iter(world).map(|(e, id)| (e, id.0)).collect();
+        let mut by_slot = Vec::with_capacity(particles.len());
+        for (e, id) in particles {
+            let Some(&(m, k)) = saved.get(&id) else {
+                return Err(SimError::config(
+                    "restart",
+                    format!("particle {id} has no material in the restart file"),
+                ));
+            };
+            world.entity_mut(e).insert((MaterialId(m), ContactSlot(k)));
+            by_slot.push((k, e));
+        }
+        if let Some(mut c) = s.contacts {
+            let mut entities = vec![Entity::PLACEHOLDER; c.len()];
+            for (k, e) in by_slot {
+                if let Some(x) = entities.get_mut(k as usize) {
+                    *x = e;
+                }
+            }
+            c.set_entities(entities);
+            world.insert_resource(c);
+        }
+        world.insert_resource(s.walls);
+        world.resource_mut::<Insertions>().poured = s.poured;
+        world.insert_resource(NextParticleId(s.next_id));
+        Ok(())
+    }
+}
