@@ -290,3 +290,165 @@ fn add_row<const S: usize>(sums: &mut [f64], k: usize, w: f64, p: &Sample, viria
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 2 × 1 × 1 grid of 1 cm cells.
+    fn grid() -> EulerGrid {
+        EulerGrid::new(DVec3::ZERO, DVec3::new(0.02, 0.01, 0.01), 0.01, "grid").unwrap()
+    }
+
+    fn sample(id: u64, x: DVec3, v: DVec3, r: f64, m: f64) -> Sample {
+        Sample {
+            id,
+            x,
+            v,
+            w: DVec3::new(0.0, 0.0, 10.0 * id as f64),
+            r,
+            m,
+        }
+    }
+
+    fn averaged(samples: &[Sample], deposition: Deposition, layout: &Layout) -> Vec<f64> {
+        let g = grid();
+        let mut out = vec![0.0; g.len() * layout.width];
+        let mut acc = Accumulator::default();
+        let virials = vec![[0.0; 6]; samples.len()];
+        let fraction = vec![1.0; g.len()];
+        acc.average(
+            &g, samples, &virials, deposition, &fraction, layout, &mut out,
+        );
+        out
+    }
+
+    /// Two beads in the first cell, one in the second: counts, masses, the volume fraction
+    /// `Σ 4/3·π·r³ / V`, the Favre velocity `Σ m·v / Σ m` and the mean radius, against the
+    /// sums done by hand (to round-off).
+    #[test]
+    fn centre_deposition_gives_the_hand_sums() {
+        use Property::*;
+        let layout = Layout::new(&[Count, Mass, Vf, Vel, Radius, Omega]).unwrap();
+        let (r1, r2, r3) = (1e-3, 2e-3, 1.5e-3);
+        let samples = [
+            sample(1, DVec3::new(0.002, 0.005, 0.005), DVec3::X, r1, 1.0),
+            sample(2, DVec3::new(0.008, 0.005, 0.005), DVec3::Y * 2.0, r2, 3.0),
+            sample(3, DVec3::new(0.015, 0.005, 0.005), DVec3::Z, r3, 2.0),
+        ];
+        let out = averaged(&samples, Deposition::Center, &layout);
+        let w = layout.width;
+        let v = 1e-6;
+        let sphere = |r: f64| 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1e-30);
+        // Cell 0.
+        assert_eq!((out[0], out[1]), (2.0, 4.0));
+        assert!(close(out[2], (sphere(r1) + sphere(r2)) / v));
+        assert!(close(out[3], 0.25) && close(out[4], 1.5) && out[5] == 0.0);
+        assert!(close(out[6], (r1 + r2) / 2.0));
+        assert!(close(out[9], (1.0 * 10.0 + 3.0 * 20.0) / 4.0));
+        // Cell 1.
+        let c1 = &out[w..];
+        assert_eq!((c1[0], c1[1]), (1.0, 2.0));
+        assert!(close(c1[2], sphere(r3) / v) && close(c1[5], 1.0) && close(c1[6], r3));
+    }
+
+    /// Trilinear weights lose nothing: a bead anywhere, even near the boundary, deposits its
+    /// whole mass and count, and between the two cell centres it splits linearly.
+    #[test]
+    fn trilinear_deposition_conserves_mass_and_splits_linearly() {
+        use Property::*;
+        let layout = Layout::new(&[Count, Mass]).unwrap();
+        for x in [0.0001, 0.005, 0.0075, 0.0125, 0.0199] {
+            let s = [sample(
+                1,
+                DVec3::new(x, 0.005, 0.005),
+                DVec3::ZERO,
+                1e-3,
+                2.0,
+            )];
+            let out = averaged(&s, Deposition::Trilinear, &layout);
+            assert!((out[1] + out[3] - 2.0).abs() < 1e-15, "x = {x}: {out:?}");
+            assert!((out[0] + out[2] - 1.0).abs() < 1e-15, "x = {x}: {out:?}");
+        }
+        // A quarter of the way from the first centre (5 mm) to the second (15 mm).
+        let s = [sample(
+            1,
+            DVec3::new(0.0075, 0.005, 0.005),
+            DVec3::ZERO,
+            1e-3,
+            2.0,
+        )];
+        let out = averaged(&s, Deposition::Trilinear, &layout);
+        assert!(
+            (out[1] - 1.5).abs() < 1e-12 && (out[3] - 0.5).abs() < 1e-12,
+            "{out:?}"
+        );
+    }
+
+    /// The sums do not depend on the order the samples come in: shuffled samples give the
+    /// same bits as sorted ones, and streaming them out of order is refused.
+    #[test]
+    fn the_order_of_the_samples_does_not_change_the_bits() {
+        use Property::*;
+        let layout = Layout::new(&[Mass, Vf, Vel, VelMsq]).unwrap();
+        let samples: Vec<Sample> = (0..50u64)
+            .map(|k| {
+                let f = k as f64;
+                let x = DVec3::new(0.0004 * f % 0.02, 0.005, 0.0002 * f % 0.01);
+                sample(
+                    k,
+                    x,
+                    DVec3::new(f.sin(), f.cos(), 0.1 * f),
+                    1e-4,
+                    1.0 + 0.01 * f,
+                )
+            })
+            .collect();
+        let mut shuffled = samples.clone();
+        shuffled.reverse();
+        shuffled.swap(3, 17);
+        let a = averaged(&samples, Deposition::Center, &layout);
+        let b = averaged(&shuffled, Deposition::Center, &layout);
+        assert_eq!(
+            a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            b.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
+        let g = grid();
+        let to = Deposit::new(&g, Deposition::Center, false);
+        let mut acc = Accumulator::default();
+        acc.begin(g.len(), false);
+        assert_eq!(acc.add(to, &samples[5], &[0.0; 6]), Ok(()));
+        assert_eq!(acc.add(to, &samples[4], &[0.0; 6]), Err(OutOfOrder));
+    }
+
+    /// The stress of one cell: `-(Σ m·v⊗v − M·u⊗u − Σ virial)/V`. Two beads moving apart
+    /// along x at ±1 m/s (m = 1 kg each) in a 1 cm³ cell have a kinetic pressure
+    /// `P_xx = 2 kg·m²/s² / 1e-6 m³` and nothing else; a virial adds to it with its sign.
+    #[test]
+    fn the_stress_is_the_kinetic_tensor_minus_the_virial() {
+        use Property::*;
+        let layout = Layout::new(&[Stress, Pressure]).unwrap();
+        let g = grid();
+        let p = |id, vx| {
+            sample(
+                id,
+                DVec3::new(0.005, 0.005, 0.005),
+                DVec3::X * vx,
+                1e-3,
+                1.0,
+            )
+        };
+        let samples = [p(1, 1.0), p(2, -1.0)];
+        let virials = [[1e-6, 0.0, 0.0, 0.0, 0.0, 0.0], [0.0; 6]];
+        let mut out = vec![0.0; g.len() * layout.width];
+        let mut acc = Accumulator::default();
+        let fraction = vec![1.0; g.len()];
+        let dep = Deposition::Center;
+        acc.average(&g, &samples, &virials, dep, &fraction, &layout, &mut out);
+        let pxx = (2.0 - 1e-6) / 1e-6;
+        assert!((out[0] + pxx).abs() < 1e-9 * pxx, "{out:?}");
+        assert!(out[1..6].iter().all(|&s| s == 0.0), "{out:?}");
+        assert!((out[6] - pxx / 3.0).abs() < 1e-9 * pxx, "{out:?}");
+    }
+}

@@ -257,40 +257,8 @@ pub fn compile(scenario: Scenario, base_dir: &Path, out_dir: &Path) -> Result<Pl
             s.domain.periodic.2,
         ],
     );
-    let mut cx = Context {
-        base_dir: base_dir.to_path_buf(),
-        out_dir: out_dir.to_path_buf(),
-        domain,
-        materials: Materials::default(),
-        groups: Vec::new(),
-        domain_ok: true,
-        max_radius: 0.0,
-        euler_systems: Vec::new(),
-        references: Vec::new(),
-        outputs: Vec::new(),
-        ids: Vec::new(),
-        problems: Vec::new(),
-    };
-    if s.name.is_empty() || s.name.contains(['/', '\\']) || s.name.starts_with('.') {
-        cx.problem(
-            "name",
-            "must be a plain, non-empty file name (it names the output folder)",
-        );
-    }
-    if !(s.dt.is_finite() && s.dt > 0.0) {
-        cx.problem("dt", format!("must be > 0 s, got {}", s.dt));
-    }
-    cx.domain_ok = cx
-        .check(grist_core::check::bounds("domain", domain.lo, domain.hi))
-        .is_some();
-    if s.thermo_every == 0 {
-        cx.problem("thermo_every", "must be >= 1 step");
-    }
-    for (name, m) in &s.materials.0 {
-        // Registered even when invalid, so that references to it do not cascade into errors.
-        cx.check(m.validate(name));
-        cx.materials.add(name, m.clone());
-    }
+    let mut cx = Context::new(base_dir, out_dir, domain);
+    check_top(s, &mut cx);
     let walls = entries::compile_walls(&s.walls, &mut cx);
     let insert: Vec<Insert> = s
         .insert
@@ -306,46 +274,9 @@ pub fn compile(scenario: Scenario, base_dir: &Path, out_dir: &Path) -> Result<Pl
             cx.group(Some(group));
         }
     }
-    let mut systems = Vec::new();
-    for (k, def) in s.systems.iter().enumerate() {
-        let at = format!("systems[{k}]");
-        let spec = def.spec();
-        if let Some(id) = spec.id() {
-            cx.claim_id(&at, id);
-        }
-        if let Some(plugin) = spec.plugin(&at, &mut cx) {
-            let label = PluginLabel::new(def.kind(), spec.id());
-            systems.push(Labelled { label, plugin });
-        }
-    }
-    let mut stages = Vec::new();
-    for (k, stage) in s.stages.iter().enumerate() {
-        match stage.resolve(s.dt.max(f64::MIN_POSITIVE), out_dir) {
-            Ok(r) => {
-                match &r {
-                    Resolved::RunUntil { system, .. } => {
-                        cx.refer(format!("stages[{k}].converged"), system, 2);
-                    }
-                    Resolved::SaveState { source, .. } => {
-                        cx.refer(format!("stages[{k}].source"), source, 1);
-                    }
-                    Resolved::Run(_)
-                    | Resolved::WriteParticles(_)
-                    | Resolved::WriteRestart(_)
-                    | Resolved::SetGroup { .. } => {}
-                }
-                stages.push(r);
-            }
-            Err((key, msg)) => cx.problem(format!("stages[{k}].{key}"), msg),
-        }
-    }
+    let systems = compile_systems(s, &mut cx);
+    let stages = compile_stages(s, out_dir, &mut cx);
     cx.check_references();
-    if s.stages.is_empty() {
-        cx.problem(
-            "stages",
-            "give at least one stage, e.g. `[Run(steps: 1000)]`",
-        );
-    }
     if !cx.problems.is_empty() {
         return Err(cx.problems);
     }
@@ -371,4 +302,102 @@ pub fn compile(scenario: Scenario, base_dir: &Path, out_dir: &Path) -> Result<Pl
         domain,
         scenario,
     })
+}
+
+impl Context {
+    /// The context of a scenario in `base_dir` writing to `out_dir`, over `domain`.
+    fn new(base_dir: &Path, out_dir: &Path, domain: Domain) -> Self {
+        Self {
+            base_dir: base_dir.to_path_buf(),
+            out_dir: out_dir.to_path_buf(),
+            domain,
+            materials: Materials::default(),
+            groups: Vec::new(),
+            domain_ok: true,
+            max_radius: 0.0,
+            euler_systems: Vec::new(),
+            references: Vec::new(),
+            outputs: Vec::new(),
+            ids: Vec::new(),
+            problems: Vec::new(),
+        }
+    }
+}
+
+/// The top-level keywords: `name`, `dt`, `domain`, `thermo_every`, `materials`.
+fn check_top(s: &Scenario, cx: &mut Context) {
+    if s.name.is_empty() || s.name.contains(['/', '\\']) || s.name.starts_with('.') {
+        cx.problem(
+            "name",
+            "must be a plain, non-empty file name (it names the output folder)",
+        );
+    }
+    if !(s.dt.is_finite() && s.dt > 0.0) {
+        cx.problem("dt", format!("must be > 0 s, got {}", s.dt));
+    }
+    cx.domain_ok = cx
+        .check(grist_core::check::bounds(
+            "domain",
+            cx.domain.lo,
+            cx.domain.hi,
+        ))
+        .is_some();
+    if s.thermo_every == 0 {
+        cx.problem("thermo_every", "must be >= 1 step");
+    }
+    for (name, m) in &s.materials.0 {
+        // Registered even when invalid, so that references to it do not cascade into errors.
+        cx.check(m.validate(name));
+        cx.materials.add(name, m.clone());
+    }
+}
+
+/// Each entry of `systems`, checked by its kind, as a plugin labelled with its kind and id.
+fn compile_systems(s: &Scenario, cx: &mut Context) -> Vec<Labelled<Arc<dyn SimPlugin>>> {
+    let mut systems = Vec::new();
+    for (k, def) in s.systems.iter().enumerate() {
+        let at = format!("systems[{k}]");
+        let spec = def.spec();
+        if let Some(id) = spec.id() {
+            cx.claim_id(&at, id);
+        }
+        if let Some(plugin) = spec.plugin(&at, cx) {
+            let label = PluginLabel::new(def.kind(), spec.id());
+            systems.push(Labelled { label, plugin });
+        }
+    }
+    systems
+}
+
+/// The stages, resolved against the timestep and the output folder, with the systems they
+/// name recorded for [`Context::check_references`].
+fn compile_stages(s: &Scenario, out_dir: &Path, cx: &mut Context) -> Vec<Resolved> {
+    let mut stages = Vec::new();
+    for (k, stage) in s.stages.iter().enumerate() {
+        match stage.resolve(s.dt.max(f64::MIN_POSITIVE), out_dir) {
+            Ok(r) => {
+                match &r {
+                    Resolved::RunUntil { system, .. } => {
+                        cx.refer(format!("stages[{k}].converged"), system, 2);
+                    }
+                    Resolved::SaveState { source, .. } => {
+                        cx.refer(format!("stages[{k}].source"), source, 1);
+                    }
+                    Resolved::Run(_)
+                    | Resolved::WriteParticles(_)
+                    | Resolved::WriteRestart(_)
+                    | Resolved::SetGroup { .. } => {}
+                }
+                stages.push(r);
+            }
+            Err((key, msg)) => cx.problem(format!("stages[{k}].{key}"), msg),
+        }
+    }
+    if s.stages.is_empty() {
+        cx.problem(
+            "stages",
+            "give at least one stage, e.g. `[Run(steps: 1000)]`",
+        );
+    }
+    stages
 }

@@ -26,96 +26,173 @@ pub fn read_particles(
     group: Group,
     cx: &mut Context,
 ) -> Option<Vec<ParticleSpec>> {
-    // The text stays in memory while its rows are parsed: half the cap at most.
-    let text =
-        match grist_io::read::read_text_bounded(file, grist_io::read::limit_for(2, MAX_BYTES)) {
-            Ok(t) => t,
-            Err(e) => {
-                cx.problem(at, e);
-                return None;
-            }
-        };
-    let rows = text.bytes().filter(|&b| b == b'\n').count() as f64 + 1.0;
-    let per_row = std::mem::size_of::<ParticleSpec>() as f64
-        + grist_dem::insert::memory::bytes_per_particle(0);
-    let needed = text.len() as f64 + rows * per_row;
-    cx.check(grist_core::memory::check(
-        at,
-        &format!(
-            "the text of `{}` and its {rows:.0} rows of particles",
-            file.display()
-        ),
-        needed,
-    ))?;
+    let text = read_capped(file, at, cx)?;
     let mut lines = text
         .lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty());
     let Some((_, header)) = lines.next() else {
-        cx.problem_in(
-            file,
-            (1, 1),
-            "empty file: expected the header `x,y,z,vx,vy,vz,radius`".into(),
-        );
+        let message = "empty file: expected the header `x,y,z,vx,vy,vz,radius`";
+        cx.problem_in(file, (1, 1), message.into());
         return None;
     };
-    let names: Vec<&str> = header.split(',').map(str::trim).collect();
-    let mut column = [usize::MAX; 12];
-    for (c, name) in names.iter().enumerate() {
-        let Some(slot) = REQUIRED.iter().chain(&OPTIONAL).position(|n| n == name) else {
-            cx.problem_in(
-                file,
-                (1, col_of(header, c)),
-                format!(
-                    "unknown column `{name}`; the columns are {REQUIRED:?} and optionally {OPTIONAL:?}"
-                ),
-            );
-            return None;
-        };
-        if column[slot] != usize::MAX {
-            cx.problem_in(
-                file,
-                (1, col_of(header, c)),
-                format!("column `{name}` appears twice"),
-            );
+    let fail = |cx: &mut Context, p: CsvProblem| cx.problem_in(file, (p.line, p.col), p.message);
+    let columns = match Columns::of(header) {
+        Ok(c) => c,
+        Err(p) => {
+            fail(cx, p);
             return None;
         }
-        column[slot] = c;
-    }
-    if let Some(missing) = REQUIRED
-        .iter()
-        .zip(&column)
-        .find(|(_, c)| **c == usize::MAX)
-    {
-        cx.problem_in(
-            file,
-            (1, 1),
-            format!(
-                "missing column `{}`; the header needs {REQUIRED:?}",
-                missing.0
-            ),
-        );
-        return None;
-    }
+    };
     let mut out = Vec::new();
-    let mut seen_ids: Vec<(u64, usize)> = Vec::new();
+    let mut first_line_of_id = std::collections::HashMap::new();
     for (k, line) in lines {
-        let fields: Vec<&str> = line.split(',').collect();
-        let lineno = k + 1;
-        if fields.len() != names.len() {
-            cx.problem_in(
-                file,
-                (lineno, 1),
-                format!(
-                    "{} values, but the header has {} columns",
-                    fields.len(),
-                    names.len()
-                ),
-            );
+        let row = Row {
+            line,
+            number: k + 1,
+        };
+        let p = columns
+            .particle(&row, material)
+            .and_then(|(mut p, group_name)| {
+                if let Some(i) = p.id
+                    && let Some(first) = first_line_of_id.insert(i, row.number)
+                {
+                    let message = format!("duplicate id {i} (first on line {first})");
+                    return Err(row.problem(columns.at[7], message));
+                }
+                if !on_closed_box(&cx.domain, p.position) {
+                    return Err(row.problem(columns.at[0], outside(&cx.domain, p.position)));
+                }
+                // An empty `group` field (as `WriteParticles` writes for the group "all")
+                // keeps the entry's group.
+                p.group = match group_name {
+                    Some(name) => cx.group(Some(name)),
+                    None => group,
+                };
+                Ok(p)
+            });
+        match p {
+            Ok(p) => out.push(p),
+            Err(p) => {
+                fail(cx, p);
+                return None;
+            }
+        }
+    }
+    Some(out)
+}
+
+/// The text of `file`, refused (a problem at `at`) when it or the particles it holds would
+/// exceed the memory cap.
+fn read_capped(file: &Path, at: &str, cx: &mut Context) -> Option<String> {
+    // The text stays in memory while its rows are parsed: half the cap at most.
+    let limit = grist_io::read::limit_for(2, MAX_BYTES);
+    let text = match grist_io::read::read_text_bounded(file, limit) {
+        Ok(t) => t,
+        Err(e) => {
+            cx.problem(at, e);
             return None;
+        }
+    };
+    let rows = text.bytes().filter(|&b| b == b'\n').count() as f64 + 1.0;
+    let per_row = std::mem::size_of::<ParticleSpec>() as f64
+        + grist_dem::insert::memory::bytes_per_particle(0);
+    let needed = text.len() as f64 + rows * per_row;
+    let what = format!(
+        "the text of `{}` and its {rows:.0} rows of particles",
+        file.display()
+    );
+    cx.check(grist_core::memory::check(at, &what, needed))?;
+    Some(text)
+}
+
+/// One thing wrong in the CSV: 1-based line and character column, and what.
+struct CsvProblem {
+    line: usize,
+    col: usize,
+    message: String,
+}
+
+/// The header's columns: for each name of `REQUIRED` then `OPTIONAL`, its index in a row
+/// (`usize::MAX` when absent), and the number of columns.
+struct Columns {
+    at: [usize; 12],
+    len: usize,
+}
+
+/// One data line of the CSV and its 1-based number.
+struct Row<'a> {
+    line: &'a str,
+    number: usize,
+}
+
+impl Row<'_> {
+    /// A problem at the field in column `c`.
+    fn problem(&self, c: usize, message: String) -> CsvProblem {
+        CsvProblem {
+            line: self.number,
+            col: col_of(self.line, c),
+            message,
+        }
+    }
+}
+
+impl Columns {
+    /// The columns of the header line `header`: every name known, none twice, every
+    /// required one there.
+    fn of(header: &str) -> Result<Self, CsvProblem> {
+        let mut at = [usize::MAX; 12];
+        let names: Vec<&str> = header.split(',').map(str::trim).collect();
+        let head = Row {
+            line: header,
+            number: 1,
+        };
+        for (c, name) in names.iter().enumerate() {
+            let Some(slot) = REQUIRED.iter().chain(&OPTIONAL).position(|n| n == name) else {
+                let message = format!(
+                    "unknown column `{name}`; the columns are {REQUIRED:?} and optionally {OPTIONAL:?}"
+                );
+                return Err(head.problem(c, message));
+            };
+            if at[slot] != usize::MAX {
+                return Err(head.problem(c, format!("column `{name}` appears twice")));
+            }
+            at[slot] = c;
+        }
+        if let Some((name, _)) = REQUIRED.iter().zip(&at).find(|(_, c)| **c == usize::MAX) {
+            return Err(CsvProblem {
+                line: 1,
+                col: 1,
+                message: format!("missing column `{name}`; the header needs {REQUIRED:?}"),
+            });
+        }
+        Ok(Self {
+            at,
+            len: names.len(),
+        })
+    }
+
+    /// The particle of `row` (of `material`) and its `group` field when it is not empty.
+    fn particle<'a>(
+        &self,
+        row: &Row<'a>,
+        material: MaterialId,
+    ) -> Result<(ParticleSpec, Option<&'a str>), CsvProblem> {
+        let fields: Vec<&str> = row.line.split(',').collect();
+        if fields.len() != self.len {
+            let message = format!(
+                "{} values, but the header has {} columns",
+                fields.len(),
+                self.len
+            );
+            return Err(CsvProblem {
+                line: row.number,
+                col: 1,
+                message,
+            });
         }
         let mut num = [0.0f64; 11];
-        for (slot, &c) in column.iter().enumerate().take(11) {
+        for (slot, &c) in self.at.iter().enumerate().take(11) {
             if c == usize::MAX || slot == 7 {
                 continue;
             }
@@ -124,78 +201,48 @@ pub fn read_particles(
                 Ok(v) if v.is_finite() => num[slot] = v,
                 _ => {
                     let name = REQUIRED.iter().chain(&OPTIONAL).nth(slot).unwrap_or(&"?");
-                    cx.problem_in(
-                        file,
-                        (lineno, col_of(line, c)),
-                        format!("column `{name}`: `{text}` is not a finite number"),
-                    );
-                    return None;
+                    let message = format!("column `{name}`: `{text}` is not a finite number");
+                    return Err(row.problem(c, message));
                 }
             }
         }
-        let id = if column[7] != usize::MAX {
-            let text = fields[column[7]].trim();
-            match text.parse::<u64>() {
+        let id = match self.at[7] {
+            usize::MAX => None,
+            c => match fields[c].trim().parse::<u64>() {
                 Ok(i) => Some(i),
                 Err(_) => {
-                    cx.problem_in(
-                        file,
-                        (lineno, col_of(line, column[7])),
-                        format!("column `id`: `{text}` is not a non-negative integer"),
+                    let message = format!(
+                        "column `id`: `{}` is not a non-negative integer",
+                        fields[c].trim()
                     );
-                    return None;
+                    return Err(row.problem(c, message));
                 }
-            }
-        } else {
-            None
+            },
         };
-        if let Some(i) = id {
-            if let Some((_, first)) = seen_ids.iter().find(|(j, _)| *j == i) {
-                cx.problem_in(
-                    file,
-                    (lineno, col_of(line, column[7])),
-                    format!("duplicate id {i} (first on line {first})"),
-                );
-                return None;
-            }
-            seen_ids.push((i, lineno));
-        }
         if num[6] <= 0.0 {
-            cx.problem_in(
-                file,
-                (lineno, col_of(line, column[6])),
-                format!("column `radius`: must be > 0 m, got {}", num[6]),
-            );
-            return None;
+            let message = format!("column `radius`: must be > 0 m, got {}", num[6]);
+            return Err(row.problem(self.at[6], message));
         }
-        // An empty `group` field (as `WriteParticles` writes for the group "all") keeps the
-        // entry's group.
-        let group = match column[11] {
-            usize::MAX => group,
-            c if fields[c].trim().is_empty() => group,
-            c => cx.group(Some(fields[c].trim())),
+        let group = match self.at[11] {
+            usize::MAX => None,
+            c => Some(fields[c].trim()).filter(|g| !g.is_empty()),
         };
         let mut p = ParticleSpec::new(DVec3::new(num[0], num[1], num[2]), num[6], material)
             .with_velocity(DVec3::new(num[3], num[4], num[5]))
             .with_omega(DVec3::new(num[8], num[9], num[10]));
         p.id = id;
-        p.group = group;
-        if !on_closed_box(&cx.domain, p.position) {
-            cx.problem_in(
-                file,
-                (lineno, col_of(line, column[0])),
-                format!(
-                    "particle at {:?} m is outside `domain` ({:?}..{:?} m)",
-                    p.position.to_array(),
-                    cx.domain.lo.to_array(),
-                    cx.domain.hi.to_array()
-                ),
-            );
-            return None;
-        }
-        out.push(p);
+        Ok((p, group))
     }
-    Some(out)
+}
+
+/// The message for a particle at `x` outside `d`.
+fn outside(d: &grist_core::Domain, x: DVec3) -> String {
+    format!(
+        "particle at {:?} m is outside `domain` ({:?}..{:?} m)",
+        x.to_array(),
+        d.lo.to_array(),
+        d.hi.to_array()
+    )
 }
 
 fn on_closed_box(d: &grist_core::Domain, x: DVec3) -> bool {

@@ -394,86 +394,123 @@ impl Runner {
         }
         for (index, stage) in stages.iter().enumerate().skip(first) {
             let skip = std::mem::take(&mut already);
-            match stage {
-                Resolved::Run(n) => {
-                    for k in skip..*n {
-                        self.one_step(&mut done, &mut particle_steps, progress)?;
-                        if k + 1 == *n {
-                            grist_io::thermo::finish_row(self.sim.world_mut());
-                        }
-                        if self.after_step(index, k + 1)? {
-                            return Ok(());
-                        }
-                    }
-                }
+            let mut tally = (&mut done, &mut particle_steps);
+            let ended = match stage {
+                Resolved::Run(n) => self.run_steps(index, skip, *n, &mut tally, progress)?,
                 Resolved::RunUntil { system, max_steps } => {
-                    let name = format!("{system}.converged");
-                    let mut converged = false;
-                    for k in skip..*max_steps {
-                        self.one_step(&mut done, &mut particle_steps, progress)?;
-                        let scalars = self.sim.world().resource::<GlobalScalars>();
-                        converged = scalars.get(&name) == Some(1.0);
-                        if converged || k + 1 == *max_steps {
-                            grist_io::thermo::finish_row(self.sim.world_mut());
-                        }
-                        // A run resumed after the flip goes on with the next stage.
-                        let at = if converged {
-                            (index + 1, 0)
-                        } else {
-                            (index, k + 1)
-                        };
-                        if self.after_step(at.0, at.1)? {
-                            return Ok(());
-                        }
-                        if converged {
-                            break;
-                        }
-                    }
-                    if !converged {
-                        let step = self.sim.clock().step;
-                        self.sim
-                            .world_mut()
-                            .resource_mut::<grist_core::SimStatus>()
-                            .warnings
-                            .push(format!(
-                                "RunUntil: `{system}` did not converge within {max_steps} steps (step {step})"
-                            ));
-                    }
+                    let limit = (system.as_str(), *max_steps);
+                    self.run_until(index, skip, limit, &mut tally, progress)?
                 }
-                Resolved::SaveState { source, path } => {
-                    let world = self.sim.world_mut();
-                    let mut q = world.query::<&grist_euler::EulerField>();
-                    let field =
-                        q.iter(world)
-                            .find(|f| f.config.id == *source)
-                            .ok_or_else(|| {
-                                SimError::config("stages.source", format!("no system `{source}`"))
-                            })?;
-                    grist_io::state::save_state(field, path)?;
-                    world.resource_mut::<OutputFiles>().record(path);
-                }
+                Resolved::SaveState { source, path } => self.save_state(source, path)?,
                 Resolved::WriteParticles(path) => {
                     let groups = &self.loaded.plan.groups;
                     let world = self.sim.world_mut();
                     grist_io::particles_csv::write_particles_csv(world, groups, path)?;
                     world.resource_mut::<OutputFiles>().record(path);
+                    false
                 }
-                Resolved::WriteRestart(path) => self.write_restart(path, index + 1, 0)?,
-                Resolved::SetGroup { group, region } => {
-                    let k = self.loaded.plan.groups.iter().position(|g| g == group);
-                    // The compiler created every stage's group.
-                    let g = grist_core::Group(k.map_or(0, |k| k as u16 + 1));
-                    let world = self.sim.world_mut();
-                    let mut q = world.query::<(&grist_core::Position, &mut grist_core::Group)>();
-                    for (x, mut tag) in q.iter_mut(world) {
-                        if region.contains(x.0) {
-                            *tag = g;
-                        }
-                    }
+                Resolved::WriteRestart(path) => {
+                    self.write_restart(path, index + 1, 0)?;
+                    false
                 }
+                Resolved::SetGroup { group, region } => self.set_group(group, region),
+            };
+            if ended {
+                return Ok(());
             }
         }
         Ok(())
+    }
+
+    /// Steps `skip..n` of the `Run` stage `index`; `true` when the run ends within them.
+    fn run_steps(
+        &mut self,
+        index: usize,
+        skip: u64,
+        n: u64,
+        (done, particle_steps): &mut (&mut u64, &mut f64),
+        progress: &mut dyn Progress,
+    ) -> Result<bool, SimError> {
+        for k in skip..n {
+            self.one_step(done, particle_steps, progress)?;
+            if k + 1 == n {
+                grist_io::thermo::finish_row(self.sim.world_mut());
+            }
+            if self.after_step(index, k + 1)? {
+                return Ok(true);
+            }
+        }
+        Ok(false)
+    }
+
+    /// Steps `skip..max_steps` of the `RunUntil` stage `index`, until `system` converges (a
+    /// warning when it does not); `true` when the run ends within them.
+    fn run_until(
+        &mut self,
+        index: usize,
+        skip: u64,
+        (system, max_steps): (&str, u64),
+        (done, particle_steps): &mut (&mut u64, &mut f64),
+        progress: &mut dyn Progress,
+    ) -> Result<bool, SimError> {
+        let name = format!("{system}.converged");
+        for k in skip..max_steps {
+            self.one_step(done, particle_steps, progress)?;
+            let scalars = self.sim.world().resource::<GlobalScalars>();
+            let converged = scalars.get(&name) == Some(1.0);
+            if converged || k + 1 == max_steps {
+                grist_io::thermo::finish_row(self.sim.world_mut());
+            }
+            // A run resumed after the flip goes on with the next stage.
+            let at = if converged {
+                (index + 1, 0)
+            } else {
+                (index, k + 1)
+            };
+            if self.after_step(at.0, at.1)? {
+                return Ok(true);
+            }
+            if converged {
+                return Ok(false);
+            }
+        }
+        let step = self.sim.clock().step;
+        self.sim
+            .world_mut()
+            .resource_mut::<grist_core::SimStatus>()
+            .warnings
+            .push(format!(
+                "RunUntil: `{system}` did not converge within {max_steps} steps (step {step})"
+            ));
+        Ok(false)
+    }
+
+    /// The `SaveState` stage: the time averages of `source` to `path`.
+    fn save_state(&mut self, source: &str, path: &Path) -> Result<bool, SimError> {
+        let world = self.sim.world_mut();
+        let mut q = world.query::<&grist_euler::EulerField>();
+        let field = q
+            .iter(world)
+            .find(|f| f.config.id == *source)
+            .ok_or_else(|| SimError::config("stages.source", format!("no system `{source}`")))?;
+        grist_io::state::save_state(field, path)?;
+        world.resource_mut::<OutputFiles>().record(path);
+        Ok(false)
+    }
+
+    /// The `SetGroup` stage: every particle in `region` joins `group`.
+    fn set_group(&mut self, group: &str, region: &grist_core::Region) -> bool {
+        let k = self.loaded.plan.groups.iter().position(|g| g == group);
+        // The compiler created every stage's group.
+        let g = grist_core::Group(k.map_or(0, |k| k as u16 + 1));
+        let world = self.sim.world_mut();
+        let mut q = world.query::<(&grist_core::Position, &mut grist_core::Group)>();
+        for (x, mut tag) in q.iter_mut(world) {
+            if region.contains(x.0) {
+                *tag = g;
+            }
+        }
+        false
     }
 
     /// Writes the periodic restart file (a `Restart` system) when its interval divides the

@@ -265,3 +265,123 @@ fn carried_shear((a, b): (u32, u32), first: &[u32], nbr: &[u32], shear: &[DVec3]
         DVec3::ZERO
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use grist_core::{CounterRng, RngStream};
+
+    /// `n` beads of radii 0.2–0.5 mm at random in a 1 cm box, periodic along x and y.
+    fn beads(n: usize, seed: u64) -> (Vec<Gathered>, Domain) {
+        let domain = Domain::new(DVec3::ZERO, DVec3::splat(0.01), [true, true, false]);
+        let mut rng = CounterRng::new(seed, 0, 0, RngStream::User);
+        let mut u = move || rng.uniform();
+        let rows = (0..n)
+            .map(|k| Gathered {
+                entity: bevy_ecs::entity::Entity::PLACEHOLDER,
+                id: k as u64,
+                x: DVec3::new(u(), u(), u()) * 0.01,
+                v: DVec3::ZERO,
+                w: DVec3::ZERO,
+                r: 2e-4 + 3e-4 * u(),
+                m: 1e-6,
+                mat: 0,
+                old_slot: u32::MAX,
+            })
+            .collect();
+        (rows, domain)
+    }
+
+    /// The listed pairs by particle id, each once, smaller id first.
+    fn listed(state: &ContactState) -> Vec<(u64, u64)> {
+        let mut out: Vec<(u64, u64)> = state
+            .pairs()
+            .map(|(i, j, _)| {
+                let (a, b) = (state.ids[i], state.ids[j]);
+                (a.min(b), a.max(b))
+            })
+            .collect();
+        out.sort_unstable();
+        out
+    }
+
+    /// The linked-cell build lists exactly the pairs closer than `r_i + r_j + skin` across
+    /// the periodic boundaries (minimum image), each once, as the all-pairs search does; and
+    /// the same list on one and two threads.
+    #[test]
+    fn the_list_is_every_pair_within_range_once() {
+        Threads(2).init_pool();
+        let skin = 2e-4;
+        let (rows, domain) = beads(600, 3);
+        let mut state = ContactState::default();
+        rebuild(&mut state, &rows, &domain, skin, 0, Threads(1)).unwrap();
+        let got = listed(&state);
+        let image = domain.image();
+        let mut want = Vec::new();
+        for a in 0..rows.len() {
+            for b in a + 1..rows.len() {
+                let d = image.apply(rows[a].x - rows[b].x).length();
+                if d < rows[a].r + rows[b].r + skin {
+                    want.push((rows[a].id, rows[b].id));
+                }
+            }
+        }
+        assert!(want.len() > 500, "{} pairs: too few to test", want.len());
+        let mut unique = got.clone();
+        unique.dedup();
+        assert_eq!(unique.len(), got.len(), "a pair listed twice");
+        assert_eq!(got, want);
+        let mut two = ContactState::default();
+        rebuild(&mut two, &rows, &domain, skin, 0, Threads(2)).unwrap();
+        assert_eq!(
+            (&two.ids, &two.first, &two.nbr),
+            (&state.ids, &state.first, &state.nbr)
+        );
+    }
+
+    /// The slots do not depend on the order the rows come in, and a rebuild carries each
+    /// pair's tangential history to the pair's new place in the list.
+    #[test]
+    fn slots_are_canonical_and_history_follows_its_pair() {
+        let (rows, domain) = beads(300, 4);
+        let mut state = ContactState::default();
+        let slots = rebuild(&mut state, &rows, &domain, 2e-4, 0, Threads(1)).unwrap();
+        let mut reversed = rows.clone();
+        reversed.reverse();
+        let mut other = ContactState::default();
+        rebuild(&mut other, &reversed, &domain, 2e-4, 0, Threads(1)).unwrap();
+        assert_eq!((&other.ids, &other.nbr), (&state.ids, &state.nbr));
+        // Mark each pair's history with its ids, move every bead a little, rebuild.
+        let marks: Vec<(u64, u64)> = state
+            .pairs()
+            .map(|(i, j, _)| (state.ids[i], state.ids[j]))
+            .collect();
+        for (k, &(a, b)) in marks.iter().enumerate() {
+            state.shear[k] = DVec3::new(a as f64, b as f64, 1.0);
+        }
+        let moved: Vec<Gathered> = rows
+            .iter()
+            .zip(&slots)
+            .map(|(g, &s)| Gathered {
+                x: domain.wrap(g.x + DVec3::new(3e-5, -2e-5, 1e-5)),
+                old_slot: s,
+                ..*g
+            })
+            .collect();
+        rebuild(&mut state, &moved, &domain, 2e-4, 0, Threads(1)).unwrap();
+        let mut carried = 0;
+        for (i, j, k) in state.pairs() {
+            let h = state.shear[k];
+            if h != DVec3::ZERO {
+                let (a, b) = (state.ids[i], state.ids[j]);
+                // Listed the other way round now, the history is the opposite vector.
+                let (fa, fb) = (a as f64, b as f64);
+                let same = h == DVec3::new(fa, fb, 1.0);
+                let swapped = h == -DVec3::new(fb, fa, 1.0);
+                assert!(same || swapped, "{a}-{b}: {h}");
+                carried += 1;
+            }
+        }
+        assert!(carried > marks.len() / 2, "{carried} of {}", marks.len());
+    }
+}

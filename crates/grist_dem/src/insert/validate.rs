@@ -3,7 +3,7 @@
 
 use grist_core::SimError;
 
-use super::{Insert, PackTarget, Region, Template};
+use super::{Insert, PackTarget, ParticleSpec, Region, Template};
 use crate::material::{MaterialId, Materials};
 
 /// Refuses a template whose largest particle cannot fit in `region` at all (an insertion that
@@ -36,28 +36,6 @@ impl Insert {
     /// Checks the parameters; errors name `insert[index]`.
     pub fn validate(&self, index: usize, materials: &Materials) -> Result<(), SimError> {
         let field = format!("insert[{index}]");
-        let template = |t: &Template| -> Result<(), SimError> {
-            t.radius.validate(&format!("{field}.radius"))?;
-            if t.material.0 as usize >= materials.len() {
-                return Err(SimError::config(
-                    format!("{field}.material"),
-                    "unknown material",
-                ));
-            }
-            if !t.velocity.is_finite() {
-                return Err(SimError::config(
-                    format!("{field}.velocity"),
-                    "must be finite",
-                ));
-            }
-            Ok(())
-        };
-        // What a region insertion places: where, what, and whether it can fit there at all.
-        let placed = |region: &Region, t: &Template| -> Result<(), SimError> {
-            region.validate(&format!("{field}.region"))?;
-            template(t)?;
-            check_fits(&field, region, t)
-        };
         match self {
             Insert::Pack {
                 region,
@@ -65,47 +43,16 @@ impl Insert {
                 template: t,
                 max_attempts,
             } => {
-                placed(region, t)?;
-                if let PackTarget::VolumeFraction(f) = target
-                    && !(*f > 0.0 && *f <= 0.6)
-                {
-                    return Err(SimError::config(
-                        format!("{field}.volume_fraction"),
-                        format!("must be in (0, 0.6], got {f}"),
-                    ));
-                }
-                if *max_attempts == 0 {
-                    return Err(SimError::config(
-                        format!("{field}.max_attempts"),
-                        "must be >= 1",
-                    ));
-                }
+                placed(&field, region, t, materials)?;
+                check_pack(&field, target, *max_attempts)
             }
             Insert::Lattice {
                 region,
                 spacing,
                 template: t,
             } => {
-                placed(region, t)?;
-                if !(spacing.is_finite() && *spacing >= 2.0 * t.radius.max()) {
-                    return Err(SimError::config(
-                        format!("{field}.spacing"),
-                        format!(
-                            "must be at least the largest diameter {} m, got {spacing}",
-                            2.0 * t.radius.max()
-                        ),
-                    ));
-                }
-                let (lo, hi) = region.bounds();
-                let smallest = (hi - lo).min_element();
-                if *spacing > smallest {
-                    return Err(SimError::config(
-                        format!("{field}.spacing"),
-                        format!(
-                            "a spacing of {spacing} m leaves no lattice site in `{field}.region`, whose smallest extent is {smallest} m"
-                        ),
-                    ));
-                }
+                placed(&field, region, t, materials)?;
+                check_lattice(&field, region, *spacing, t)
             }
             Insert::Pour {
                 region,
@@ -113,55 +60,11 @@ impl Insert {
                 until,
                 template: t,
             } => {
-                placed(region, t)?;
-                if !(rate.is_finite() && *rate > 0.0) {
-                    return Err(SimError::config(
-                        format!("{field}.rate"),
-                        format!("must be > 0 particles/s, got {rate}"),
-                    ));
-                }
-                if !(until.is_finite() && *until > 0.0) {
-                    return Err(SimError::config(
-                        format!("{field}.until"),
-                        format!("must be > 0 s, got {until}"),
-                    ));
-                }
+                placed(&field, region, t, materials)?;
+                check_pour(&field, *rate, *until)
             }
-            Insert::Particles(list) => {
-                for (k, p) in list.iter().enumerate() {
-                    let ok = p.position.is_finite()
-                        && p.velocity.is_finite()
-                        && p.omega.is_finite()
-                        && p.radius.is_finite()
-                        && p.radius > 0.0;
-                    if !ok {
-                        return Err(SimError::config(
-                            format!("{field}.particles[{k}]"),
-                            "needs a finite state and radius > 0",
-                        ));
-                    }
-                    if p.material.0 as usize >= materials.len() {
-                        return Err(SimError::config(
-                            format!("{field}.particles[{k}].material"),
-                            "unknown material",
-                        ));
-                    }
-                }
-                let mut ids: Vec<(u64, usize)> = list
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(k, p)| p.id.map(|i| (i, k)))
-                    .collect();
-                ids.sort_unstable();
-                if let Some(w) = ids.windows(2).find(|w| w[0].0 == w[1].0) {
-                    return Err(SimError::config(
-                        format!("{field}.particles[{}].id", w[1].1),
-                        format!("duplicate id {}", w[0].0),
-                    ));
-                }
-            }
+            Insert::Particles(list) => check_list(&field, list, materials),
         }
-        Ok(())
     }
 
     /// (material, smallest radius) of the particles this can create.
@@ -175,4 +78,132 @@ impl Insert {
             Insert::Particles(list) => list.iter().map(|p| (p.material, p.radius)).collect(),
         }
     }
+}
+
+/// The radius distribution, material and velocity of a template; errors name `field.<key>`.
+fn check_template(field: &str, t: &Template, materials: &Materials) -> Result<(), SimError> {
+    t.radius.validate(&format!("{field}.radius"))?;
+    if t.material.0 as usize >= materials.len() {
+        return Err(SimError::config(
+            format!("{field}.material"),
+            "unknown material",
+        ));
+    }
+    if !t.velocity.is_finite() {
+        return Err(SimError::config(
+            format!("{field}.velocity"),
+            "must be finite",
+        ));
+    }
+    Ok(())
+}
+
+/// What a region insertion places: where, what, and whether it can fit there at all.
+fn placed(
+    field: &str,
+    region: &Region,
+    t: &Template,
+    materials: &Materials,
+) -> Result<(), SimError> {
+    region.validate(&format!("{field}.region"))?;
+    check_template(field, t, materials)?;
+    check_fits(field, region, t)
+}
+
+/// `Pack`'s target volume fraction, in (0, 0.6], and attempt count, ≥ 1.
+fn check_pack(field: &str, target: &PackTarget, max_attempts: usize) -> Result<(), SimError> {
+    if let PackTarget::VolumeFraction(f) = target
+        && !(*f > 0.0 && *f <= 0.6)
+    {
+        return Err(SimError::config(
+            format!("{field}.volume_fraction"),
+            format!("must be in (0, 0.6], got {f}"),
+        ));
+    }
+    if max_attempts == 0 {
+        return Err(SimError::config(
+            format!("{field}.max_attempts"),
+            "must be >= 1",
+        ));
+    }
+    Ok(())
+}
+
+/// `Lattice`'s spacing: at least the largest diameter, and at most the region's smallest
+/// extent (so that there is a site).
+fn check_lattice(field: &str, region: &Region, spacing: f64, t: &Template) -> Result<(), SimError> {
+    if !(spacing.is_finite() && spacing >= 2.0 * t.radius.max()) {
+        return Err(SimError::config(
+            format!("{field}.spacing"),
+            format!(
+                "must be at least the largest diameter {} m, got {spacing}",
+                2.0 * t.radius.max()
+            ),
+        ));
+    }
+    let (lo, hi) = region.bounds();
+    let smallest = (hi - lo).min_element();
+    if spacing > smallest {
+        return Err(SimError::config(
+            format!("{field}.spacing"),
+            format!(
+                "a spacing of {spacing} m leaves no lattice site in `{field}.region`, whose smallest extent is {smallest} m"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// `Pour`'s rate, particles/s, and end time, s: both finite and > 0.
+fn check_pour(field: &str, rate: f64, until: f64) -> Result<(), SimError> {
+    if !(rate.is_finite() && rate > 0.0) {
+        return Err(SimError::config(
+            format!("{field}.rate"),
+            format!("must be > 0 particles/s, got {rate}"),
+        ));
+    }
+    if !(until.is_finite() && until > 0.0) {
+        return Err(SimError::config(
+            format!("{field}.until"),
+            format!("must be > 0 s, got {until}"),
+        ));
+    }
+    Ok(())
+}
+
+/// An explicit list: each particle finite with a radius > 0 and a known material, and no id
+/// twice.
+fn check_list(field: &str, list: &[ParticleSpec], materials: &Materials) -> Result<(), SimError> {
+    for (k, p) in list.iter().enumerate() {
+        let ok = p.position.is_finite()
+            && p.velocity.is_finite()
+            && p.omega.is_finite()
+            && p.radius.is_finite()
+            && p.radius > 0.0;
+        if !ok {
+            return Err(SimError::config(
+                format!("{field}.particles[{k}]"),
+                "needs a finite state and radius > 0",
+            ));
+        }
+        if p.material.0 as usize >= materials.len() {
+            return Err(SimError::config(
+                format!("{field}.particles[{k}].material"),
+                "unknown material",
+            ));
+        }
+    }
+    let mut ids: Vec<(u64, usize)> = list
+        .iter()
+        .enumerate()
+        .filter_map(|(k, p)| p.id.map(|i| (i, k)))
+        .collect();
+    ids.sort_unstable();
+    if let Some(w) = ids.windows(2).find(|w| w[0].0 == w[1].0) {
+        return Err(SimError::config(
+            format!("{field}.particles[{}].id", w[1].1),
+            format!("duplicate id {}", w[0].0),
+        ));
+    }
+    Ok(())
 }
