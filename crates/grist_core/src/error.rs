@@ -4,6 +4,7 @@ use bevy_ecs::resource::Resource;
 
 /// What can stop a simulation from being built or from advancing.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum SimError {
     /// A particle's position, velocity or angular velocity became NaN or infinite.
     #[error("particle {id}: {quantity} became non-finite at step {step}")]

@@ -32,6 +32,7 @@ impl Axis {
 /// `Cylinder(axis, center: (a, b), radius, lo, hi)` or `Sphere(center, radius)`.
 #[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
+#[non_exhaustive]
 pub enum Region {
     /// The box `[lo, hi]`, m.
     Box {

@@ -9,6 +9,7 @@ use crate::material::MaterialId;
 
 /// The shape of a wall primitive.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
 pub enum WallShape {
     /// An infinite plane through `point` (m); particles live on the side `normal` points to.
     Plane {

@@ -14,6 +14,7 @@ use crate::{
 
 /// How a particle is assigned to cells.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[non_exhaustive]
 pub enum Deposition {
     /// The whole particle goes to the cell holding its centre (LIGGGHTS).
     #[default]

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 /// ever reused or changed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Deserialize, Serialize)]
 #[repr(u8)]
+#[non_exhaustive]
 pub enum Property {
     /// Number of particles (weighted by the deposition), -.
     Count = 0,

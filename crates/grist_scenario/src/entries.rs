@@ -11,6 +11,61 @@ use crate::{
     schema::{InsertDef, RadiusDef, WallDef},
 };
 
+/// The wall primitives of the entry `def` at `at` (a box is its six planes), its geometry
+/// checked; `None` after reporting a problem.
+fn shapes(
+    def: &WallDef,
+    at: &str,
+    id: &str,
+    mat: grist_dem::MaterialId,
+    cx: &mut Context,
+) -> Option<Vec<Wall>> {
+    match def {
+        WallDef::Plane { point, normal, .. } => {
+            if !(normal.is_finite() && normal.length() > 0.0) {
+                cx.problem(
+                    format!("{at}.normal"),
+                    format!(
+                        "must be a finite non-zero vector, got {:?}",
+                        normal.to_array()
+                    ),
+                );
+                return None;
+            }
+            Some(vec![Wall::plane(id, *point, *normal, mat)])
+        }
+        WallDef::Box { lo, hi, .. } => {
+            cx.check(grist_core::check::bounds(at, *lo, *hi))?;
+            Some(Wall::cuboid(id, *lo, *hi, mat))
+        }
+        WallDef::Cylinder {
+            axis,
+            center,
+            radius,
+            inside,
+            ..
+        } => {
+            let finite = [center.0, center.1]
+                .iter()
+                .enumerate()
+                .try_for_each(|(k, &c)| {
+                    grist_core::check::finite_scalar(&format!("{at}.center[{k}]"), c)
+                });
+            cx.check(finite)?;
+            // `center` is the axis's position in the other two coordinates, in order.
+            let mut c = DVec3::ZERO;
+            let (a, b) = match axis.index() {
+                0 => (1, 2),
+                1 => (0, 2),
+                _ => (0, 1),
+            };
+            c[a] = center.0;
+            c[b] = center.1;
+            Some(vec![Wall::cylinder(id, *axis, c, *radius, *inside, mat)])
+        }
+    }
+}
+
 pub(crate) fn compile_walls(defs: &[WallDef], cx: &mut Context) -> Vec<Wall> {
     let mut out = Vec::new();
     for (k, def) in defs.iter().enumerate() {
@@ -42,52 +97,8 @@ pub(crate) fn compile_walls(defs: &[WallDef], cx: &mut Context) -> Vec<Wall> {
         let Some(mat) = cx.material(&format!("{at}.material"), material) else {
             continue;
         };
-        let walls = match def {
-            WallDef::Plane { point, normal, .. } => {
-                if !(normal.is_finite() && normal.length() > 0.0) {
-                    cx.problem(
-                        format!("{at}.normal"),
-                        format!(
-                            "must be a finite non-zero vector, got {:?}",
-                            normal.to_array()
-                        ),
-                    );
-                    continue;
-                }
-                vec![Wall::plane(id, *point, *normal, mat)]
-            }
-            WallDef::Box { lo, hi, .. } => {
-                if cx.check(grist_core::check::bounds(&at, *lo, *hi)).is_none() {
-                    continue;
-                }
-                Wall::cuboid(id, *lo, *hi, mat)
-            }
-            WallDef::Cylinder {
-                axis,
-                center,
-                radius,
-                inside,
-                ..
-            } => {
-                let finite = [center.0, center.1]
-                    .iter()
-                    .enumerate()
-                    .try_for_each(|(k, &c)| {
-                        grist_core::check::finite_scalar(&format!("{at}.center[{k}]"), c)
-                    });
-                if cx.check(finite).is_none() {
-                    continue;
-                }
-                let mut c = DVec3::ZERO;
-                let (a, b) = match axis.index() {
-                    0 => (1, 2),
-                    1 => (0, 2),
-                    _ => (0, 1),
-                };
-                c[a] = center.0;
-                c[b] = center.1;
-                vec![Wall::cylinder(id, *axis, c, *radius, *inside, mat)]
-            }
+        let Some(walls) = shapes(def, &at, id, mat, cx) else {
+            continue;
         };
         let is_box = matches!(def, WallDef::Box { .. });
         for w in walls {
@@ -244,10 +255,17 @@ pub(crate) fn compile_insert(k: usize, def: &InsertDef, cx: &mut Context) -> Opt
         }
     };
     cx.check(insert.validate(k, &cx.materials))?;
+    check_room(&at, &insert, cx)?;
+    Some(insert)
+}
+
+/// A region insertion's region lies inside the domain, and a `Pack` of `count` particles
+/// can fit in it (below a volume fraction of 0.6).
+fn check_room(at: &str, insert: &Insert, cx: &mut Context) -> Option<()> {
     if let Insert::Pack { region, .. }
     | Insert::Lattice { region, .. }
-    | Insert::Pour { region, .. } = &insert
-        && !check_inside(&at, region, cx)
+    | Insert::Pour { region, .. } = insert
+        && !check_inside(at, region, cx)
     {
         return None;
     }
@@ -256,7 +274,7 @@ pub(crate) fn compile_insert(k: usize, def: &InsertDef, cx: &mut Context) -> Opt
         target: PackTarget::Count(n),
         template,
         ..
-    } = &insert
+    } = insert
     {
         let fraction = *n as f64 * template.radius.mean_volume() / region.volume();
         if fraction > 0.6 {
@@ -269,5 +287,5 @@ pub(crate) fn compile_insert(k: usize, def: &InsertDef, cx: &mut Context) -> Opt
             return None;
         }
     }
-    Some(insert)
+    Some(())
 }

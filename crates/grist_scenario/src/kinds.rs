@@ -67,6 +67,7 @@ impl Default for Kinds {
 
 /// A kind registered twice, or a keyword type that is not a keyword struct.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum KindError {
     /// The name is taken.
     #[error("system kind `{0}` is already registered")]

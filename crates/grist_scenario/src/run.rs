@@ -11,6 +11,7 @@ use crate::{Loaded, ScenarioError, restart, stage::Resolved};
 
 /// Why a run stopped early.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum RunError {
     /// The scenario is invalid; nothing was written (exit code 2).
     #[error("{0}")]

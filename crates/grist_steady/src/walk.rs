@@ -24,6 +24,7 @@ use crate::{fluctuation::OuStep, target::TargetField};
 
 /// The random-walk mode of a forcing system.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub enum RandomWalk {
     /// No random walk: particles follow the mean flow.
     #[default]

@@ -12,6 +12,7 @@ const TWO_SQRT_5_6: f64 = 1.825_741_858_350_553_8;
 /// `Hooke(characteristic_velocity: v)` in a scenario).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
+#[non_exhaustive]
 pub enum ContactModel {
     /// Hertz normal force `4/3·Y*·sqrt(R*)·δ^{3/2}` with viscous damping from the restitution,
     /// Mindlin tangential spring `k_t = 8·G*·sqrt(R*·δ)` with history and Coulomb limit.

@@ -117,6 +117,7 @@ impl Template {
 
 /// One insertion command.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum Insert {
     /// Random sequential, non-overlapping packing inside `region` at startup (LIGGGHTS
     /// `insert/pack ... all_in yes overlapcheck yes`).

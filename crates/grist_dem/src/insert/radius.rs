@@ -5,6 +5,7 @@ use rand_distr::{Distribution, Normal};
 
 /// How the radii of inserted particles are drawn (m).
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum RadiusDistribution {
     /// Every particle has radius `r`.
     Constant(f64),
