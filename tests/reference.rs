@@ -9,34 +9,9 @@ use grist::euler::Property;
 use grist::scenario::Kinds;
 use serde::de::{self, DeserializeOwned, Deserializer, Visitor};
 
-/// A deserializer that records the field list a struct's `Deserialize` asks for, then stops.
-struct Probe<'a>(&'a mut Option<&'static [&'static str]>);
-
-impl<'de> Deserializer<'de> for Probe<'_> {
-    type Error = de::value::Error;
-    fn deserialize_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, Self::Error> {
-        Err(de::Error::custom("not a keyword struct"))
-    }
-    fn deserialize_struct<V: Visitor<'de>>(
-        self,
-        _: &'static str,
-        fields: &'static [&'static str],
-        _: V,
-    ) -> Result<V::Value, Self::Error> {
-        *self.0 = Some(fields);
-        Err(de::Error::custom("probed"))
-    }
-    serde::forward_to_deserialize_any! {
-        bool i8 i16 i32 i64 u8 u16 u32 u64 f32 f64 char str string bytes byte_buf option unit
-        unit_struct newtype_struct seq tuple tuple_struct map enum identifier ignored_any
-    }
-}
-
 /// The keywords the keyword struct `T` accepts.
 fn keywords<T: DeserializeOwned>() -> BTreeSet<String> {
-    let mut fields = None;
-    let _ = T::deserialize(Probe(&mut fields));
-    fields
+    grist::scenario::kinds::struct_keywords::<T>()
         .expect("a keyword struct")
         .iter()
         .map(|s| s.to_string())

@@ -220,3 +220,17 @@ impl Materials {
         Ok(())
     }
 }
+
+/// Glass beads for unit tests: 2500 kg/m³, Young's modulus 1e7 Pa, Poisson ratio 0.3,
+/// restitution 0.5, friction 0.5.
+#[cfg(test)]
+pub(crate) fn test_glass() -> Material {
+    Material {
+        density: 2500.0,
+        youngs_modulus: 1e7,
+        poisson_ratio: 0.3,
+        restitution: 0.5,
+        friction: 0.5,
+        rolling_friction: 0.0,
+    }
+}

@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use crate::{
     accumulate::{Accumulator, Deposit, Deposition, Sample},
     cells::*,
-    diffusivity::{Seen, Tracks, window_evaluations},
+    diffusivity::{Seen, Tracks},
     grid::EulerGrid,
     property::{Layout, Property},
     steady::{Steady, SteadyConfig},
@@ -310,28 +310,17 @@ impl EulerField {
             (Some(r), VolumeCorrection::ByRegion) => region_fractions(&grid, r),
             _ => vec![1.0; grid.len()],
         };
-        let temporal = c.temporal.as_ref().map(|t| {
-            let favre: Vec<bool> = c
-                .properties
-                .iter()
-                .map(|p| match &t.favre {
-                    Some(list) => list.contains(p),
-                    None => p.mass_weighted(),
-                })
-                .collect();
-            Temporal::new(grid.len(), &layout, &favre, t.weighting_factor)
-        });
+        let temporal = c
+            .temporal
+            .as_ref()
+            .map(|t| Temporal::for_config(t, &c.properties, &layout, grid.len()));
         let steady = c
             .steady
             .as_ref()
             .map(|st| Steady::new(grid.len(), &layout, st.clone()));
-        let tracks = if layout.has(Property::Diffusivity) {
-            let dt = world.get_resource::<SimClock>().map_or(0.0, |c| c.dt);
-            let w = window_evaluations(c.diffusivity_window, c.nevery, dt)
-                .map_err(|m| SimError::config(format!("{at}.diffusivity_window"), m))?;
-            Some(Tracks::new(w))
-        } else {
-            None
+        let tracks = match layout.has(Property::Diffusivity) {
+            true => Some(crate::diffusivity::tracks_for(world, c)?),
+            false => None,
         };
         let windows = if tracks.is_some() { grid.len() } else { 0 };
         let field = EulerField {

@@ -391,3 +391,17 @@ pub fn window_evaluations(window: Option<f64>, nevery: u64, dt: f64) -> Result<u
     }
     Ok(w as u64)
 }
+
+/// The particle windows of the averaging system `c`'s `Diffusivity`, `diffusivity_window`
+/// long (in evaluations at the world's time step); an error names `<id>.diffusivity_window`.
+pub(crate) fn tracks_for(
+    world: &bevy_ecs::world::World,
+    c: &crate::EulerConfig,
+) -> Result<Tracks, grist_core::SimError> {
+    let dt = world
+        .get_resource::<grist_core::SimClock>()
+        .map_or(0.0, |c| c.dt);
+    let w = window_evaluations(c.diffusivity_window, c.nevery, dt)
+        .map_err(|m| grist_core::SimError::config(format!("{}.diffusivity_window", c.id), m))?;
+    Ok(Tracks::new(w))
+}

@@ -33,6 +33,24 @@ pub struct Temporal {
 }
 
 impl Temporal {
+    /// The running time averages `t` of `properties` (Favre where `t.favre` says, or where
+    /// the property is mass-weighted) on `cells` cells.
+    pub fn for_config(
+        t: &crate::TemporalConfig,
+        properties: &[crate::Property],
+        layout: &Layout,
+        cells: usize,
+    ) -> Self {
+        let favre: Vec<bool> = properties
+            .iter()
+            .map(|p| match &t.favre {
+                Some(list) => list.contains(p),
+                None => p.mass_weighted(),
+            })
+            .collect();
+        Self::new(cells, layout, &favre, t.weighting_factor)
+    }
+
     /// Averages for `cells` cells of `layout`; `favre[k]` for property `k` of the layout (a
     /// windowed property is always weighted, by its window mass).
     pub fn new(cells: usize, layout: &Layout, favre: &[bool], weighting_factor: f64) -> Self {

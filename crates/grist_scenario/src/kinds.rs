@@ -108,7 +108,7 @@ impl Kinds {
         if self.get(name).is_some() {
             return Err(KindError::Duplicate(name.to_owned()));
         }
-        let keywords = struct_fields::<T>().ok_or_else(|| KindError::NotKeywords(name.into()))?;
+        let keywords = struct_keywords::<T>().ok_or_else(|| KindError::NotKeywords(name.into()))?;
         Arc::make_mut(&mut self.list).push(Kind {
             name: name.to_owned(),
             parse: parse_as::<T>,
@@ -271,9 +271,10 @@ pub(crate) fn blank_outside(text: &str, keep: std::ops::Range<usize>) -> String 
         .collect()
 }
 
-/// The field list the struct `T`'s `Deserialize` asks for; `None` when `T` is not a struct
-/// with named fields.
-fn struct_fields<T: DeserializeOwned>() -> Option<&'static [&'static str]> {
+/// The keywords (field list) the struct `T`'s `Deserialize` asks for, in declaration order;
+/// `None` when `T` is not a struct with named fields. What reference checks compare a page
+/// with.
+pub fn struct_keywords<T: DeserializeOwned>() -> Option<&'static [&'static str]> {
     let mut fields = None;
     let _ = T::deserialize(FieldProbe(&mut fields));
     fields

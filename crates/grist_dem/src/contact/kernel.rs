@@ -421,7 +421,6 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
 mod tests {
     use super::*;
     use crate::contact::neighbor::{Gathered, rebuild};
-    use crate::material::Material;
     use grist_core::{CounterRng, RngStream};
 
     /// A dense random bed (many contacts) with random velocities and spins, periodic along
@@ -450,17 +449,7 @@ mod tests {
 
     fn materials() -> Materials {
         let mut m = Materials::default();
-        m.add(
-            "glass",
-            Material {
-                density: 2500.0,
-                youngs_modulus: 1e7,
-                poisson_ratio: 0.3,
-                restitution: 0.5,
-                friction: 0.5,
-                rolling_friction: 0.0,
-            },
-        );
+        m.add("glass", crate::material::test_glass());
         m
     }
 

@@ -202,18 +202,10 @@ fn hooke_stiffness(c: &PairCoefficients, r_star: f64, m_star: f64, v: f64) -> f6
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::material::Material;
 
     #[test]
     fn force_from_the_updated_history_is_the_force() {
-        let m = Material {
-            density: 2500.0,
-            youngs_modulus: 1e7,
-            poisson_ratio: 0.3,
-            restitution: 0.5,
-            friction: 0.5,
-            rolling_friction: 0.0,
-        };
+        let m = crate::material::test_glass();
         let c = PairCoefficients::mix(&m, &m);
         for model in [
             ContactModel::HertzMindlin,

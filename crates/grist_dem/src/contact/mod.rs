@@ -280,10 +280,7 @@ pub fn pairs_in_contact(world: &World) -> Vec<(u64, u64)> {
                 .length_squared()
                 < rs * rs
         })
-        .map(|(i, j, _)| {
-            let (a, b) = (state.ids[i], state.ids[j]);
-            (a.min(b), a.max(b))
-        })
+        .map(|(i, j, _)| state.id_pair(i, j))
         .collect();
     out.sort_unstable();
     out

@@ -294,13 +294,7 @@ mod tests {
 
     /// The listed pairs by particle id, each once, smaller id first.
     fn listed(state: &ContactState) -> Vec<(u64, u64)> {
-        let mut out: Vec<(u64, u64)> = state
-            .pairs()
-            .map(|(i, j, _)| {
-                let (a, b) = (state.ids[i], state.ids[j]);
-                (a.min(b), a.max(b))
-            })
-            .collect();
+        let mut out: Vec<(u64, u64)> = state.pairs().map(|(i, j, _)| state.id_pair(i, j)).collect();
         out.sort_unstable();
         out
     }

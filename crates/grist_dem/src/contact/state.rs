@@ -140,6 +140,12 @@ impl ContactState {
         self.nbr.len()
     }
 
+    /// The particle ids of slots `i` and `j`, `(smaller, larger)`.
+    pub fn id_pair(&self, i: usize, j: usize) -> (u64, u64) {
+        let (a, b) = (self.ids[i], self.ids[j]);
+        (a.min(b), a.max(b))
+    }
+
     /// Iterates the listed pairs as `(slot i, slot j, pair index)`, in slot order of `i` and
     /// increasing `j > i` (the order the contact loop visits them).
     pub fn pairs(&self) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
