@@ -114,19 +114,9 @@ impl SimulationBuilder {
     }
 
     fn build_plugins(self, sim: &mut Simulation) -> Result<(), SimError> {
-        if !(self.dt.is_finite() && self.dt > 0.0) {
-            return Err(SimError::config(
-                "dt",
-                format!("must be > 0 s, got {}", self.dt),
-            ));
-        }
-        let l = self.domain.length();
-        if !(l.is_finite() && l.min_element() > 0.0) {
-            return Err(SimError::config(
-                "domain",
-                "hi must exceed lo on every axis",
-            ));
-        }
+        // The same checks as a scenario's `dt` and `domain` (`crate::check`), in one place.
+        crate::check::positive("dt", self.dt, "s")?;
+        crate::check::bounds("domain", self.domain.lo, self.domain.hi)?;
         let threads = Threads(self.threads);
         threads.init_pool();
         let world = &mut sim.world;

@@ -332,9 +332,7 @@ fn check_top(s: &Scenario, cx: &mut Context) {
             "must be a plain, non-empty file name (it names the output folder)",
         );
     }
-    if !(s.dt.is_finite() && s.dt > 0.0) {
-        cx.problem("dt", format!("must be > 0 s, got {}", s.dt));
-    }
+    cx.check(grist_core::check::positive("dt", s.dt, "s"));
     cx.domain_ok = cx
         .check(grist_core::check::bounds(
             "domain",
