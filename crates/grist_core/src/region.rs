@@ -65,10 +65,18 @@ pub enum Region {
 }
 
 fn other_axes(axis: Axis) -> (usize, usize) {
-    match axis {
-        Axis::X => (1, 2),
-        Axis::Y => (0, 2),
-        Axis::Z => (0, 1),
+    axis.others()
+}
+
+impl Axis {
+    /// The indices of the two other axes, in order (`X` → `(1, 2)`): the coordinates a
+    /// cylinder's `center` gives.
+    pub fn others(self) -> (usize, usize) {
+        match self {
+            Axis::X => (1, 2),
+            Axis::Y => (0, 2),
+            Axis::Z => (0, 1),
+        }
     }
 }
 

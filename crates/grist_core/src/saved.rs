@@ -177,11 +177,8 @@ impl StateRegistry {
     /// systems share (the particles' walk fluctuations, the output bookkeeping).
     pub fn register_once(&mut self, key: &str, version: u32, state: impl SaveState) {
         if self.entries.iter().all(|e| e.key != key) {
-            self.entries.push(Entry {
-                key: key.to_owned(),
-                version,
-                hooks: Box::new(state),
-            });
+            // The key is free, so this cannot be refused.
+            let _ = self.register(key, version, state);
         }
     }
 

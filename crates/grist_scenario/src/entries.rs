@@ -54,11 +54,7 @@ fn shapes(
             cx.check(finite)?;
             // `center` is the axis's position in the other two coordinates, in order.
             let mut c = DVec3::ZERO;
-            let (a, b) = match axis.index() {
-                0 => (1, 2),
-                1 => (0, 2),
-                _ => (0, 1),
-            };
+            let (a, b) = axis.others();
             c[a] = center.0;
             c[b] = center.1;
             Some(vec![Wall::cylinder(id, *axis, c, *radius, *inside, mat)])

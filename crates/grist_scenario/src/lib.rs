@@ -65,6 +65,17 @@ pub fn parse(file: &Path, text: &str) -> Result<Scenario, ScenarioError> {
 /// Parses the scenario text `text` of `file`, its `systems` of the kinds `kinds`: first the
 /// whole text with each entry's kind name only, then each entry as its kind's keywords.
 pub fn parse_with(file: &Path, text: &str, kinds: &Kinds) -> Result<Scenario, ScenarioError> {
+    parse_located(file, text, kinds, &Locator::new(text))
+}
+
+/// [`parse_with`], the text already indexed by `locator` (the loader keeps the same index
+/// to locate its later checks).
+fn parse_located(
+    file: &Path,
+    text: &str,
+    kinds: &Kinds,
+    locator: &Locator,
+) -> Result<Scenario, ScenarioError> {
     let located = |e: ron::error::SpannedError| {
         let p = e.span.start;
         let pos = locate::Position {
@@ -75,7 +86,6 @@ pub fn parse_with(file: &Path, text: &str, kinds: &Kinds) -> Result<Scenario, Sc
         ScenarioError::single(file, Some((at.line, at.col)), message)
     };
     let mut scenario = ron_options().from_str::<Scenario>(text).map_err(located)?;
-    let locator = Locator::new(text);
     for (k, name) in std::mem::take(&mut scenario.kind_names)
         .into_iter()
         .enumerate()
@@ -196,8 +206,8 @@ pub fn load_str_with(
     out_dir: Option<&Path>,
     kinds: &Kinds,
 ) -> Result<Loaded, ScenarioError> {
-    let scenario = parse_with(file, text, kinds)?;
     let locator = Locator::new(text);
+    let scenario = parse_located(file, text, kinds, &locator)?;
     let base = file.parent().unwrap_or(Path::new("")).to_path_buf();
     let out = out_dir
         .map(Path::to_path_buf)
