@@ -41,14 +41,37 @@ pub struct Sample {
     pub m: f64,
 }
 
-/// Sums per cell: count, mass, volume, m·v (3), m·v⊙v (3), r, m·ω (3), then, for the stress,
-/// m·v⊗v (6, symmetric) and the virial (6).
-/// Sums per cell: count, mass, particle volume, momentum (3), Σm·v² per component (3),
-/// Σradius, Σm·ω (3); with the stress also Σm·v⊗v (6) and Σvirial (6).
-const SUMS: usize = 25;
+/// Where each sum sits in a cell's row of sums: the sums every property is computed from.
+mod sum {
+    /// Σw: the deposit-weighted particle count.
+    pub const COUNT: usize = 0;
+    /// Σw·m, kg.
+    pub const MASS: usize = 1;
+    /// Σw·4/3·π·r³: the particle volume, m³.
+    pub const VOLUME: usize = 2;
+    /// Σw·m·v (3), kg·m/s.
+    pub const MOMENTUM: usize = 3;
+    /// Σw·m·vᵢ² per component (3), kg·m²/s².
+    pub const MOMENTUM_SQ: usize = 6;
+    /// Σw·r, m.
+    pub const RADIUS: usize = 9;
+    /// Σw·m·ω (3), kg·rad/s.
+    pub const SPIN: usize = 10;
+    /// Σw·m·v⊗v (6: xx yy zz xy xz yz), kg·m²/s²; kept only for the stress.
+    pub const KINETIC: usize = 13;
+    /// Σw·virial (6), J; kept only for the stress.
+    pub const VIRIAL: usize = 19;
+    /// Row width with the stress sums.
+    pub const WITH_STRESS: usize = 25;
+    /// Row width without them.
+    pub const WITHOUT_STRESS: usize = KINETIC;
+}
+
+/// Sums per cell with the stress.
+const SUMS: usize = sum::WITH_STRESS;
 
 /// Sums per cell without the stress.
-const SUMS_NO_STRESS: usize = 13;
+const SUMS_NO_STRESS: usize = sum::WITHOUT_STRESS;
 
 /// `4/3·π`: a sphere's volume over its radius cubed.
 const SPHERE_VOLUME: f64 = 4.0 / 3.0 * std::f64::consts::PI;
@@ -70,14 +93,15 @@ pub struct OutOfOrder;
 /// The pressure tensor `(Σm·v⊗v − M·u⊗u − Σvirial)/V` of one cell's sums (xx yy zz xy xz
 /// yz), Pa; zero for an empty cell.
 fn pressure_tensor(s: &[f64], volume: f64) -> [f64; 6] {
-    if !(s[1] > 0.0 && volume > 0.0) {
+    let mass = s[sum::MASS];
+    if !(mass > 0.0 && volume > 0.0) {
         return [0.0; 6];
     }
-    let u = [s[3] / s[1], s[4] / s[1], s[5] / s[1]];
+    let u: [f64; 3] = std::array::from_fn(|a| s[sum::MOMENTUM + a] / mass);
     let pairs = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
     let mut p = [0.0; 6];
     for (c, (a, b)) in pairs.into_iter().enumerate() {
-        p[c] = (s[13 + c] - s[1] * u[a] * u[b] - s[19 + c]) / volume;
+        p[c] = (s[sum::KINETIC + c] - mass * u[a] * u[b] - s[sum::VIRIAL + c]) / volume;
     }
     p
 }
@@ -167,30 +191,8 @@ impl Accumulator {
             let s = &self.sums[c * self.stride..(c + 1) * self.stride];
             let row = &mut out[c * layout.width..(c + 1) * layout.width];
             let v = volume * fraction[c];
-            let filled = s[1] > 0.0;
-            for (p, &o) in layout.properties.iter().zip(&layout.offsets) {
-                let per_mass = |a: usize| if filled { s[a] / s[1] } else { 0.0 };
-                match p {
-                    Property::Count => row[o] = s[0],
-                    Property::Mass => row[o] = s[1],
-                    Property::Vf => row[o] = if v > 0.0 { s[2] / v } else { 0.0 },
-                    Property::BulkDensity => row[o] = if v > 0.0 { s[1] / v } else { 0.0 },
-                    Property::Vel => (0..3).for_each(|a| row[o + a] = per_mass(3 + a)),
-                    Property::VelMsq => (0..3).for_each(|a| row[o + a] = per_mass(6 + a)),
-                    Property::Radius => row[o] = if s[0] > 0.0 { s[9] / s[0] } else { 0.0 },
-                    Property::Omega => (0..3).for_each(|a| row[o + a] = per_mass(10 + a)),
-                    Property::Stress => {
-                        let p = pressure_tensor(s, v);
-                        (0..6).for_each(|c| row[o + c] = -p[c]);
-                    }
-                    Property::Pressure => {
-                        let p = pressure_tensor(s, v);
-                        row[o] = (p[0] + p[1] + p[2]) / 3.0;
-                    }
-                    // From the particle windows, not from one evaluation's sums
-                    // (`crate::diffusivity`); written after.
-                    Property::Diffusivity => row[o..o + 3].fill(0.0),
-                }
+            for (&p, &o) in layout.properties.iter().zip(&layout.offsets) {
+                value(p, s, v, &mut row[o..o + p.components()]);
             }
         }
     }
@@ -233,12 +235,41 @@ impl Accumulator {
 
     /// Deposit-weighted mass of cell `c` after [`Accumulator::finish`], kg.
     pub fn mass(&self, c: usize) -> f64 {
-        self.sums[c * self.stride + 1]
+        self.sums[c * self.stride + sum::MASS]
     }
 
     /// Deposit-weighted particle count of cell `c` after [`Accumulator::finish`].
     pub fn count(&self, c: usize) -> f64 {
-        self.sums[c * self.stride]
+        self.sums[c * self.stride + sum::COUNT]
+    }
+}
+
+/// The formula of each property: its components `out` from one cell's sums `s` and the volume
+/// `v` of the cell that counts, m³. An empty cell gives zeros.
+fn value(p: Property, s: &[f64], v: f64, out: &mut [f64]) {
+    let (count, mass) = (s[sum::COUNT], s[sum::MASS]);
+    let per = |total: f64, of: f64| if of > 0.0 { total / of } else { 0.0 };
+    let per_mass = |at: usize, out: &mut [f64]| (0..3).for_each(|a| out[a] = per(s[at + a], mass));
+    match p {
+        Property::Count => out[0] = count,
+        Property::Mass => out[0] = mass,
+        Property::Vf => out[0] = per(s[sum::VOLUME], v),
+        Property::BulkDensity => out[0] = per(mass, v),
+        Property::Vel => per_mass(sum::MOMENTUM, out),
+        Property::VelMsq => per_mass(sum::MOMENTUM_SQ, out),
+        Property::Radius => out[0] = per(s[sum::RADIUS], count),
+        Property::Omega => per_mass(sum::SPIN, out),
+        Property::Stress => {
+            let p = pressure_tensor(s, v);
+            (0..6).for_each(|c| out[c] = -p[c]);
+        }
+        Property::Pressure => {
+            let p = pressure_tensor(s, v);
+            out[0] = (p[0] + p[1] + p[2]) / 3.0;
+        }
+        // From the particle windows, not from one evaluation's sums (`crate::diffusivity`);
+        // written after.
+        Property::Diffusivity => out.fill(0.0),
     }
 }
 
@@ -266,15 +297,15 @@ fn add_row<const S: usize>(sums: &mut [f64], k: usize, w: f64, p: &Sample, viria
         return;
     };
     let m = w * p.m;
-    s[0] += w;
-    s[1] += m;
-    s[2] += w * (SPHERE_VOLUME * (p.r * p.r * p.r));
+    s[sum::COUNT] += w;
+    s[sum::MASS] += m;
+    s[sum::VOLUME] += w * (SPHERE_VOLUME * (p.r * p.r * p.r));
     for a in 0..3 {
-        s[3 + a] += m * p.v[a];
-        s[6 + a] += m * p.v[a] * p.v[a];
-        s[10 + a] += m * p.w[a];
+        s[sum::MOMENTUM + a] += m * p.v[a];
+        s[sum::MOMENTUM_SQ + a] += m * p.v[a] * p.v[a];
+        s[sum::SPIN + a] += m * p.w[a];
     }
-    s[9] += w * p.r;
+    s[sum::RADIUS] += w * p.r;
     if S == SUMS {
         let v = p.v;
         let kin = [
@@ -286,8 +317,8 @@ fn add_row<const S: usize>(sums: &mut [f64], k: usize, w: f64, p: &Sample, viria
             v.y * v.z,
         ];
         for c in 0..6 {
-            s[13 + c] += m * kin[c];
-            s[19 + c] += w * virial[c];
+            s[sum::KINETIC + c] += m * kin[c];
+            s[sum::VIRIAL + c] += w * virial[c];
         }
     }
 }

@@ -121,7 +121,7 @@ impl EulerConfig {
             ));
         }
         Layout::new(&self.properties)
-            .map_err(|m| SimError::config(format!("{at}.properties"), m))?;
+            .map_err(|m| SimError::config(format!("{at}.properties"), m.to_string()))?;
         if self.properties.contains(&Property::Diffusivity) {
             if !self.properties.contains(&Property::Vel) {
                 return Err(SimError::config(
@@ -305,7 +305,7 @@ impl EulerField {
             crate::cells::bytes_per_cell(&c.properties, c.temporal.is_some(), c.steady.is_some()),
         )?;
         let layout = Layout::new(&c.properties)
-            .map_err(|m| SimError::config(format!("{at}.properties"), m))?;
+            .map_err(|m| SimError::config(format!("{at}.properties"), m.to_string()))?;
         let fraction = match (&c.region, c.cell_volume_correction) {
             (Some(r), VolumeCorrection::ByRegion) => region_fractions(&grid, r),
             _ => vec![1.0; grid.len()],

@@ -5,6 +5,7 @@
 use bevy_ecs::prelude::*;
 use glam::{DVec3, UVec3};
 
+pub use crate::property::components::*;
 use crate::{
     average::EulerField,
     grid::EulerGrid,
@@ -23,72 +24,10 @@ pub struct CellIndex(pub UVec3);
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
 pub struct CellCenter(pub DVec3);
 
-/// Particle count (deposition-weighted), -.
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
-pub struct CellCount(pub f64);
-
-/// Particle mass, kg.
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
-pub struct CellMass(pub f64);
-
-/// Solid volume fraction, -.
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
-pub struct CellVf(pub f64);
-
-/// Bulk density, kg/m³.
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
-pub struct CellBulkDensity(pub f64);
-
-/// Favre mean velocity, m/s (meaningless where the count is 0).
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
-pub struct CellVel(pub DVec3);
-
-/// Favre mean squared velocity per component, m²/s².
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
-pub struct CellVelMsq(pub DVec3);
-
-/// Mean radius, m.
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
-pub struct CellRadius(pub f64);
-
-/// Favre mean angular velocity, rad/s.
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
-pub struct CellOmega(pub DVec3);
-
-/// Stress tensor (xx, yy, zz, xy, xz, yz), negative in compression, Pa.
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
-pub struct CellStress(pub [f64; 6]);
-
-/// Mean pressure, positive in compression, Pa.
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
-pub struct CellPressure(pub f64);
-
-/// Self-diffusivity per component, m²/s.
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
-pub struct CellDiffusivity(pub DVec3);
-
 /// Temporal systems: the variance of every component, in the order of the system's
 /// properties (`vel` gives three).
 #[derive(Component, Clone, Debug, Default, PartialEq)]
 pub struct CellVariances(pub Vec<f64>);
-
-/// The cell components a system writes, in one query.
-pub type CellValues<'a> = (
-    &'a CellOf,
-    &'a CellIndex,
-    Option<&'a mut CellCount>,
-    Option<&'a mut CellMass>,
-    Option<&'a mut CellVf>,
-    Option<&'a mut CellBulkDensity>,
-    Option<&'a mut CellVel>,
-    Option<&'a mut CellVelMsq>,
-    Option<&'a mut CellRadius>,
-    Option<&'a mut CellOmega>,
-    Option<&'a mut CellStress>,
-    Option<&'a mut CellPressure>,
-    Option<&'a mut CellDiffusivity>,
-    Option<&'a mut CellVariances>,
-);
 
 /// Bytes one cell costs an averaging system of `properties` (with time averages when
 /// `temporal`, with steady-state detection when `steady`): its entity (the components, their
@@ -153,20 +92,8 @@ pub fn spawn_cells(
             CellIndex(grid.coords(k)),
             CellCenter(grid.center(k)),
         ));
-        for p in properties {
-            match p {
-                Property::Count => e.insert(CellCount::default()),
-                Property::Mass => e.insert(CellMass::default()),
-                Property::Vf => e.insert(CellVf::default()),
-                Property::BulkDensity => e.insert(CellBulkDensity::default()),
-                Property::Vel => e.insert(CellVel::default()),
-                Property::VelMsq => e.insert(CellVelMsq::default()),
-                Property::Radius => e.insert(CellRadius::default()),
-                Property::Omega => e.insert(CellOmega::default()),
-                Property::Stress => e.insert(CellStress::default()),
-                Property::Pressure => e.insert(CellPressure::default()),
-                Property::Diffusivity => e.insert(CellDiffusivity::default()),
-            };
+        for &p in properties {
+            insert_zeroed(p, &mut e);
         }
         if variances {
             e.insert(CellVariances(vec![0.0; width]));
@@ -201,20 +128,7 @@ pub fn write_values(
     cells: &mut Query<CellValues>,
 ) {
     // Offsets looked up once, not per cell.
-    let off = |p: Property| l.offset(p).unwrap_or(0);
-    let [
-        o_count,
-        o_mass,
-        o_vf,
-        o_bulk,
-        o_vel,
-        o_msq,
-        o_radius,
-        o_omega,
-        o_stress,
-        o_pressure,
-        o_diffusivity,
-    ] = Property::ALL.map(off);
+    let at = l.offsets_by_slot();
     // One cell's row, on the stack (a layout names each property once at most).
     let (mut stack, mut heap) = ([0.0; Layout::MAX_WIDTH], Vec::new());
     let r: &mut [f64] = if l.width <= Layout::MAX_WIDTH {
@@ -223,63 +137,14 @@ pub fn write_values(
         heap.resize(l.width, 0.0);
         &mut heap
     };
-    for (
-        of,
-        index,
-        count,
-        mass,
-        vf,
-        bulk,
-        vel,
-        vel_msq,
-        radius,
-        omega,
-        stress,
-        pressure,
-        diffusivity,
-        var,
-    ) in cells.iter_mut()
-    {
-        if of.0 != owner {
+    for mut cell in cells.iter_mut() {
+        if cell.of.0 != owner {
             continue;
         }
-        let c = grid.index(index.0);
+        let c = grid.index(cell.index.0);
         row(c, r);
-        let v3 = |o: usize| DVec3::new(r[o], r[o + 1], r[o + 2]);
-        if let Some(mut x) = count {
-            x.0 = r[o_count];
-        }
-        if let Some(mut x) = mass {
-            x.0 = r[o_mass];
-        }
-        if let Some(mut x) = vf {
-            x.0 = r[o_vf];
-        }
-        if let Some(mut x) = bulk {
-            x.0 = r[o_bulk];
-        }
-        if let Some(mut x) = vel {
-            x.0 = v3(o_vel);
-        }
-        if let Some(mut x) = vel_msq {
-            x.0 = v3(o_msq);
-        }
-        if let Some(mut x) = radius {
-            x.0 = r[o_radius];
-        }
-        if let Some(mut x) = omega {
-            x.0 = v3(o_omega);
-        }
-        if let Some(mut x) = stress {
-            x.0 = std::array::from_fn(|k| r[o_stress + k]);
-        }
-        if let Some(mut x) = pressure {
-            x.0 = r[o_pressure];
-        }
-        if let Some(mut x) = diffusivity {
-            x.0 = v3(o_diffusivity);
-        }
-        if let (Some(mut x), Some(variance)) = (var, &variance) {
+        cell.set_row(&at, r);
+        if let (Some(x), Some(variance)) = (&mut cell.variances, &variance) {
             for k in 0..l.width {
                 x.0[k] = variance(c, k);
             }
