@@ -1,5 +1,6 @@
 //! Cell averages against exact values (SPEC section 2): volume fractions of a lattice, a
-//! uniform velocity, a rigid rotation, the mass weighting of `vel`; cells as entities.
+//! uniform velocity (no variance, no granular temperature), a rigid rotation, the mass
+//! weighting of `vel`; cells as entities.
 
 use glam::{DVec3, UVec3};
 use grist::euler::{
@@ -10,7 +11,7 @@ use grist::prelude::*;
 
 mod common;
 
-const ALL: [Property; 11] = Property::ALL;
+const ALL: [Property; Property::ALL.len()] = Property::ALL;
 
 fn lattice_sim(deposition: Deposition) -> Simulation {
     let (materials, glass) = common::materials(common::bead(0.5, 0.5));
@@ -113,10 +114,11 @@ fn uniform_velocity_is_reproduced_with_zero_variance() {
     let u = DVec3::new(0.3, -1.2, 0.05);
     let s = random_samples(3000, |_| u);
     let (grid, l, out) = average(&s, Deposition::Center);
-    let (ov, om, oc) = (
+    let (ov, om, oc, ot) = (
         l.offset(Property::Vel).unwrap(),
         l.offset(Property::VelMsq).unwrap(),
         l.offset(Property::Count).unwrap(),
+        l.offset(Property::GranularTemperature).unwrap(),
     );
     let mut filled = 0;
     for c in 0..grid.len() {
@@ -135,6 +137,12 @@ fn uniform_velocity_is_reproduced_with_zero_variance() {
             let var = row[om + a] - row[ov + a] * row[ov + a];
             assert!(var.abs() <= 1e-14 * u[a] * u[a], "variance {var:e}");
         }
+        // No fluctuation, so no granular temperature (to round-off of |u|²).
+        assert!(
+            row[ot].abs() <= 1e-14 * u.length_squared(),
+            "T = {:e}",
+            row[ot]
+        );
     }
     assert_eq!(filled, grid.len());
 }

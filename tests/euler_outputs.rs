@@ -5,7 +5,7 @@
 use std::{path::Path, process::Command};
 
 use grist::euler::EulerField;
-use grist::io::state::SteadyStateFile;
+use grist::io::{problem::FileProblem, state::SteadyStateFile};
 use grist::scenario::{Runner, Silent};
 
 fn scenario(name: &str) -> std::path::PathBuf {
@@ -172,13 +172,15 @@ fn run_until_stops_where_the_converged_flag_flips_and_the_state_round_trips() {
     let bytes = std::fs::read(out.join("state/bed.state")).unwrap();
     let refuse = |b: Vec<u8>, what: &str| {
         let e = SteadyStateFile::from_bytes(&b).unwrap_err();
-        assert!(e.contains(what), "expected `{what}` in `{e}`");
+        assert!(e.to_string().contains(what), "expected `{what}` in `{e}`");
+        e
     };
-    refuse(bytes[..bytes.len() - 9].to_vec(), "truncated");
+    let e = refuse(bytes[..bytes.len() - 9].to_vec(), "truncated");
+    assert!(matches!(e, FileProblem::Length { .. }), "{e:?}");
     refuse(bytes[..10].to_vec(), "not a Grist state file");
     let mut flipped = bytes.clone();
     flipped[bytes.len() / 2] ^= 0x10;
-    refuse(flipped, "checksum");
+    assert_eq!(refuse(flipped, "checksum"), FileProblem::Checksum);
     let mut version = bytes.clone();
     version[8] = 9;
     refuse(version, "version 9");

@@ -196,7 +196,7 @@ fn damaged_restart_files_are_refused_with_a_clear_error() {
     for (name, bytes, message) in cases {
         if !["unfit", "missing", "other", "newer"].contains(&name) {
             let e = restart::from_bytes(&bytes).unwrap_err();
-            assert!(e.contains(message), "{name}: {e}");
+            assert!(e.to_string().contains(message), "{name}: {e}");
         }
         let file = dir.join(format!("{name}.restart"));
         std::fs::write(&file, &bytes).unwrap();

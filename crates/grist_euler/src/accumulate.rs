@@ -267,6 +267,15 @@ fn value(p: Property, s: &[f64], v: f64, out: &mut [f64]) {
             let p = pressure_tensor(s, v);
             out[0] = (p[0] + p[1] + p[2]) / 3.0;
         }
+        // ANCHOR: granular_temperature
+        Property::GranularTemperature => {
+            let fluctuation = |a: usize| {
+                let u = per(s[sum::MOMENTUM + a], mass);
+                per(s[sum::MOMENTUM_SQ + a], mass) - u * u
+            };
+            out[0] = (fluctuation(0) + fluctuation(1) + fluctuation(2)) / 3.0;
+        }
+        // ANCHOR_END: granular_temperature
         // From the particle windows, not from one evaluation's sums (`crate::diffusivity`);
         // written after.
         Property::Diffusivity => out.fill(0.0),
@@ -452,6 +461,30 @@ mod tests {
         acc.begin(g.len(), false);
         assert_eq!(acc.add(to, &samples[5], &[0.0; 6]), Ok(()));
         assert_eq!(acc.add(to, &samples[4], &[0.0; 6]), Err(OutOfOrder));
+    }
+
+    /// The granular temperature of one cell is the velocity fluctuation about its Favre mean
+    /// per degree of freedom: beads of 1 and 3 kg moving at (±1, 0, 2) m/s have `u = (−0.5,
+    /// 0, 2)`, `⟨v_x²⟩ = 1`, so `T = (1 − 0.25)/3 = 0.25` m²/s²; a cell moving as one body
+    /// has none (to round-off).
+    #[test]
+    fn the_granular_temperature_is_the_fluctuation_about_the_favre_mean() {
+        let layout = Layout::new(&[Property::GranularTemperature]).unwrap();
+        let at = DVec3::new(0.005, 0.005, 0.005);
+        let v = |vx| DVec3::new(vx, 0.0, 2.0);
+        let beads = [
+            sample(1, at, v(1.0), 1e-3, 1.0),
+            sample(2, at, v(-1.0), 1e-3, 3.0),
+        ];
+        let out = averaged(&beads, Deposition::Center, &layout);
+        assert!((out[0] - 0.25).abs() < 1e-15, "{out:?}");
+        assert_eq!(out[1], 0.0, "an empty cell: {out:?}");
+        let rigid = [
+            sample(1, at, v(0.3), 1e-3, 1.0),
+            sample(2, at, v(0.3), 1e-3, 3.0),
+        ];
+        let out = averaged(&rigid, Deposition::Center, &layout);
+        assert!(out[0].abs() < 1e-15, "{out:?}");
     }
 
     /// The stress of one cell: `-(Σ m·v⊗v − M·u⊗u − Σ virial)/V`. Two beads moving apart

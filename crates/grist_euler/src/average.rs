@@ -354,30 +354,7 @@ impl EulerField {
                 crate::saved::FIELD_VERSION,
                 crate::saved::FieldState { owner },
             )?;
-        let mut scalars = world.resource_mut::<GlobalScalars>();
-        let published = Published {
-            samples: temporal_system.then(|| scalars.register(format!("{at}.samples"))),
-            converged: c
-                .steady
-                .as_ref()
-                .map(|_| scalars.register(format!("{at}.converged"))),
-            ratios: match c.steady {
-                Some(_) => c
-                    .properties
-                    .iter()
-                    .map(|p| scalars.register(format!("{at}.{}.ratio", p.name())))
-                    .collect(),
-                None => Vec::new(),
-            },
-            proposed: if c.steady.is_some() && c.display_proposed_values {
-                c.properties
-                    .iter()
-                    .map(|p| scalars.register(format!("{at}.{}.proposed_variance", p.name())))
-                    .collect()
-            } else {
-                Vec::new()
-            },
-        };
+        let published = Published::register(&mut world.resource_mut::<GlobalScalars>(), c);
         world.entity_mut(owner).insert(published);
         if c.properties
             .iter()
@@ -420,6 +397,37 @@ pub struct Published {
     converged: Option<usize>,
     ratios: Vec<usize>,
     proposed: Vec<usize>,
+}
+
+impl Published {
+    /// Registers the scalars of the system `c`: `<id>.samples` for time averages,
+    /// `<id>.converged` and `<id>.<property>.ratio` for steady-state detection, and
+    /// `<id>.<property>.proposed_variance` when asked for.
+    fn register(scalars: &mut GlobalScalars, c: &EulerConfig) -> Self {
+        let at = &c.id;
+        let per_property = |scalars: &mut GlobalScalars, what: &str| -> Vec<usize> {
+            c.properties
+                .iter()
+                .map(|p| scalars.register(format!("{at}.{}.{what}", p.name())))
+                .collect()
+        };
+        let steady = c.steady.is_some();
+        Self {
+            samples: c
+                .temporal
+                .is_some()
+                .then(|| scalars.register(format!("{at}.samples"))),
+            converged: steady.then(|| scalars.register(format!("{at}.converged"))),
+            ratios: match steady {
+                true => per_property(scalars, "ratio"),
+                false => Vec::new(),
+            },
+            proposed: match steady && c.display_proposed_values {
+                true => per_property(scalars, "proposed_variance"),
+                false => Vec::new(),
+            },
+        }
+    }
 }
 
 /// The averaging system of the grid entity `owner`: on steps that are multiples of its

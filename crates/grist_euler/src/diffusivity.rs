@@ -33,7 +33,7 @@
 //!   the time a particle takes to cross the region of the flow it should describe.
 
 use glam::{DVec3, IVec3};
-use grist_core::Domain;
+use grist_core::{Domain, SimError};
 use serde::{Deserialize, Serialize};
 
 use bevy_ecs::system::Query;
@@ -368,24 +368,31 @@ pub fn interpolate(
 
 /// The window length in evaluations for `window` seconds (default
 /// [`DEFAULT_WINDOW_EVALUATIONS`] evaluations) of a system evaluating every `nevery` steps of
-/// `dt` seconds: the nearest whole number, or the error's reason when it is below 2.
-pub fn window_evaluations(window: Option<f64>, nevery: u64, dt: f64) -> Result<u64, String> {
+/// `dt` seconds: the nearest whole number. Below 2, or not a time, the error names the
+/// keyword `at`.
+pub fn window_evaluations(
+    window: Option<f64>,
+    nevery: u64,
+    dt: f64,
+    at: &str,
+) -> Result<u64, SimError> {
     let Some(t) = window else {
         return Ok(DEFAULT_WINDOW_EVALUATIONS);
     };
     let every = nevery as f64 * dt;
+    let refuse = |why: String| Err(SimError::config(at, why));
     if !(t.is_finite() && t > 0.0) {
-        return Err(format!("must be a time > 0 s, got {t}"));
+        return refuse(format!("must be a time > 0 s, got {t}"));
     }
     let w = (t / every).round();
     if w < 2.0 {
-        return Err(format!(
+        return refuse(format!(
             "must span at least two evaluations, 2 × nevery × `dt` = {} s, got {t} s",
             2.0 * every
         ));
     }
     if w > 1e9 {
-        return Err(format!(
+        return refuse(format!(
             "spans more than 1e9 evaluations of nevery × `dt` = {every} s, got {t} s"
         ));
     }
@@ -397,11 +404,11 @@ pub fn window_evaluations(window: Option<f64>, nevery: u64, dt: f64) -> Result<u
 pub(crate) fn tracks_for(
     world: &bevy_ecs::world::World,
     c: &crate::EulerConfig,
-) -> Result<Tracks, grist_core::SimError> {
+) -> Result<Tracks, SimError> {
     let dt = world
         .get_resource::<grist_core::SimClock>()
         .map_or(0.0, |c| c.dt);
-    let w = window_evaluations(c.diffusivity_window, c.nevery, dt)
-        .map_err(|m| grist_core::SimError::config(format!("{}.diffusivity_window", c.id), m))?;
+    let at = format!("{}.diffusivity_window", c.id);
+    let w = window_evaluations(c.diffusivity_window, c.nevery, dt, &at)?;
     Ok(Tracks::new(w))
 }

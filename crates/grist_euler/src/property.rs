@@ -191,6 +191,13 @@ properties! {
     /// of length `T` (`diffusivity_window`), deposited in the cell where the window started
     /// and weighted by the mass of the windows that ended (see [`crate::diffusivity`]).
     Diffusivity = 10, "diffusivity", Windows, CellDiffusivity(glam::DVec3), diffusivity;
+    // ANCHOR: granular_temperature
+    /// Granular temperature `T = (1/3)·Σ_i (⟨v_i²⟩ − u_i²)`, the mean squared velocity
+    /// fluctuation about the cell's Favre velocity `u` per degree of freedom (Favre means),
+    /// m²/s².
+    GranularTemperature = 11, "granular_temperature", Mass,
+        CellGranularTemperature(f64), granular_temperature;
+    // ANCHOR_END: granular_temperature
 }
 
 impl Property {
@@ -337,6 +344,7 @@ mod tests {
             (Property::Stress, 8),
             (Property::Pressure, 9),
             (Property::Diffusivity, 10),
+            (Property::GranularTemperature, 11),
         ];
         assert_eq!(
             written.len(),

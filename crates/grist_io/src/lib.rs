@@ -6,6 +6,7 @@
 pub mod atomic;
 pub mod dump;
 pub mod particles_csv;
+pub mod problem;
 pub mod pvd;
 pub mod read;
 pub mod residence;

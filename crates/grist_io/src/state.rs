@@ -27,7 +27,10 @@ use grist_euler::{
     cells::{CellValues, spawn_cells, write_values},
 };
 
-use crate::atomic::{output_error, write_atomic};
+use crate::{
+    atomic::{output_error, write_atomic},
+    problem::{FileProblem, ReadError},
+};
 
 /// The file magic.
 pub const MAGIC: &[u8; 8] = b"GRISTSS\0";
@@ -67,20 +70,15 @@ pub struct StoredState {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StateError {
     /// The file cannot be opened or read.
-    #[error("cannot read state file `{path}`: {message}")]
-    Io {
-        /// The file.
-        path: String,
-        /// The reason.
-        message: String,
-    },
+    #[error("cannot read state file: {0}")]
+    Io(#[from] ReadError),
     /// The file is not a Grist state file, is of another version, truncated or corrupt.
-    #[error("state file `{path}` is {what}")]
+    #[error("state file `{path}` is {problem}")]
     Invalid {
         /// The file.
         path: String,
         /// What is wrong.
-        what: String,
+        problem: FileProblem,
     },
 }
 
@@ -161,19 +159,16 @@ impl SteadyStateFile {
     pub fn read(path: &Path) -> Result<Self, StateError> {
         // A state file is read into arrays of about its own size.
         let limit = crate::read::limit_for(2, u64::MAX);
-        let bytes = crate::read::read_bounded(path, limit).map_err(|message| StateError::Io {
+        let bytes = crate::read::read_bounded(path, limit)?;
+        Self::from_bytes(&bytes).map_err(|problem| StateError::Invalid {
             path: path.display().to_string(),
-            message,
-        })?;
-        Self::from_bytes(&bytes).map_err(|what| StateError::Invalid {
-            path: path.display().to_string(),
-            what,
+            problem,
         })
     }
 
     /// Parses the bytes of a state file; the error says what is wrong. Never allocates more
     /// than the input's size.
-    pub fn from_bytes(bytes: &[u8]) -> Result<Self, String> {
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, FileProblem> {
         let (payload, version) =
             open_envelope_versions(bytes, MAGIC, OLDEST_VERSION..=VERSION, "state")?;
         let len = payload.len() as u64;
@@ -186,13 +181,14 @@ impl SteadyStateFile {
             .checked_mul(n.y as u64)
             .and_then(|c| c.checked_mul(n.z as u64))
             .filter(|c| *c >= 1 && *c <= len / 8)
-            .ok_or("corrupt (impossible grid dimensions)")? as usize;
+            .ok_or(FileProblem::corrupt("impossible grid dimensions"))?
+            as usize;
         if !(lo.is_finite() && h.is_finite() && h.min_element() > 0.0) {
-            return Err("corrupt (invalid grid origin or spacing)".into());
+            return Err(FileProblem::corrupt("invalid grid origin or spacing"));
         }
         let nprops = r.u32()? as usize;
         if nprops == 0 || nprops > Property::ALL.len() {
-            return Err(format!("corrupt ({nprops} properties)"));
+            return Err(FileProblem::corrupt(format!("{nprops} properties")));
         }
         let mut props = Vec::new();
         let mut favre_flags = Vec::new();
@@ -200,11 +196,11 @@ impl SteadyStateFile {
             let code = r.u8()?;
             let p = Property::from_code(code)
                 .filter(|p| version >= 2 || !p.windowed())
-                .ok_or(format!("corrupt (property code {code})"))?;
+                .ok_or_else(|| FileProblem::corrupt(format!("property code {code}")))?;
             props.push(p);
             favre_flags.push(r.u8()? != 0);
         }
-        let layout = Layout::new(&props).map_err(|m| format!("corrupt ({m})"))?;
+        let layout = Layout::new(&props).map_err(|m| FileProblem::corrupt(m.to_string()))?;
         let weighting_factor = r.f64()?;
         let samples = r.u64()?;
         let converged = r.u8()? != 0;
@@ -217,7 +213,7 @@ impl SteadyStateFile {
         };
         let needed = (cells + 2 * cells * w + windows) * 8;
         if r.b.len() - r.at != needed {
-            return Err("corrupt (array lengths do not match the grid)".into());
+            return Err(FileProblem::corrupt("array lengths do not match the grid"));
         }
         temporal.mass = r.f64s(cells)?;
         temporal.acc = r.f64s(cells * w)?;
@@ -239,31 +235,31 @@ struct Reader<'a> {
 }
 
 impl Reader<'_> {
-    fn take(&mut self, n: usize) -> Result<&[u8], String> {
+    fn take(&mut self, n: usize) -> Result<&[u8], FileProblem> {
         let s = self
             .b
             .get(self.at..self.at + n)
-            .ok_or_else(|| "truncated".to_string())?;
+            .ok_or(FileProblem::Truncated)?;
         self.at += n;
         Ok(s)
     }
-    fn u8(&mut self) -> Result<u8, String> {
+    fn u8(&mut self) -> Result<u8, FileProblem> {
         Ok(self.take(1)?[0])
     }
-    fn u32(&mut self) -> Result<u32, String> {
+    fn u32(&mut self) -> Result<u32, FileProblem> {
         Ok(u32::from_le_bytes(
             self.take(4)?.try_into().unwrap_or_default(),
         ))
     }
-    fn u64(&mut self) -> Result<u64, String> {
+    fn u64(&mut self) -> Result<u64, FileProblem> {
         Ok(u64::from_le_bytes(
             self.take(8)?.try_into().unwrap_or_default(),
         ))
     }
-    fn f64(&mut self) -> Result<f64, String> {
+    fn f64(&mut self) -> Result<f64, FileProblem> {
         Ok(f64::from_bits(self.u64()?))
     }
-    fn f64s(&mut self, n: usize) -> Result<Vec<f64>, String> {
+    fn f64s(&mut self, n: usize) -> Result<Vec<f64>, FileProblem> {
         let raw = self.take(n * 8)?;
         Ok(raw
             .chunks_exact(8)
@@ -312,8 +308,8 @@ pub fn open_envelope<'a>(
     bytes: &'a [u8],
     magic: &[u8; 8],
     version: u32,
-    what: &str,
-) -> Result<&'a [u8], String> {
+    what: &'static str,
+) -> Result<&'a [u8], FileProblem> {
     open_envelope_versions(bytes, magic, version..=version, what).map(|(p, _)| p)
 }
 
@@ -323,34 +319,31 @@ pub fn open_envelope_versions<'a>(
     bytes: &'a [u8],
     magic: &[u8; 8],
     versions: std::ops::RangeInclusive<u32>,
-    what: &str,
-) -> Result<(&'a [u8], u32), String> {
+    what: &'static str,
+) -> Result<(&'a [u8], u32), FileProblem> {
     if bytes.len() < 20 || &bytes[..8] != magic {
-        return Err(format!("not a Grist {what} file (bad magic)"));
+        return Err(FileProblem::NotGrist { what });
     }
     let found = u32::from_le_bytes(bytes[8..12].try_into().unwrap_or_default());
     if !versions.contains(&found) {
-        let reads = if versions.start() == versions.end() {
-            format!("version {}", versions.end())
-        } else {
-            format!("versions {} to {}", versions.start(), versions.end())
-        };
-        return Err(format!(
-            "of layout version {found}; this build reads {reads}"
-        ));
+        return Err(FileProblem::Version {
+            found,
+            oldest: *versions.start(),
+            newest: *versions.end(),
+        });
     }
     let len = u64::from_le_bytes(bytes[12..20].try_into().unwrap_or_default());
     let rest = bytes.len() as u64 - 20;
     if len.checked_add(8) != Some(rest) {
-        return Err(format!(
-            "truncated or padded: the header announces {len} payload bytes, the file has {}",
-            rest.saturating_sub(8)
-        ));
+        return Err(FileProblem::Length {
+            announced: len,
+            found: rest.saturating_sub(8),
+        });
     }
     let payload = &bytes[20..20 + len as usize];
     let sum = u64::from_le_bytes(bytes[20 + len as usize..].try_into().unwrap_or_default());
     if fnv1a(payload) != sum {
-        return Err("corrupt (checksum mismatch)".into());
+        return Err(FileProblem::Checksum);
     }
     Ok((payload, found))
 }

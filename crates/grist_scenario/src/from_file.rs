@@ -90,7 +90,7 @@ fn read_capped(file: &Path, at: &str, cx: &mut Context) -> Option<String> {
     let text = match grist_io::read::read_text_bounded(file, limit) {
         Ok(t) => t,
         Err(e) => {
-            cx.problem(at, e);
+            cx.problem(at, e.to_string());
             return None;
         }
     };

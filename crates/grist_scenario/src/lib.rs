@@ -189,7 +189,7 @@ pub fn load_with(
     kinds: &Kinds,
 ) -> Result<Loaded, ScenarioError> {
     let text = grist_io::read::read_text_bounded(file, MAX_SCENARIO_BYTES)
-        .map_err(|e| ScenarioError::single(file, None, e))?;
+        .map_err(|e| ScenarioError::single(file, None, e.to_string()))?;
     load_str_with(file, &text, out_dir, kinds)
 }
 

@@ -315,87 +315,23 @@ impl Scanner {
 
     /// The value at the cursor, its nested values indexed under `path`.
     fn value_body(&mut self, path: &str) {
-        let path = path.to_owned();
         match self.peek() {
-            Some('(') => self.parens(&path),
-            Some('[') => {
-                self.bump();
-                let mut k = 0;
-                loop {
-                    self.skip_space();
-                    match self.peek() {
-                        Some(']') | None => {
-                            self.bump();
-                            break;
-                        }
-                        Some(',') => {
-                            self.bump();
-                        }
-                        _ => {
-                            self.value(format!("{path}[{k}]"));
-                            k += 1;
-                        }
-                    }
-                }
-            }
-            Some('{') => {
-                self.bump();
-                loop {
-                    self.skip_space();
-                    match self.peek() {
-                        Some('}') | None => {
-                            self.bump();
-                            break;
-                        }
-                        Some(',') => {
-                            self.bump();
-                        }
-                        Some('"') => {
-                            let key = self.string();
-                            self.skip_space();
-                            if self.peek() == Some(':') {
-                                self.bump();
-                            }
-                            self.value(join(&path, &key));
-                        }
-                        _ => {
-                            // A non-string key: index it by its text.
-                            let key = self.ident();
-                            if key.is_empty() {
-                                self.bump();
-                                continue;
-                            }
-                            self.skip_space();
-                            if self.peek() == Some(':') {
-                                self.bump();
-                            }
-                            self.value(join(&path, &key));
-                        }
-                    }
-                }
-            }
+            Some('(') => self.parens(path),
+            Some('[') => self.list(path),
+            Some('{') => self.map(path),
             Some('"') => {
                 self.string();
             }
             Some('r') if matches!(self.peek_at(1), Some('"') | Some('#')) => {
                 self.string();
             }
-            Some('\'') => {
-                self.bump();
-                while let Some(c) = self.bump() {
-                    if c == '\\' {
-                        self.bump();
-                    } else if c == '\'' {
-                        break;
-                    }
-                }
-            }
+            Some('\'') => self.char_literal(),
             Some(c) if c.is_alphabetic() || c == '_' => {
                 self.ident();
                 self.skip_space();
                 if self.peek() == Some('(') {
                     // A struct name, an enum variant or `Some`: transparent.
-                    self.parens(&path);
+                    self.parens(path);
                 }
             }
             Some(_) => {
@@ -408,6 +344,72 @@ impl Scanner {
                 }
             }
             None => {}
+        }
+    }
+
+    /// `[ ... ]`: elements indexed `path[k]`.
+    fn list(&mut self, path: &str) {
+        self.bump();
+        let mut k = 0;
+        loop {
+            self.skip_space();
+            match self.peek() {
+                Some(']') | None => {
+                    self.bump();
+                    break;
+                }
+                Some(',') => {
+                    self.bump();
+                }
+                _ => {
+                    self.value(format!("{path}[{k}]"));
+                    k += 1;
+                }
+            }
+        }
+    }
+
+    /// `{ ... }`: entries indexed `path.key`, by a string key or by a key's text.
+    fn map(&mut self, path: &str) {
+        self.bump();
+        loop {
+            self.skip_space();
+            let key = match self.peek() {
+                Some('}') | None => {
+                    self.bump();
+                    break;
+                }
+                Some(',') => {
+                    self.bump();
+                    continue;
+                }
+                Some('"') => self.string(),
+                _ => {
+                    let key = self.ident();
+                    if key.is_empty() {
+                        self.bump();
+                        continue;
+                    }
+                    key
+                }
+            };
+            self.skip_space();
+            if self.peek() == Some(':') {
+                self.bump();
+            }
+            self.value(join(path, &key));
+        }
+    }
+
+    /// `'c'`: a character literal, escapes included.
+    fn char_literal(&mut self) {
+        self.bump();
+        while let Some(c) = self.bump() {
+            if c == '\\' {
+                self.bump();
+            } else if c == '\'' {
+                break;
+            }
         }
     }
 

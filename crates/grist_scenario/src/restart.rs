@@ -21,7 +21,10 @@ use grist_core::{
     SimError, SimStatus, Torque, Velocity,
     saved::{Restored, StateError, apply_sections, check_sections, save_sections},
 };
-use grist_io::state::{open_envelope, seal_envelope};
+use grist_io::{
+    problem::{FileProblem, ReadError},
+    state::{open_envelope, seal_envelope},
+};
 use serde::{Deserialize, Serialize};
 
 /// The magic number of restart files.
@@ -191,17 +194,38 @@ pub fn to_bytes(r: &Restart) -> Result<Vec<u8>, SimError> {
 }
 
 /// Reads a restart file's bytes; the error says what is wrong with them.
-pub fn from_bytes(bytes: &[u8]) -> Result<Restart, String> {
+pub fn from_bytes(bytes: &[u8]) -> Result<Restart, FileProblem> {
     let payload = open_envelope(bytes, &MAGIC, VERSION, "restart")?;
-    let text = std::str::from_utf8(payload).map_err(|_| "corrupt (payload is not text)")?;
-    ron::from_str(text).map_err(|e| format!("corrupt ({e})"))
+    let text =
+        std::str::from_utf8(payload).map_err(|_| FileProblem::corrupt("payload is not text"))?;
+    ron::from_str(text).map_err(|e| FileProblem::corrupt(e.to_string()))
+}
+
+/// A restart file that cannot be read, or whose bytes are wrong.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ReadRestartError {
+    /// The file cannot be read.
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    /// Its bytes are not a good restart file.
+    #[error("restart file `{path}` is {problem}")]
+    Invalid {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        problem: FileProblem,
+    },
 }
 
 /// Reads the restart file `path`.
-pub fn read(path: &Path) -> Result<Restart, String> {
+pub fn read(path: &Path) -> Result<Restart, ReadRestartError> {
     // The RON text is parsed into a state several times its size.
     let bytes = grist_io::read::read_bounded(path, grist_io::read::limit_for(8, u64::MAX))?;
-    from_bytes(&bytes).map_err(|e| format!("restart file `{}` is {e}", path.display()))
+    from_bytes(&bytes).map_err(|problem| ReadRestartError::Invalid {
+        path: path.display().to_string(),
+        problem,
+    })
 }
 
 /// The `Restart(every, path)` system: a restart file every `every` steps, replacing the

@@ -123,7 +123,7 @@ impl Runner {
                 }],
             ))
         };
-        let saved = restart::read(file).map_err(invalid)?;
+        let saved = restart::read(file).map_err(|e| invalid(e.to_string()))?;
         let out = out.map_or_else(|| saved.out_dir.clone(), Path::to_path_buf);
         let loaded = crate::load_str_with(
             &saved.scenario_file,

@@ -252,7 +252,6 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
     state
         .plan
         .make(&state.first, &state.nbr, threads, state.builds);
-    let plan = &mut state.plan;
     let shared = Shared {
         b: &state.bodies,
         first: &state.first,
@@ -263,115 +262,189 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
         model,
         dt,
     };
-
     // Phase 1: crossing pairs.
-    if !plan.cross_k.is_empty() {
-        let mut chunks = Vec::with_capacity(plan.ranges.len());
-        let (mut out, mut shear) = (&mut plan.cross_out[..], &mut state.shear[..]);
-        let mut shear_at = 0usize;
-        for (c, &(a, b)) in plan.ranges.iter().enumerate() {
-            let (p0, p1) = (
-                plan.cross_start[c] as usize,
-                plan.cross_start[c + 1] as usize,
-            );
-            let (o0, o1) = out.split_at_mut(p1 - p0);
-            let (k0, k1) = (shared.first[a] as usize, shared.first[b] as usize);
-            debug_assert_eq!(k0, shear_at);
-            let (s0, s1) = shear.split_at_mut(k1 - k0);
-            chunks.push(CrossChunk {
-                k: &plan.cross_k[p0..p1],
-                i: &plan.cross_i[p0..p1],
-                out: o0,
-                shear: s0,
-                shear_base: k0,
-            });
-            (out, shear, shear_at) = (o1, s1, k1);
-        }
-        threads.run_chunks(chunks, |c| {
-            for ((&k, &i), o) in c.k.iter().zip(c.i).zip(c.out.iter_mut()) {
-                let j = shared.nbr[k as usize] as usize;
-                *o = shared
-                    .contact(i as usize, j, &mut c.shear[k as usize - c.shear_base])
-                    .unwrap_or_default();
-            }
-        });
-    }
-
+    cross_pairs(&mut state.plan, &mut state.shear, &shared, threads);
     // Phase 2: every chunk in slot order.
-    let nw = walls.len();
-    let mut chunks = Vec::with_capacity(plan.ranges.len());
     if VIRIAL {
         state.virial.clear();
         state.virial.resize(n, [0.0; 6]);
     }
-    {
-        let (mut f, mut t) = (&mut state.f[..], &mut state.t[..]);
-        let mut w = &mut state.virial[..];
-        let (mut sh, mut ws) = (&mut state.shear[..], &mut state.wall_shear[..]);
-        for (c, &(a, b)) in plan.ranges.iter().enumerate() {
-            let (f0, f1) = f.split_at_mut(b - a);
-            let (t0, t1) = t.split_at_mut(b - a);
-            let (v0, v1) = if VIRIAL {
-                w.split_at_mut(b - a)
-            } else {
-                (&mut [][..], w)
-            };
-            w = v1;
-            let np = (shared.first[b] - shared.first[a]) as usize;
-            let (s0, s1) = sh.split_at_mut(np);
-            let (w0, w1) = ws.split_at_mut((b - a) * nw);
-            let (p0, p1) = (
-                plan.cross_start[c] as usize,
-                plan.cross_start[c + 1] as usize,
-            );
-            chunks.push(SlotChunk {
-                start: a,
-                f: f0,
-                t: t0,
-                w: v0,
-                shear: s0,
-                wall_shear: w0,
-                cross_k: &plan.cross_k[p0..p1],
-                cross_base: p0,
-            });
-            (f, t, sh, ws) = (f1, t1, s1, w1);
+    let slots = Slots {
+        f: &mut state.f,
+        t: &mut state.t,
+        virial: &mut state.virial,
+        shear: &mut state.shear,
+        wall_shear: &mut state.wall_shear,
+    };
+    let chunks = slot_chunks::<VIRIAL>(&state.plan, &shared, slots);
+    let crossed = Crossed::of(&state.plan);
+    threads.run_chunks(chunks, |mut c| {
+        c.fold_reactions::<VIRIAL>(&shared, &crossed);
+        c.own_pairs::<VIRIAL>(&shared, crossed.out);
+    });
+}
+
+/// Phase 1: the pairs that cross into a later chunk, each computed by the chunk of its first
+/// slot into `plan.cross_out`, in parallel.
+fn cross_pairs(plan: &mut ChunkPlan, shear: &mut [DVec3], shared: &Shared, threads: Threads) {
+    if plan.cross_k.is_empty() {
+        return;
+    }
+    let mut chunks = Vec::with_capacity(plan.ranges.len());
+    let (mut out, mut shear) = (&mut plan.cross_out[..], shear);
+    let mut shear_at = 0usize;
+    for (c, &(a, b)) in plan.ranges.iter().enumerate() {
+        let (p0, p1) = (
+            plan.cross_start[c] as usize,
+            plan.cross_start[c + 1] as usize,
+        );
+        let (o0, o1) = out.split_at_mut(p1 - p0);
+        let (k0, k1) = (shared.first[a] as usize, shared.first[b] as usize);
+        debug_assert_eq!(k0, shear_at);
+        let (s0, s1) = shear.split_at_mut(k1 - k0);
+        chunks.push(CrossChunk {
+            k: &plan.cross_k[p0..p1],
+            i: &plan.cross_i[p0..p1],
+            out: o0,
+            shear: s0,
+            shear_base: k0,
+        });
+        (out, shear, shear_at) = (o1, s1, k1);
+    }
+    threads.run_chunks(chunks, |c| {
+        for ((&k, &i), o) in c.k.iter().zip(c.i).zip(c.out.iter_mut()) {
+            let j = shared.nbr[k as usize] as usize;
+            *o = shared
+                .contact(i as usize, j, &mut c.shear[k as usize - c.shear_base])
+                .unwrap_or_default();
+        }
+    });
+}
+
+/// The per-slot arrays phase 2 writes, before they are split into chunks.
+struct Slots<'a> {
+    f: &'a mut [DVec3],
+    t: &'a mut [DVec3],
+    /// Empty unless `VIRIAL`.
+    virial: &'a mut [Sym6],
+    shear: &'a mut [DVec3],
+    wall_shear: &'a mut [DVec3],
+}
+
+/// Splits the per-slot arrays along the plan's slot ranges: one [`SlotChunk`] per range.
+fn slot_chunks<'a, const VIRIAL: bool>(
+    plan: &'a ChunkPlan,
+    shared: &Shared,
+    slots: Slots<'a>,
+) -> Vec<SlotChunk<'a>> {
+    let nw = shared.walls.len();
+    let mut chunks = Vec::with_capacity(plan.ranges.len());
+    let Slots {
+        mut f,
+        mut t,
+        virial: mut w,
+        shear: mut sh,
+        wall_shear: mut ws,
+    } = slots;
+    for (c, &(a, b)) in plan.ranges.iter().enumerate() {
+        let (f0, f1) = f.split_at_mut(b - a);
+        let (t0, t1) = t.split_at_mut(b - a);
+        let (v0, v1) = if VIRIAL {
+            w.split_at_mut(b - a)
+        } else {
+            (&mut [][..], w)
+        };
+        w = v1;
+        let np = (shared.first[b] - shared.first[a]) as usize;
+        let (s0, s1) = sh.split_at_mut(np);
+        let (w0, w1) = ws.split_at_mut((b - a) * nw);
+        let (p0, p1) = (
+            plan.cross_start[c] as usize,
+            plan.cross_start[c + 1] as usize,
+        );
+        chunks.push(SlotChunk {
+            start: a,
+            f: f0,
+            t: t0,
+            w: v0,
+            shear: s0,
+            wall_shear: w0,
+            cross_k: &plan.cross_k[p0..p1],
+            cross_base: p0,
+        });
+        (f, t, sh, ws) = (f1, t1, s1, w1);
+    }
+    chunks
+}
+
+/// The results of phase 1 as phase 2 reads them.
+struct Crossed<'a> {
+    /// Result of each crossing pair.
+    out: &'a [PairResult],
+    /// `rev[rev_first[j]..rev_first[j+1]]`: the crossing pairs whose second slot is `j`.
+    rev_first: &'a [u32],
+    rev: &'a [u32],
+    /// The first slot of each crossing pair.
+    i: &'a [u32],
+}
+
+impl<'a> Crossed<'a> {
+    fn of(plan: &'a ChunkPlan) -> Self {
+        Self {
+            out: &plan.cross_out,
+            rev_first: &plan.xrev_first,
+            rev: &plan.xrev,
+            i: &plan.cross_i,
         }
     }
-    let (cross_out, xrev_first, xrev) = (&plan.cross_out[..], &plan.xrev_first[..], &plan.xrev[..]);
-    let plan_cross_i = &plan.cross_i[..];
-    threads.run_chunks(chunks, |c| {
-        let a = c.start;
-        let pair_base = shared.first[a] as usize;
-        // Reactions from crossing pairs of earlier chunks come first (lowest slots).
-        for (lj, (f, t)) in c.f.iter_mut().zip(c.t.iter_mut()).enumerate() {
+}
+
+impl SlotChunk<'_> {
+    /// Starts each slot's force with the reactions of the crossing pairs of earlier chunks
+    /// (the lowest slots come first, as serially).
+    #[inline]
+    fn fold_reactions<const VIRIAL: bool>(&mut self, shared: &Shared, crossed: &Crossed) {
+        let a = self.start;
+        for (lj, (f, t)) in self.f.iter_mut().zip(self.t.iter_mut()).enumerate() {
             let (mut fj, mut tj, mut wj) = (DVec3::ZERO, DVec3::ZERO, [0.0; 6]);
-            for &p in &xrev[xrev_first[a + lj] as usize..xrev_first[a + lj + 1] as usize] {
-                let o = &cross_out[p as usize];
+            let at = crossed.rev_first[a + lj] as usize..crossed.rev_first[a + lj + 1] as usize;
+            for &p in &crossed.rev[at] {
+                let o = &crossed.out[p as usize];
                 fj += o.fj;
                 tj += o.tj;
                 if VIRIAL {
-                    let i = plan_cross_i[p as usize] as usize;
+                    let i = crossed.i[p as usize] as usize;
                     add6(&mut wj, o.virials(shared.b[i].r, shared.b[a + lj].r).1);
                 }
             }
             *f = fj;
             *t = tj;
             if VIRIAL {
-                c.w[lj] = wj;
+                self.w[lj] = wj;
             }
         }
+    }
+
+    /// Adds each slot's own pairs in list order (a crossing pair's result from phase 1, its
+    /// reaction left to the later chunk; any other pair's reaction added to its second slot
+    /// here), then its walls.
+    #[inline]
+    fn own_pairs<const VIRIAL: bool>(&mut self, shared: &Shared, cross_out: &[PairResult]) {
+        let a = self.start;
+        let pair_base = shared.first[a] as usize;
+        let nw = shared.walls.len();
         let mut cursor = 0usize;
-        for li in 0..c.f.len() {
+        for li in 0..self.f.len() {
             let i = a + li;
-            let (mut fi, mut ti) = (c.f[li], c.t[li]);
-            let mut wi = if VIRIAL { c.w[li] } else { [0.0; 6] };
+            let (mut fi, mut ti) = (self.f[li], self.t[li]);
+            let mut wi = if VIRIAL { self.w[li] } else { [0.0; 6] };
             let ri = if VIRIAL { shared.b[i].r } else { 0.0 };
             let (k0, k1) = (shared.first[i] as usize, shared.first[i + 1] as usize);
             for k in k0..k1 {
                 let j = shared.nbr[k] as usize;
-                let (o, w_i) = if c.cross_k.get(cursor) == Some(&(k as u32)) {
+                let (o, w_i) = if self.cross_k.get(cursor) == Some(&(k as u32)) {
                     // Computed in phase 1; its reaction on `j` is folded in by `j`'s chunk.
-                    let o = cross_out[c.cross_base + cursor];
+                    let o = cross_out[self.cross_base + cursor];
                     cursor += 1;
                     let w_i = if VIRIAL {
                         o.virials(ri, shared.b[j].r).0
@@ -380,16 +453,16 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
                     };
                     (o, w_i)
                 } else {
-                    let Some(o) = shared.contact(i, j, &mut c.shear[k - pair_base]) else {
+                    let Some(o) = shared.contact(i, j, &mut self.shear[k - pair_base]) else {
                         continue;
                     };
-                    c.f[j - a] += o.fj;
-                    c.t[j - a] += o.tj;
+                    self.f[j - a] += o.fj;
+                    self.t[j - a] += o.tj;
                     let mut w_i = [0.0; 6];
                     if VIRIAL {
                         let w_j;
                         (w_i, w_j) = o.virials(ri, shared.b[j].r);
-                        add6(&mut c.w[j - a], w_j);
+                        add6(&mut self.w[j - a], w_j);
                     }
                     (o, w_i)
                 };
@@ -405,16 +478,16 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
                     &mut fi,
                     &mut ti,
                     &mut wi,
-                    &mut c.wall_shear[li * nw..(li + 1) * nw],
+                    &mut self.wall_shear[li * nw..(li + 1) * nw],
                 );
             }
-            c.f[li] = fi;
-            c.t[li] = ti;
+            self.f[li] = fi;
+            self.t[li] = ti;
             if VIRIAL {
-                c.w[li] = wi;
+                self.w[li] = wi;
             }
         }
-    });
+    }
 }
 
 #[cfg(test)]

@@ -33,59 +33,155 @@ pub(crate) fn rebuild(
 ) -> Result<Vec<u32>, SimError> {
     let n = rows.len();
     let r_max = rows.iter().map(|g| g.r).fold(0.0, f64::max);
-    let cell = (2.0 * r_max + skin).max(f64::MIN_POSITIVE);
-    if let Some((a, range, l)) = super::periodic_axis_too_short(domain, r_max, skin)
-        && n > 0
-    {
-        return Err(SimError::config(
+    check_range(domain, r_max, skin, n)?;
+    let bins = Bins::of(rows, domain, (2.0 * r_max + skin).max(f64::MIN_POSITIVE));
+    let old = Old {
+        first: std::mem::take(&mut state.first),
+        nbr: std::mem::take(&mut state.nbr),
+        shear: std::mem::take(&mut state.shear),
+        wall_shear: std::mem::take(&mut state.wall_shear),
+        n_walls: state.n_walls,
+    };
+    let (slot_of_row, old_slot) = fill_slots(state, rows, &bins.order, old.len());
+    let search = Search {
+        b: &state.bodies,
+        coords: &bins.coords,
+        order: &bins.order,
+        old_slot: &old_slot,
+        cell_start: &bins.cell_start,
+        grid: &bins.grid,
+        image: domain.image(),
+        skin,
+        old_first: &old.first,
+        old_nbr: &old.nbr,
+        old_shear: &old.shear,
+    };
+    (state.first, state.nbr, state.shear) = search.all(n, threads);
+    state.wall_shear = old.wall_history(&old_slot, n_walls);
+    state.n_walls = n_walls;
+    state.f.clear();
+    state.f.resize(n, DVec3::ZERO);
+    state.t.clear();
+    state.t.resize(n, DVec3::ZERO);
+    state.x_build.clear();
+    state.x_build.extend(state.bodies.iter().map(|b| b.x));
+    state.grid = Some(bins.grid);
+    state.builds += 1;
+    Ok(slot_of_row)
+}
+
+/// Refuses a periodic axis shorter than twice the contact range `2·r_max + skin` (a pair
+/// would meet itself or the same partner twice).
+fn check_range(domain: &Domain, r_max: f64, skin: f64, n: usize) -> Result<(), SimError> {
+    match super::periodic_axis_too_short(domain, r_max, skin) {
+        Some((a, range, l)) if n > 0 => Err(SimError::config(
             "domain",
             format!(
                 "a periodic axis must be longer than twice the contact range 2·r_max + skin = {range:e} m (axis {a} is {l:e} m)"
             ),
-        ));
+        )),
+        _ => Ok(()),
     }
-    let (lo, hi) = rows
-        .iter()
-        .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), g| {
-            (lo.min(g.x), hi.max(g.x))
-        });
-    let (lo, hi) = if n == 0 {
-        (domain.lo, domain.hi)
-    } else {
-        (lo, hi)
-    };
-    let grid = CellGrid::covering(domain, lo, hi, cell, (4 * n).max(64));
-    let coords: Vec<[i64; 3]> = rows.iter().map(|g| grid.coords(g.x)).collect();
-    // Slot order: by cell, then by id (a counting sort by cell, stable over rows in id order),
-    // so that it does not depend on the order entities are stored in.
-    let mut by_id: Vec<u32> = (0..n as u32).collect();
-    if !rows.windows(2).all(|w| w[0].id < w[1].id) {
-        by_id.sort_unstable_by_key(|&k| rows[k as usize].id);
-    }
-    let mut cell_start = vec![0u32; grid.len() + 1];
-    for c in &coords {
-        cell_start[grid.index(*c) + 1] += 1;
-    }
-    for c in 0..grid.len() {
-        cell_start[c + 1] += cell_start[c];
-    }
-    let mut order = vec![0u32; n];
-    {
+}
+
+/// The rows binned into the cells of a grid: the slot order is by cell, then by id.
+struct Bins {
+    grid: CellGrid,
+    /// Each row's cell coordinates.
+    coords: Vec<[i64; 3]>,
+    /// `order[cell_start[c]..cell_start[c+1]]`: the rows of cell `c`.
+    cell_start: Vec<u32>,
+    /// The rows in slot order.
+    order: Vec<u32>,
+}
+
+impl Bins {
+    /// Bins `rows` into cells of side `cell`, m, over their bounding box (the domain when
+    /// there are none): a counting sort by cell, stable over rows in id order, so that the
+    /// order does not depend on the order entities are stored in.
+    fn of(rows: &[Gathered], domain: &Domain, cell: f64) -> Self {
+        let n = rows.len();
+        let (lo, hi) = if n == 0 {
+            (domain.lo, domain.hi)
+        } else {
+            rows.iter()
+                .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), g| {
+                    (lo.min(g.x), hi.max(g.x))
+                })
+        };
+        let grid = CellGrid::covering(domain, lo, hi, cell, (4 * n).max(64));
+        let coords: Vec<[i64; 3]> = rows.iter().map(|g| grid.coords(g.x)).collect();
+        let mut by_id: Vec<u32> = (0..n as u32).collect();
+        if !rows.windows(2).all(|w| w[0].id < w[1].id) {
+            by_id.sort_unstable_by_key(|&k| rows[k as usize].id);
+        }
+        let mut cell_start = vec![0u32; grid.len() + 1];
+        for c in &coords {
+            cell_start[grid.index(*c) + 1] += 1;
+        }
+        for c in 0..grid.len() {
+            cell_start[c + 1] += cell_start[c];
+        }
+        let mut order = vec![0u32; n];
         let mut fill = cell_start.clone();
         for &k in &by_id {
             let c = grid.index(coords[k as usize]);
             order[fill[c] as usize] = k;
             fill[c] += 1;
         }
+        Self {
+            grid,
+            coords,
+            cell_start,
+            order,
+        }
+    }
+}
+
+/// The lists of the previous build, whose histories carry over.
+struct Old {
+    first: Vec<u32>,
+    nbr: Vec<u32>,
+    shear: Vec<DVec3>,
+    wall_shear: Vec<DVec3>,
+    n_walls: usize,
+}
+
+impl Old {
+    /// Number of slots of the previous build.
+    fn len(&self) -> usize {
+        self.first.len().saturating_sub(1)
     }
 
-    let old_first = std::mem::take(&mut state.first);
-    let old_nbr = std::mem::take(&mut state.nbr);
-    let old_shear = std::mem::take(&mut state.shear);
-    let old_wall_shear = std::mem::take(&mut state.wall_shear);
-    let old_n_walls = state.n_walls;
-    let old_len = old_first.len().saturating_sub(1);
+    /// The wall histories of the new slots: each follows its particle from its old slot
+    /// (none when the walls changed).
+    fn wall_history(&self, old_slot: &[u32], n_walls: usize) -> Vec<DVec3> {
+        let n = old_slot.len();
+        let mut wall_shear = vec![DVec3::ZERO; n * n_walls];
+        if self.n_walls != n_walls {
+            return wall_shear;
+        }
+        for (s, &o) in old_slot.iter().enumerate() {
+            if o != u32::MAX {
+                let o = o as usize;
+                wall_shear[s * n_walls..(s + 1) * n_walls]
+                    .copy_from_slice(&self.wall_shear[o * n_walls..(o + 1) * n_walls]);
+            }
+        }
+        wall_shear
+    }
+}
 
+/// Fills the slots of `state` (ids, entities, bodies) in `order`. Returns each row's new
+/// slot, and each slot's slot in the previous build of `old_len` slots (`u32::MAX` for a
+/// particle that had none).
+fn fill_slots(
+    state: &mut ContactState,
+    rows: &[Gathered],
+    order: &[u32],
+    old_len: usize,
+) -> (Vec<u32>, Vec<u32>) {
+    let n = rows.len();
     let mut slot_of_row = vec![0u32; n];
     let mut old_slot = vec![u32::MAX; n];
     state.ids.clear();
@@ -94,11 +190,9 @@ pub(crate) fn rebuild(
     for (s, &k) in order.iter().enumerate() {
         let g = &rows[k as usize];
         slot_of_row[k as usize] = s as u32;
-        old_slot[s] = if (g.old_slot as usize) < old_len {
-            g.old_slot
-        } else {
-            u32::MAX
-        };
+        if (g.old_slot as usize) < old_len {
+            old_slot[s] = g.old_slot;
+        }
         state.ids.push(g.id);
         state.entities.push(g.entity);
         state.bodies.push(Body {
@@ -110,71 +204,7 @@ pub(crate) fn rebuild(
             mat: g.mat,
         });
     }
-    // Pair search, in parallel over contiguous slot ranges, concatenated in slot order.
-    let search = Search {
-        b: &state.bodies,
-        coords: &coords,
-        order: &order,
-        old_slot: &old_slot,
-        cell_start: &cell_start,
-        grid: &grid,
-        image: domain.image(),
-        skin,
-        old_first: &old_first,
-        old_nbr: &old_nbr,
-        old_shear: &old_shear,
-    };
-    let chunks = if threads.is_serial() {
-        1
-    } else {
-        threads.0 * 4
-    };
-    let mut outs: Vec<SearchOut> = (0..chunks)
-        .map(|c| SearchOut {
-            range: (n * c / chunks, n * (c + 1) / chunks),
-            ..SearchOut::default()
-        })
-        .collect();
-    threads.run_chunks(outs.iter_mut().collect(), |out| search.run(out));
-    let mut first = Vec::with_capacity(n + 1);
-    first.push(0u32);
-    let total: usize = outs.iter().map(|o| o.nbr.len()).sum();
-    let mut nbr = Vec::with_capacity(total);
-    let mut shear = Vec::with_capacity(total);
-    for o in &outs {
-        let base = nbr.len() as u32;
-        first.extend(o.ends.iter().map(|e| base + e));
-        nbr.extend_from_slice(&o.nbr);
-        shear.extend_from_slice(&o.shear);
-    }
-
-    // Wall history follows its particle.
-    let mut wall_shear = vec![DVec3::ZERO; n * n_walls];
-    if old_n_walls == n_walls {
-        for s in 0..n {
-            let o = old_slot[s];
-            if o != u32::MAX {
-                let o = o as usize;
-                wall_shear[s * n_walls..(s + 1) * n_walls]
-                    .copy_from_slice(&old_wall_shear[o * n_walls..(o + 1) * n_walls]);
-            }
-        }
-    }
-
-    state.first = first;
-    state.nbr = nbr;
-    state.shear = shear;
-    state.wall_shear = wall_shear;
-    state.n_walls = n_walls;
-    state.f.clear();
-    state.f.resize(n, DVec3::ZERO);
-    state.t.clear();
-    state.t.resize(n, DVec3::ZERO);
-    state.x_build.clear();
-    state.x_build.extend(state.bodies.iter().map(|b| b.x));
-    state.grid = Some(grid);
-    state.builds += 1;
-    Ok(slot_of_row)
+    (slot_of_row, old_slot)
 }
 
 /// What the pair search reads.
@@ -203,6 +233,35 @@ struct SearchOut {
 }
 
 impl Search<'_> {
+    /// The pair search of `n` slots, in parallel over contiguous slot ranges, concatenated in
+    /// slot order: the CSR offsets, the partners and their carried histories.
+    fn all(&self, n: usize, threads: Threads) -> (Vec<u32>, Vec<u32>, Vec<DVec3>) {
+        let chunks = if threads.is_serial() {
+            1
+        } else {
+            threads.0 * 4
+        };
+        let mut outs: Vec<SearchOut> = (0..chunks)
+            .map(|c| SearchOut {
+                range: (n * c / chunks, n * (c + 1) / chunks),
+                ..SearchOut::default()
+            })
+            .collect();
+        threads.run_chunks(outs.iter_mut().collect(), |out| self.run(out));
+        let mut first = Vec::with_capacity(n + 1);
+        first.push(0u32);
+        let total: usize = outs.iter().map(|o| o.nbr.len()).sum();
+        let mut nbr = Vec::with_capacity(total);
+        let mut shear = Vec::with_capacity(total);
+        for o in &outs {
+            let base = nbr.len() as u32;
+            first.extend(o.ends.iter().map(|e| base + e));
+            nbr.extend_from_slice(&o.nbr);
+            shear.extend_from_slice(&o.shear);
+        }
+        (first, nbr, shear)
+    }
+
     fn run(&self, out: &mut SearchOut) {
         let mut stencil = [0usize; 27];
         let (mut count, mut cell) = (0, None);

@@ -4,6 +4,7 @@
 
 use bevy_ecs::{component::Component, resource::Resource};
 use glam::DVec3;
+use grist_core::saved::Unfit;
 
 use crate::grid::CellGrid;
 
@@ -83,7 +84,7 @@ impl ContactState {
     /// Checks that the arrays fit together (as a state read from a file must before it is
     /// used): one body, force, torque and build position per slot, a CSR list over the slots
     /// with partners in range and one history per pair, one history per (slot, wall).
-    pub fn check_consistency(&self) -> Result<(), String> {
+    pub fn check_consistency(&self) -> Result<(), Unfit> {
         let n = self.ids.len();
         let same = [
             self.bodies.len(),
@@ -92,7 +93,7 @@ impl ContactState {
             self.x_build.len(),
         ];
         if same.iter().any(|&l| l != n) {
-            return Err(format!("contact arrays of lengths {same:?} for {n} slots"));
+            return Err(format!("contact arrays of lengths {same:?} for {n} slots").into());
         }
         if n > 0 || !self.first.is_empty() {
             if self.first.len() != n + 1 || self.first[0] != 0 {

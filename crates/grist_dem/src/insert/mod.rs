@@ -300,101 +300,144 @@ fn place_random(
     (placed, placed_volume)
 }
 
-/// Startup insertion: runs every non-pour command in order.
+/// Startup insertion: runs every non-pour command in order. The first that fails stops the
+/// run with its error.
 pub fn insert_initial(world: &mut World) {
     let commands = world.resource::<Insertions>().commands.clone();
     let seed = world.resource::<SimSeed>().0;
     for (k, cmd) in commands.iter().enumerate() {
         let mut rng = CounterRng::new(seed, k as u64, 0, RngStream::Insertion);
-        match cmd {
+        let done = match cmd {
             Insert::Pack {
                 region,
                 target,
                 template,
                 max_attempts,
             } => {
-                let (count, volume, wanted) = match *target {
-                    PackTarget::Count(n) => (Some(n as u64), None, format!("{n} particles")),
-                    PackTarget::VolumeFraction(f) => (
-                        None,
-                        Some(f * region.volume()),
-                        format!("volume fraction {f}"),
-                    ),
-                };
-                let (placed, placed_volume) = place_random(
-                    world,
-                    &mut rng,
+                let pack = Pack {
                     region,
+                    target: *target,
                     template,
-                    count,
-                    volume,
-                    *max_attempts,
-                );
-                let short =
-                    count.is_some_and(|c| placed < c) || volume.is_some_and(|v| placed_volume < v);
-                if short && count.is_some() {
-                    world.resource_mut::<SimStatus>().fail(SimError::config(
-                        format!("insert[{k}].count"),
-                        format!(
-                            "cannot fit {wanted} in the region: placed {placed} after {max_attempts} attempts per requested particle (random sequential packing jams near volume fraction 0.35); enlarge the region, lower the count or raise max_attempts"
-                        ),
-                    ));
-                    return;
-                }
-                if short {
-                    // As LIGGGHTS: a volume fraction is filled as far as random packing goes.
-                    world.resource_mut::<SimStatus>().warnings.push(format!(
-                        "insert[{k}]: placed {placed} particles, short of {wanted}, after {max_attempts} attempts per requested particle"
-                    ));
-                }
+                    max_attempts: *max_attempts,
+                };
+                pack.insert(world, k, &mut rng)
             }
             Insert::Lattice {
                 region,
                 spacing,
                 template,
             } => {
-                let (lo, hi) = region.bounds();
-                let n = ((hi - lo) / *spacing).floor().as_ivec3();
-                for k3 in 0..n.z.max(0) {
-                    for j in 0..n.y.max(0) {
-                        for i in 0..n.x.max(0) {
-                            let x =
-                                lo + (DVec3::new(i as f64, j as f64, k3 as f64) + 0.5) * *spacing;
-                            let r = template.radius.sample(&mut rng);
-                            if region.contains_ball(x, r) {
-                                spawn_particle(world, &template.particle(x, r));
-                            }
-                        }
-                    }
-                }
+                insert_lattice(world, &mut rng, region, *spacing, template);
+                Ok(())
             }
-            Insert::Particles(list) => {
-                let taken: std::collections::HashSet<u64> = world
-                    .query::<&ParticleId>()
-                    .iter(world)
-                    .map(|i| i.0)
-                    .collect();
-                if let Some((j, p)) = list
-                    .iter()
-                    .enumerate()
-                    .find(|(_, p)| p.id.is_some_and(|i| taken.contains(&i)))
-                {
-                    world.resource_mut::<SimStatus>().fail(SimError::config(
-                        format!("insert[{k}].particles[{j}].id"),
-                        format!(
-                            "id {} is already used by another particle",
-                            p.id.unwrap_or(0)
-                        ),
-                    ));
-                    return;
-                }
-                for p in list {
-                    spawn_particle(world, p);
-                }
-            }
-            Insert::Pour { .. } => {}
+            Insert::Particles(list) => insert_list(world, k, list),
+            Insert::Pour { .. } => Ok(()),
+        };
+        if let Err(e) = done {
+            world.resource_mut::<SimStatus>().fail(e);
+            return;
         }
     }
+}
+
+/// An `Insert::Pack` command.
+struct Pack<'a> {
+    region: &'a Region,
+    target: PackTarget,
+    template: &'a Template,
+    max_attempts: usize,
+}
+
+impl Pack<'_> {
+    /// Packs the region at random (command `k`). Short of a count, the error names
+    /// `insert[k].count`; short of a volume fraction, a warning says how short (as LIGGGHTS:
+    /// a volume fraction is filled as far as random packing goes).
+    fn insert(&self, world: &mut World, k: usize, rng: &mut CounterRng) -> Result<(), SimError> {
+        let (count, volume, wanted) = match self.target {
+            PackTarget::Count(n) => (Some(n as u64), None, format!("{n} particles")),
+            PackTarget::VolumeFraction(f) => (
+                None,
+                Some(f * self.region.volume()),
+                format!("volume fraction {f}"),
+            ),
+        };
+        let max_attempts = self.max_attempts;
+        let (placed, placed_volume) = place_random(
+            world,
+            rng,
+            self.region,
+            self.template,
+            count,
+            volume,
+            max_attempts,
+        );
+        let short = count.is_some_and(|c| placed < c) || volume.is_some_and(|v| placed_volume < v);
+        if short && count.is_some() {
+            return Err(SimError::config(
+                format!("insert[{k}].count"),
+                format!(
+                    "cannot fit {wanted} in the region: placed {placed} after {max_attempts} attempts per requested particle (random sequential packing jams near volume fraction 0.35); enlarge the region, lower the count or raise max_attempts"
+                ),
+            ));
+        }
+        if short {
+            world.resource_mut::<SimStatus>().warnings.push(format!(
+                "insert[{k}]: placed {placed} particles, short of {wanted}, after {max_attempts} attempts per requested particle"
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Fills the region's bounding box with a cubic lattice of `spacing`, m, keeping the sites
+/// whose ball (of a radius drawn from the template) lies inside the region.
+fn insert_lattice(
+    world: &mut World,
+    rng: &mut CounterRng,
+    region: &Region,
+    spacing: f64,
+    template: &Template,
+) {
+    let (lo, hi) = region.bounds();
+    let n = ((hi - lo) / spacing).floor().as_ivec3();
+    for k in 0..n.z.max(0) {
+        for j in 0..n.y.max(0) {
+            for i in 0..n.x.max(0) {
+                let x = lo + (DVec3::new(i as f64, j as f64, k as f64) + 0.5) * spacing;
+                let r = template.radius.sample(rng);
+                if region.contains_ball(x, r) {
+                    spawn_particle(world, &template.particle(x, r));
+                }
+            }
+        }
+    }
+}
+
+/// Spawns the listed particles (command `k`); an id already taken is refused by
+/// `insert[k].particles[j].id` before any is spawned.
+fn insert_list(world: &mut World, k: usize, list: &[ParticleSpec]) -> Result<(), SimError> {
+    let taken: std::collections::HashSet<u64> = world
+        .query::<&ParticleId>()
+        .iter(world)
+        .map(|i| i.0)
+        .collect();
+    if let Some((j, p)) = list
+        .iter()
+        .enumerate()
+        .find(|(_, p)| p.id.is_some_and(|i| taken.contains(&i)))
+    {
+        return Err(SimError::config(
+            format!("insert[{k}].particles[{j}].id"),
+            format!(
+                "id {} is already used by another particle",
+                p.id.unwrap_or(0)
+            ),
+        ));
+    }
+    for p in list {
+        spawn_particle(world, p);
+    }
+    Ok(())
 }
 
 /// Pours the particles due by now for every `Pour` command (neighbour phase, before the
