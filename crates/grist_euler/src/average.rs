@@ -494,6 +494,31 @@ pub fn average_cells(
     }
 }
 
+/// A particle as the averaging sees it, with its contact virial (J) when `stress`.
+#[inline]
+fn sample_of(
+    (id, x, v, w, r, m, slot): bevy_ecs::query::QueryItem<'_, '_, Particle>,
+    stress: bool,
+    slot_virials: &[[f64; 6]],
+) -> (Sample, [f64; 6]) {
+    let virial = if stress {
+        slot.and_then(|s| slot_virials.get(s.0 as usize))
+            .copied()
+            .unwrap_or_default()
+    } else {
+        [0.0; 6]
+    };
+    let p = Sample {
+        id: id.0,
+        x: x.0,
+        v: v.0,
+        w: w.0,
+        r: r.0,
+        m: m.0,
+    };
+    (p, virial)
+}
+
 /// One evaluation: average (streamed from the query when it yields particles in id order,
 /// gathered and sorted otherwise), and (temporal systems) add the sample.
 fn evaluate(
@@ -505,33 +530,7 @@ fn evaluate(
     let slot_virials = kernel_virials.unwrap_or(&f.slot_virials);
     let stress = f.layout.needs_stress();
     let to = Deposit::new(&f.grid, f.config.deposition, stress);
-    let sample = |(id, x, v, w, r, m, slot): (
-        &ParticleId,
-        &Position,
-        &Velocity,
-        &Omega,
-        &Radius,
-        &Mass,
-        Option<&ContactSlot>,
-    ),
-                  slot_virials: &[[f64; 6]]| {
-        let virial = if stress {
-            slot.and_then(|s| slot_virials.get(s.0 as usize))
-                .copied()
-                .unwrap_or_default()
-        } else {
-            [0.0; 6]
-        };
-        let p = Sample {
-            id: id.0,
-            x: x.0,
-            v: v.0,
-            w: w.0,
-            r: r.0,
-            m: m.0,
-        };
-        (p, virial)
-    };
+    let sample = |item, slot_virials: &[[f64; 6]]| sample_of(item, stress, slot_virials);
     let region = f.config.region.as_ref();
     let inside = |x: &Position| region.is_none_or(|reg| reg.contains(x.0));
     let acc = &mut f.accumulator;
