@@ -1,6 +1,7 @@
 //! Seeded insertion: random non-overlapping packing, lattices, pouring at a rate, and explicit
 //! particle lists.
 
+mod covered;
 pub mod memory;
 mod order;
 mod overlap;
@@ -242,11 +243,19 @@ pub fn spawn_particle(world: &mut World, p: &ParticleSpec) -> Entity {
         .id()
 }
 
-fn existing_index<'d>(world: &mut World, domain: &'d Domain, r_new: f64) -> OverlapIndex<'d> {
+/// The particles already in the world, indexed for new spheres of `radius` drawn with centres
+/// in `region`.
+fn existing_index<'d>(
+    world: &mut World,
+    domain: &'d Domain,
+    region: &Region,
+    radius: &RadiusDistribution,
+) -> OverlapIndex<'d> {
     let mut q = world.query::<(&Position, &Radius)>();
     let rows: Vec<(DVec3, f64)> = q.iter(world).map(|(x, r)| (x.0, r.0)).collect();
-    let r_max = rows.iter().map(|p| p.1).fold(r_new, f64::max);
-    let mut index = OverlapIndex::new(domain, r_max);
+    let r_max = rows.iter().map(|p| p.1).fold(radius.max(), f64::max);
+    let (lo, hi) = region.bounds();
+    let mut index = OverlapIndex::new(domain, r_max).with_cover(lo, hi, radius.min());
     for (x, r) in rows {
         index.add(x, r);
     }
@@ -268,7 +277,7 @@ fn place_random(
     max_attempts: usize,
 ) -> (u64, f64) {
     let domain = *world.resource::<Domain>();
-    let mut index = existing_index(world, &domain, template.radius.max());
+    let mut index = existing_index(world, &domain, region, &template.radius);
     let requested = count
         .unwrap_or_else(|| (volume.unwrap_or(0.0) / template.radius.mean_volume()).ceil() as u64);
     let mut budget = requested.saturating_mul(max_attempts as u64);
