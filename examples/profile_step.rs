@@ -106,6 +106,7 @@ fn main() -> anyhow::Result<()> {
                 diffusivity_window: None,
                 diffusivity_reference: None,
             },
+            id,
         )?;
         let average = world.register_system((move || owner).pipe(average_cells));
         let stress = world

@@ -3,6 +3,7 @@
 mod common;
 
 use common::*;
+use grist::euler::{CellSize, Deposition, EulerConfig, EulerPlugin, Property, VolumeCorrection};
 use grist::prelude::*;
 
 fn one_particle(dt: f64, m: Material) -> Result<Simulation, SimError> {
@@ -142,6 +143,42 @@ fn bad_insertion_names_field() {
         .unwrap();
     assert!(
         matches!(&err, SimError::Config { field, .. } if field == "insert[0].volume_fraction"),
+        "{err}"
+    );
+}
+
+/// A library user's plugin reports its keywords under its id (the scenario's under
+/// `systems[k]`, `tests/scenarios/bad`), both from the plugin itself.
+#[test]
+fn a_plugin_built_from_code_names_its_keywords_under_its_id() {
+    let (materials, _) = materials(bead(0.5, 0.5));
+    let err = Simulation::builder()
+        .dt(1e-6)
+        .domain(Domain::new(DVec3::ZERO, DVec3::splat(0.01), [false; 3]))
+        .plugin(DemPlugin {
+            materials,
+            walls: vec![],
+            insert: vec![],
+        })
+        .plugin(EulerPlugin(EulerConfig {
+            id: "cells".into(),
+            nevery: 1,
+            cell_size: CellSize::Relative(2.0),
+            region: None,
+            properties: vec![Property::Vf],
+            deposition: Deposition::Center,
+            cell_volume_correction: VolumeCorrection::Off,
+            temporal: None,
+            steady: None,
+            display_proposed_values: false,
+            diffusivity_window: None,
+            diffusivity_reference: None,
+        }))
+        .build()
+        .err()
+        .expect("no particles to take the cell size from");
+    assert!(
+        matches!(&err, SimError::Config { field, .. } if field == "cells.cell_size_relative"),
         "{err}"
     );
 }

@@ -12,14 +12,18 @@ use bevy_ecs::{
 
 use crate::{StepSystems, simulation::SimPlugin};
 
-/// How the schedule report names a plugin: its kind (a scenario's system kind, or the
-/// plugin's type) and its id, if it has one.
+/// How the schedule report and the errors name a plugin: its kind (a scenario's system kind,
+/// or the plugin's type), its id, if it has one, and where its keywords were written, if they
+/// were (a scenario's `systems[k]`).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct PluginLabel {
     /// The kind (`TemporalAverage`, `Dem`, ...).
     pub kind: String,
     /// The id, if any.
     pub id: Option<String>,
+    /// The path of the plugin's keywords in the configuration that made it (`systems[3]`), if
+    /// any; its errors name their fields under it.
+    pub path: Option<String>,
 }
 
 impl PluginLabel {
@@ -28,7 +32,28 @@ impl PluginLabel {
         Self {
             kind: kind.into(),
             id: id.map(str::to_owned),
+            path: None,
         }
+    }
+
+    /// The label with the id `id`.
+    pub fn with_id(mut self, id: &str) -> Self {
+        self.id = Some(id.to_owned());
+        self
+    }
+
+    /// The label with its keywords at `path` (`systems[3]`).
+    pub fn at(mut self, path: impl Into<String>) -> Self {
+        self.path = Some(path.into());
+        self
+    }
+
+    /// What the plugin's configuration errors name their fields under: the path, else the id,
+    /// else the kind (`systems[3].nevery`, `drum.nevery`, `Gravity.g`).
+    pub fn keywords(&self) -> &str {
+        (self.path.as_deref())
+            .or(self.id.as_deref())
+            .unwrap_or(&self.kind)
     }
 
     /// The label named after the type `T`: the last segment of its path, less a `Plugin`

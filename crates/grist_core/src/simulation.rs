@@ -189,6 +189,13 @@ impl Simulation {
         }
     }
 
+    /// Where the plugin being built has its keywords ([`PluginLabel::keywords`]): a plugin's
+    /// configuration errors name a field `f` as `{at}.f`, so a scenario's error names
+    /// `systems[3].f` and a library user's `my_id.f` without anyone rewriting them.
+    pub fn at(&self) -> String {
+        (self.labels.get(self.plugin)).map_or_else(String::new, |l| l.keywords().to_owned())
+    }
+
     /// Reads the built [`SimStep`] schedule into the [`BuiltSchedule`] resource.
     fn record_schedule(&mut self) {
         let step = SimStep.intern();
@@ -431,6 +438,39 @@ mod tests {
                 line("PostForce", "Push", None),
                 line("PostForce", "Push", Some("c")),
             ]
+        );
+    }
+
+    /// A plugin that refuses its `every` keyword, named under [`Simulation::at`].
+    struct Refuse;
+
+    impl SimPlugin for Refuse {
+        fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
+            Err(SimError::config(
+                format!("{}.every", sim.at()),
+                "must be >= 1",
+            ))
+        }
+    }
+
+    /// A plugin's errors name its keywords under its label's path, else its id, else its
+    /// kind: the caller that labelled it is never asked to rewrite the message.
+    #[test]
+    fn a_plugin_names_its_keywords_under_its_label() {
+        let field = |plugin: Labelled<Refuse>| match Simulation::builder().plugin(plugin).build() {
+            Err(SimError::Config { field, .. }) => field,
+            other => panic!("expected a configuration error, got {:?}", other.err()),
+        };
+        let label = PluginLabel::of::<Refuse>();
+        let with = |label: PluginLabel| Labelled {
+            label,
+            plugin: Refuse,
+        };
+        assert_eq!(field(with(label.clone())), "Refuse.every");
+        assert_eq!(field(with(label.clone().with_id("mix"))), "mix.every");
+        assert_eq!(
+            field(with(label.with_id("mix").at("systems[3]"))),
+            "systems[3].every"
         );
     }
 }

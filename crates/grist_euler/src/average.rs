@@ -5,8 +5,8 @@ use bevy_ecs::prelude::*;
 use bevy_ecs::system::SystemParam;
 use glam::DVec3;
 use grist_core::{
-    GlobalScalars, Mass, Omega, ParticleId, Position, Radius, SimClock, SimError, SimPlugin,
-    SimStep, Simulation, StepSystems, Velocity,
+    GlobalScalars, Mass, Omega, ParticleId, PluginLabel, Position, Radius, SimClock, SimError,
+    SimPlugin, SimStep, Simulation, StepSystems, Velocity,
 };
 use grist_dem::{
     ContactConfig, ContactState, Region,
@@ -282,8 +282,13 @@ fn region_fractions(grid: &EulerGrid, region: &Region) -> Vec<f64> {
 }
 
 impl SimPlugin for EulerPlugin {
+    fn label(&self) -> PluginLabel {
+        PluginLabel::of::<Self>().with_id(&self.0.id)
+    }
+
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
-        let owner = EulerField::spawn(sim.world_mut(), &self.0)?;
+        let at = sim.at();
+        let owner = EulerField::spawn(sim.world_mut(), &self.0, &at)?;
         sim.add_systems_in(
             SimStep,
             StepSystems::Measure,
@@ -295,11 +300,11 @@ impl SimPlugin for EulerPlugin {
 
 impl EulerField {
     /// Spawns the grid entity of the averaging system `c` (with its cell entities and its
-    /// published scalars) and returns it; the caller schedules [`average_cells`] for it.
-    pub fn spawn(world: &mut World, c: &EulerConfig) -> Result<Entity, SimError> {
-        let at = c.id.clone();
-        c.validate(&at)?;
-        let grid = EulerGrid::for_world(world, c.cell_size, c.region.as_ref(), &at)?;
+    /// published scalars) and returns it; the caller schedules [`average_cells`] for it. Its
+    /// errors name the keywords under `at` ([`Simulation::at`]).
+    pub fn spawn(world: &mut World, c: &EulerConfig, at: &str) -> Result<Entity, SimError> {
+        c.validate(at)?;
+        let grid = EulerGrid::for_world(world, c.cell_size, c.region.as_ref(), at)?;
         grid.check_memory(
             &format!("{at}.{}", c.cell_size.keyword()),
             crate::cells::bytes_per_cell(&c.properties, c.temporal.is_some(), c.steady.is_some()),
@@ -319,7 +324,7 @@ impl EulerField {
             .as_ref()
             .map(|st| Steady::new(grid.len(), &layout, st.clone()));
         let tracks = match layout.has(Property::Diffusivity) {
-            true => Some(crate::diffusivity::tracks_for(world, c)?),
+            true => Some(crate::diffusivity::tracks_for(world, c, at)?),
             false => None,
         };
         let windows = if tracks.is_some() { grid.len() } else { 0 };

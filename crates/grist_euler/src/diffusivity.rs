@@ -400,15 +400,16 @@ pub fn window_evaluations(
 }
 
 /// The particle windows of the averaging system `c`'s `Diffusivity`, `diffusivity_window`
-/// long (in evaluations at the world's time step); an error names `<id>.diffusivity_window`.
+/// long (in evaluations at the world's time step); an error names `<at>.diffusivity_window`.
 pub(crate) fn tracks_for(
     world: &bevy_ecs::world::World,
     c: &crate::EulerConfig,
+    at: &str,
 ) -> Result<Tracks, SimError> {
     let dt = world
         .get_resource::<grist_core::SimClock>()
         .map_or(0.0, |c| c.dt);
-    let at = format!("{}.diffusivity_window", c.id);
+    let at = format!("{at}.diffusivity_window");
     let w = window_evaluations(c.diffusivity_window, c.nevery, dt, &at)?;
     Ok(Tracks::new(w))
 }

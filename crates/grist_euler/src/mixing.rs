@@ -10,10 +10,10 @@
 //! whatever the cell counts.
 
 use bevy_ecs::prelude::*;
-use grist_core::Region;
 use grist_core::{
     GlobalScalars, Group, Position, SimClock, SimError, SimPlugin, SimStep, Simulation, StepSystems,
 };
+use grist_core::{PluginLabel, Region};
 
 use crate::{average::CellSize, grid::EulerGrid};
 
@@ -125,13 +125,18 @@ pub fn lacey(counts: &[[u32; 2]], min_count: u32) -> f64 {
 pub struct MixingPlugin(pub MixingConfig);
 
 impl SimPlugin for MixingPlugin {
+    fn label(&self) -> PluginLabel {
+        PluginLabel::of::<Self>().with_id(&self.0.id)
+    }
+
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         let c = &self.0;
-        c.validate(&c.id)?;
+        let at = sim.at();
+        c.validate(&at)?;
         let world = sim.world_mut();
-        let grid = EulerGrid::for_world(world, c.cell_size, c.region.as_ref(), &c.id)?;
+        let grid = EulerGrid::for_world(world, c.cell_size, c.region.as_ref(), &at)?;
         grid.check_memory(
-            &format!("{}.{}", c.id, c.cell_size.keyword()),
+            &format!("{at}.{}", c.cell_size.keyword()),
             std::mem::size_of::<[u32; 2]>() as f64,
         )?;
         let scalar = world

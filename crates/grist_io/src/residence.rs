@@ -7,11 +7,11 @@
 use std::{collections::BTreeMap, path::PathBuf};
 
 use bevy_ecs::prelude::*;
-use grist_core::Region;
 use grist_core::{
     GlobalScalars, Group, ParticleId, Position, SimClock, SimError, SimPlugin, SimStatus, SimStep,
     Simulation, StepSystems,
 };
+use grist_core::{PluginLabel, Region};
 
 use crate::{
     atomic::append_whole,
@@ -75,9 +75,13 @@ pub struct ResidenceRecorder {
 pub struct ResidencePlugin(pub ResidenceConfig);
 
 impl SimPlugin for ResidencePlugin {
+    fn label(&self) -> PluginLabel {
+        PluginLabel::of::<Self>().with_id(&self.0.id)
+    }
+
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         let c = &self.0;
-        c.validate(&c.id)?;
+        c.validate(&sim.at())?;
         let world = sim.world_mut();
         let mut scalars = world.resource_mut::<GlobalScalars>();
         let ids = [

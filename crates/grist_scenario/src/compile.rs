@@ -360,7 +360,7 @@ fn compile_systems(s: &Scenario, cx: &mut Context) -> Vec<Labelled<Arc<dyn SimPl
             cx.claim_id(&at, id);
         }
         if let Some(plugin) = spec.plugin(&at, cx) {
-            let label = PluginLabel::new(def.kind(), spec.id());
+            let label = PluginLabel::new(def.kind(), spec.id()).at(&at);
             systems.push(Labelled { label, plugin });
         }
     }

@@ -251,30 +251,7 @@ impl Loaded {
     pub fn locate(&self, e: SimError) -> ScenarioError {
         let e = match e {
             SimError::TimestepTooLarge { .. } => SimError::config("dt", e.to_string()),
-            // A plugin names its fields after its system's id: the scenario path is
-            // `systems[k]`.
-            SimError::Config { field, message } => {
-                let (head, rest) = field.split_once('.').unwrap_or((field.as_str(), ""));
-                let k = self
-                    .plan
-                    .scenario
-                    .systems
-                    .iter()
-                    .position(|d| d.spec().id() == Some(head));
-                let (field, message) = match k {
-                    // The plugin names its own keywords after its id in the message too.
-                    Some(k) => (
-                        if rest.is_empty() {
-                            format!("systems[{k}]")
-                        } else {
-                            format!("systems[{k}].{rest}")
-                        },
-                        message.replace(&format!("`{head}."), &format!("`systems[{k}].")),
-                    ),
-                    None => (field, message),
-                };
-                SimError::Config { field, message }
-            }
+            // A plugin names its fields under its label's path, `systems[k]` (`Simulation::at`).
             e => e,
         };
         ScenarioError::located(&self.file, &self.locator, vec![compile::problem_of(e)])

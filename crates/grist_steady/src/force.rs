@@ -10,12 +10,12 @@ use crate::{
 };
 use bevy_ecs::prelude::*;
 use glam::{BVec3, DVec3};
-use grist_core::Region;
 use grist_core::{
     Domain, Force, GlobalScalars, Group, Mass, ParticleId, Position, Radius, RngStream, SimClock,
     SimError, SimPlugin, SimSeed, SimStatus, SimStep, Simulation, StateRegistry, StepKey,
     StepSystems, Threads, Velocity, parallel::one_batch_per_thread,
 };
+use grist_core::{PluginLabel, Region};
 use grist_euler::{
     Convergence, EulerConfig, EulerField, EulerGrid, Property, average::average_cells,
 };
@@ -145,6 +145,9 @@ impl AddForceConfig {
 pub struct SteadyTarget {
     /// The configuration.
     pub config: AddForceConfig,
+    /// Where its keywords are (`systems[3]`, [`Simulation::at`]): its run-time errors name
+    /// them under it.
+    pub at: String,
     /// The field in use (`None` until a live source has evaluated).
     pub field: Option<TargetField>,
     /// The live volume fraction and drift of the density correction.
@@ -174,7 +177,7 @@ impl SteadyTarget {
         if self.seen == Some(f.evaluations) {
             return Ok(true);
         }
-        let at = format!("{}.state_0", self.config.id);
+        let at = format!("{}.state_0", self.at);
         let Some(t) = &f.temporal else {
             return Err(SimError::config(at, format!("`{id}` has no time averages")));
         };
@@ -215,9 +218,14 @@ impl SteadyTarget {
 pub struct AddForcePlugin(pub AddForceConfig);
 
 impl SimPlugin for AddForcePlugin {
+    fn label(&self) -> PluginLabel {
+        PluginLabel::of::<Self>().with_id(&self.0.id)
+    }
+
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         let c = &self.0;
-        c.validate(&c.id)?;
+        let at = sim.at();
+        c.validate(&at)?;
         let field = match &c.state_0 {
             StateSource::Field(t) => Some((**t).clone()),
             StateSource::System(_) => None,
@@ -226,6 +234,7 @@ impl SimPlugin for AddForcePlugin {
             .world_mut()
             .spawn(SteadyTarget {
                 config: c.clone(),
+                at: at.clone(),
                 field,
                 density: DensityField::default(),
                 seen: None,
@@ -257,7 +266,7 @@ impl SimPlugin for AddForcePlugin {
             sim.add_systems_in(SimStep, StepSystems::PostForce, force);
         }
         if let Some(a) = &c.averaging {
-            let own = self.spawn_own_averaging(sim.world_mut(), a, owner)?;
+            let own = self.spawn_own_averaging(sim.world_mut(), a, owner, &at)?;
             sim.add_systems_in(
                 SimStep,
                 StepSystems::Measure,
@@ -274,12 +283,14 @@ impl SimPlugin for AddForcePlugin {
 
 impl AddForcePlugin {
     /// Spawns the own averaging's grid, checked against `state_0`'s grid and properties,
-    /// and the comparison's scalars on `owner`; returns the grid entity.
+    /// and the comparison's scalars on `owner`; returns the grid entity. Errors name the
+    /// keywords under `at`.
     fn spawn_own_averaging(
         &self,
         world: &mut World,
         a: &OwnAveraging,
         owner: Entity,
+        at: &str,
     ) -> Result<Entity, SimError> {
         let c = &self.0;
         let (grid, layout) = match &c.state_0 {
@@ -288,7 +299,7 @@ impl AddForcePlugin {
                 let mut q = world.query::<&EulerField>();
                 let f = q.iter(world).find(|f| f.config.id == *id).ok_or_else(|| {
                     SimError::config(
-                        format!("{}.state_0", c.id),
+                        format!("{at}.state_0"),
                         format!(
                             "`{id}` must come before `{}` in the systems list when it averages its own properties",
                             c.id
@@ -302,24 +313,24 @@ impl AddForcePlugin {
             && let Some(p) = a.properties.iter().find(|p| layout.offset(**p).is_none())
         {
             return Err(SimError::config(
-                format!("{}.properties", c.id),
+                format!("{at}.properties"),
                 format!("`{p:?}` is not averaged by state_0, so it cannot be compared"),
             ));
         }
         let own_config = c.own_euler_config(a);
         let key = a.cell_size.keyword();
-        let own_grid = EulerGrid::for_world(world, a.cell_size, c.region.as_ref(), &c.id)?;
+        let own_grid = EulerGrid::for_world(world, a.cell_size, c.region.as_ref(), at)?;
         if let Some(why) = grid_difference(&own_grid, &grid) {
             let over = match c.region {
-                Some(_) => format!("`{}.region`", c.id),
+                Some(_) => format!("`{at}.region`"),
                 None => "`domain`".to_owned(),
             };
             return Err(SimError::config(
-                format!("{}.{key}", c.id),
+                format!("{at}.{key}"),
                 format!("over {over}, {why}"),
             ));
         }
-        let own = EulerField::spawn(world, &own_config)?;
+        let own = EulerField::spawn(world, &own_config, at)?;
         let mut scalars = world.resource_mut::<GlobalScalars>();
         let converged = scalars.register(format!("{}.converged", c.id));
         let ratios = a

@@ -71,7 +71,7 @@ impl Covered {
     #[inline]
     pub fn covers(&self, x: DVec3) -> bool {
         let u = (x - self.lo) * self.inv_h;
-        if !(u.min_element() >= 0.0) {
+        if u.is_nan() || u.min_element() < 0.0 {
             return false;
         }
         let [i, j, k] = [u.x as usize, u.y as usize, u.z as usize];
@@ -86,7 +86,7 @@ impl Covered {
     /// periodic images close).
     pub fn add(&mut self, c: DVec3, r: f64) {
         let reach = r + self.r_new - self.slack;
-        if !(reach > 0.0) {
+        if reach.is_nan() || reach <= 0.0 {
             return;
         }
         let shifts = [0, 1, 2].map(|a| self.shifts(a, c[a], reach));
@@ -117,7 +117,7 @@ impl Covered {
         let first = ((c - reach - self.lo[a]) * self.inv_h).floor().max(0.0);
         let end = ((c + reach - self.lo[a]) * self.inv_h).floor() + 1.0;
         let end = end.min(self.n[a] as f64);
-        if !(end > first) {
+        if end.is_nan() || end <= first {
             return 0..0;
         }
         first as usize..end as usize
