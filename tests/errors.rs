@@ -3,7 +3,7 @@
 mod common;
 
 use common::*;
-use grist::euler::{CellSize, Deposition, EulerConfig, EulerPlugin, Property, VolumeCorrection};
+use grist::euler::{CellSize, EulerConfig, EulerPlugin, Property};
 use grist::prelude::*;
 
 fn one_particle(dt: f64, m: Material) -> Result<Simulation, SimError> {
@@ -160,20 +160,12 @@ fn a_plugin_built_from_code_names_its_keywords_under_its_id() {
             walls: vec![],
             insert: vec![],
         })
-        .plugin(EulerPlugin(EulerConfig {
-            id: "cells".into(),
-            nevery: 1,
-            cell_size: CellSize::Relative(2.0),
-            region: None,
-            properties: vec![Property::Vf],
-            deposition: Deposition::Center,
-            cell_volume_correction: VolumeCorrection::Off,
-            temporal: None,
-            steady: None,
-            display_proposed_values: false,
-            diffusivity_window: None,
-            diffusivity_reference: None,
-        }))
+        .plugin(EulerPlugin(EulerConfig::new(
+            "cells",
+            1,
+            CellSize::Relative(2.0),
+            vec![Property::Vf],
+        )))
         .build()
         .err()
         .expect("no particles to take the cell size from");

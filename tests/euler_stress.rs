@@ -3,9 +3,7 @@
 //! vertical component of the pressure tensor is `ρ_bulk·g·depth`.
 
 use glam::DVec3;
-use grist::euler::{
-    CellSize, Deposition, EulerConfig, EulerField, EulerPlugin, Property, VolumeCorrection,
-};
+use grist::euler::{CellSize, EulerConfig, EulerField, EulerPlugin, Property};
 use grist::prelude::*;
 
 mod common;
@@ -47,20 +45,12 @@ fn settled_stack_carries_its_weight_in_the_vertical_stress() {
         .plugin(GravityPlugin {
             g: DVec3::new(0.0, 0.0, -g),
         })
-        .plugin(EulerPlugin(EulerConfig {
-            id: "cells".into(),
-            nevery: 250,
-            cell_size: CellSize::Absolute(2e-3),
-            region: None,
-            properties: props,
-            deposition: Deposition::Center,
-            cell_volume_correction: VolumeCorrection::Off,
-            temporal: None,
-            steady: None,
-            display_proposed_values: false,
-            diffusivity_window: None,
-            diffusivity_reference: None,
-        }))
+        .plugin(EulerPlugin(EulerConfig::new(
+            "cells",
+            250,
+            CellSize::Absolute(2e-3),
+            props,
+        )))
         .build()
         .unwrap();
     sim.run(10_000).unwrap();
@@ -170,20 +160,12 @@ fn random_settled_bed_carries_its_weight_layer_by_layer() {
         .plugin(GravityPlugin {
             g: DVec3::new(0.0, 0.0, -g),
         })
-        .plugin(EulerPlugin(EulerConfig {
-            id: "cells".into(),
-            nevery: 200,
-            cell_size: CellSize::Absolute(2.5e-3),
-            region: None,
-            properties: vec![Property::Count, Property::BulkDensity, Property::Stress],
-            deposition: Deposition::Center,
-            cell_volume_correction: VolumeCorrection::Off,
-            temporal: None,
-            steady: None,
-            display_proposed_values: false,
-            diffusivity_window: None,
-            diffusivity_reference: None,
-        }))
+        .plugin(EulerPlugin(EulerConfig::new(
+            "cells",
+            200,
+            CellSize::Absolute(2.5e-3),
+            vec![Property::Count, Property::BulkDensity, Property::Stress],
+        )))
         .build()
         .unwrap();
     sim.run(40_000).unwrap();
@@ -296,20 +278,12 @@ fn kernel_and_post_pass_virials(threads: usize, steps: u64) -> (Vec<[f64; 6]>, V
         .plugin(GravityPlugin {
             g: DVec3::new(0.0, 0.0, -9.81),
         })
-        .plugin(EulerPlugin(EulerConfig {
-            id: "cells".into(),
-            nevery: 10,
-            cell_size: CellSize::Absolute(2.5e-3),
-            region: None,
-            properties: vec![Property::Stress],
-            deposition: Deposition::Center,
-            cell_volume_correction: VolumeCorrection::Off,
-            temporal: None,
-            steady: None,
-            display_proposed_values: false,
-            diffusivity_window: None,
-            diffusivity_reference: None,
-        }))
+        .plugin(EulerPlugin(EulerConfig::new(
+            "cells",
+            10,
+            CellSize::Absolute(2.5e-3),
+            vec![Property::Stress],
+        )))
         .build()
         .unwrap();
     sim.run(steps).unwrap();

@@ -96,6 +96,31 @@ pub struct EulerConfig {
 }
 
 impl EulerConfig {
+    /// Instantaneous averages of `properties` every `nevery` steps over the domain, with the
+    /// defaults of `EulerAverage`: centre deposition, no volume correction, no time
+    /// averages, no steady-state test (set those fields after).
+    pub fn new(
+        id: impl Into<String>,
+        nevery: u64,
+        cell_size: CellSize,
+        properties: Vec<Property>,
+    ) -> Self {
+        Self {
+            id: id.into(),
+            nevery,
+            cell_size,
+            region: None,
+            properties,
+            deposition: Deposition::Center,
+            cell_volume_correction: VolumeCorrection::Off,
+            temporal: None,
+            steady: None,
+            display_proposed_values: false,
+            diffusivity_window: None,
+            diffusivity_reference: None,
+        }
+    }
+
     /// Checks the keywords; errors name `<at>.<keyword>`.
     pub fn validate(&self, at: &str) -> Result<(), SimError> {
         if self.nevery == 0 {

@@ -124,18 +124,10 @@ impl AddForceConfig {
     /// system's id and region.
     fn own_euler_config(&self, a: &OwnAveraging) -> EulerConfig {
         EulerConfig {
-            id: self.id.clone(),
-            nevery: a.nevery,
-            cell_size: a.cell_size,
             region: self.region.clone(),
-            properties: a.properties.clone(),
             deposition: a.deposition,
             cell_volume_correction: a.cell_volume_correction,
-            temporal: None,
-            steady: None,
-            display_proposed_values: false,
-            diffusivity_window: None,
-            diffusivity_reference: None,
+            ..EulerConfig::new(self.id.clone(), a.nevery, a.cell_size, a.properties.clone())
         }
     }
 }
