@@ -22,8 +22,7 @@ use std::time::Instant;
 use bevy_ecs::system::IntoSystem;
 use grist::dem::{contact, gravity, integrate, wall};
 use grist::euler::{
-    CellSize, Deposition, EulerConfig, EulerField, Property, VolumeCorrection,
-    average::average_cells, cells::CellOf,
+    CellSize, EulerConfig, EulerField, Property, average::average_cells, cells::CellOf,
 };
 use grist::prelude::*;
 
@@ -92,20 +91,7 @@ fn main() -> anyhow::Result<()> {
     ] {
         let owner = EulerField::spawn(
             world,
-            &EulerConfig {
-                id: id.into(),
-                nevery: 1,
-                cell_size: CellSize::Relative(3.0),
-                region: None,
-                properties,
-                deposition: Deposition::Center,
-                cell_volume_correction: VolumeCorrection::Off,
-                temporal: None,
-                steady: None,
-                display_proposed_values: false,
-                diffusivity_window: None,
-                diffusivity_reference: None,
-            },
+            &EulerConfig::new(id, 1, CellSize::Relative(3.0), properties),
             id,
         )?;
         let average = world.register_system((move || owner).pipe(average_cells));

@@ -5,7 +5,7 @@
 use glam::{DVec3, UVec3};
 use grist::euler::{
     CellSize, Deposition, EulerConfig, EulerGrid, EulerPlugin, Layout, Property, Sample,
-    VolumeCorrection, accumulate::Accumulator, cells::CellVf,
+    accumulate::Accumulator, cells::CellVf,
 };
 use grist::prelude::*;
 
@@ -34,18 +34,8 @@ fn lattice_sim(deposition: Deposition) -> Simulation {
             insert: vec![Insert::Particles(list)],
         })
         .plugin(EulerPlugin(EulerConfig {
-            id: "cells".into(),
-            nevery: 1,
-            cell_size: CellSize::Absolute(2e-3),
-            region: None,
-            properties: ALL.to_vec(),
             deposition,
-            cell_volume_correction: VolumeCorrection::Off,
-            temporal: None,
-            steady: None,
-            display_proposed_values: false,
-            diffusivity_window: None,
-            diffusivity_reference: None,
+            ..EulerConfig::new("cells", 1, CellSize::Absolute(2e-3), ALL.to_vec())
         }))
         .build()
         .unwrap()
