@@ -8,6 +8,7 @@ pub mod insert;
 pub mod integrate;
 pub mod material;
 pub mod measure;
+pub mod mesh;
 pub mod saved;
 pub mod timestep;
 pub mod wall;

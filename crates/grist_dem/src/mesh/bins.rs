@@ -1,0 +1,142 @@
+//! A uniform grid over a mesh's bounding box holding, per cell, the triangles whose bounding
+//! boxes meet it: the candidates for a sphere are the triangles of the cells its box meets.
+
+use glam::DVec3;
+
+/// Most cells a mesh's grid may have.
+const MAX_CELLS: f64 = (1u64 << 22) as f64;
+
+/// Triangles per cell the grid aims at (on average over the cells a surface passes).
+const CELL_EDGES_PER_TRIANGLE: f64 = 1.5;
+
+/// Triangle indices binned by cell (compressed rows: `start[c]..start[c + 1]` of `members`).
+#[derive(Clone, Debug)]
+pub struct TriangleBins {
+    lo: DVec3,
+    hi: DVec3,
+    inv_h: DVec3,
+    n: [usize; 3],
+    start: Vec<u32>,
+    members: Vec<u32>,
+}
+
+impl TriangleBins {
+    /// Bins `triangles` (m) in cells of about one and a half mean triangle extents (at
+    /// most 2²² cells).
+    pub fn new(triangles: &[[DVec3; 3]]) -> Self {
+        let (lo, hi) = triangles.iter().flatten().fold(
+            (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN)),
+            |(lo, hi), v| (lo.min(*v), hi.max(*v)),
+        );
+        let (lo, hi) = if triangles.is_empty() {
+            (DVec3::ZERO, DVec3::ZERO)
+        } else {
+            (lo, hi)
+        };
+        let extent = |t: &[DVec3; 3]| {
+            let (a, b) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
+            (b - a).max_element()
+        };
+        let mean = triangles.iter().map(extent).sum::<f64>() / triangles.len().max(1) as f64;
+        let size = (hi - lo).max(DVec3::splat(1e-300));
+        let mut h = (CELL_EDGES_PER_TRIANGLE * mean).max(size.max_element() * 1e-6);
+        let cells = |h: f64| {
+            (0..3)
+                .map(|a| (size[a] / h).ceil().max(1.0))
+                .product::<f64>()
+        };
+        while cells(h) > MAX_CELLS {
+            h *= 1.25;
+        }
+        let n = [0, 1, 2].map(|a| (size[a] / h).ceil().max(1.0) as usize);
+        let inv_h = DVec3::new(
+            n[0] as f64 / size.x,
+            n[1] as f64 / size.y,
+            n[2] as f64 / size.z,
+        );
+        let mut bins = Self {
+            lo,
+            hi,
+            inv_h,
+            n,
+            start: Vec::new(),
+            members: Vec::new(),
+        };
+        bins.fill(triangles);
+        bins
+    }
+
+    /// Counts, then places, each triangle in every cell its bounding box meets.
+    fn fill(&mut self, triangles: &[[DVec3; 3]]) {
+        let cells = self.n[0] * self.n[1] * self.n[2];
+        let mut count = vec![0u32; cells + 1];
+        let boxes: Vec<_> = triangles
+            .iter()
+            .map(|t| self.cell_box(t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2])))
+            .collect();
+        for b in &boxes {
+            self.each_cell(*b, |c| count[c + 1] += 1);
+        }
+        for c in 0..cells {
+            count[c + 1] += count[c];
+        }
+        let mut next = count.clone();
+        let mut members = vec![0; count[cells] as usize];
+        for (k, b) in boxes.iter().enumerate() {
+            self.each_cell(*b, |c| {
+                members[next[c] as usize] = k as u32;
+                next[c] += 1;
+            });
+        }
+        self.members = members;
+        self.start = count;
+    }
+
+    /// The bounding box of the binned vertices, m.
+    pub fn bounds(&self) -> (DVec3, DVec3) {
+        (self.lo, self.hi)
+    }
+
+    /// The cell range `[first, last]` per axis meeting the box `[lo, hi]` (clamped to the
+    /// grid), or `None` when the box misses the grid.
+    fn cell_box(&self, lo: DVec3, hi: DVec3) -> Option<([usize; 3], [usize; 3])> {
+        if (0..3).any(|a| hi[a] < self.lo[a] || lo[a] > self.hi[a]) || lo.is_nan() || hi.is_nan() {
+            return None;
+        }
+        let cell = |x: f64, a: usize| {
+            (((x - self.lo[a]) * self.inv_h[a]).floor().max(0.0) as usize).min(self.n[a] - 1)
+        };
+        Some((
+            [cell(lo.x, 0), cell(lo.y, 1), cell(lo.z, 2)],
+            [cell(hi.x, 0), cell(hi.y, 1), cell(hi.z, 2)],
+        ))
+    }
+
+    /// Calls `f` with the index of every cell of the range.
+    fn each_cell(&self, range: Option<([usize; 3], [usize; 3])>, mut f: impl FnMut(usize)) {
+        let Some((first, last)) = range else {
+            return;
+        };
+        for k in first[2]..=last[2] {
+            for j in first[1]..=last[1] {
+                let row = self.n[0] * (j + self.n[1] * k);
+                for i in first[0]..=last[0] {
+                    f(row + i);
+                }
+            }
+        }
+    }
+
+    /// The triangles whose cells meet the box `[lo, hi]` (m), each once, in increasing
+    /// order, into `out` (cleared first).
+    pub fn candidates(&self, lo: DVec3, hi: DVec3, out: &mut Vec<u32>) {
+        out.clear();
+        let range = self.cell_box(lo, hi);
+        self.each_cell(range, |c| {
+            let (s, e) = (self.start[c] as usize, self.start[c + 1] as usize);
+            out.extend_from_slice(&self.members[s..e]);
+        });
+        out.sort_unstable();
+        out.dedup();
+    }
+}
