@@ -12,6 +12,7 @@ pub mod read;
 pub mod residence;
 pub mod saved;
 pub mod state;
+pub mod stl;
 pub mod summary;
 pub mod thermo;
 pub mod vti;
