@@ -1,6 +1,7 @@
 //! Hostile input for the loaders: mutated scenario files (and the CSV and state files they
-//! read), mutated state files and mutated restart files are fed to the scenario loader and
-//! validator, the state-file reader and the restart reader for a bounded time. None may panic, and none may ask for an allocation
+//! read), mutated state files, mutated restart files and mutated STL files are fed to the
+//! scenario loader and validator, the state-file reader, the restart reader and the STL
+//! reader (with the mesh it makes) for a bounded time. None may panic, and none may ask for an allocation
 //! without bound: a counting allocator fails the run on any single request above 1 GiB.
 //!
 //! The time is `GRIST_FUZZ_SECONDS` (default 10; `.ci/run` gives 60). Mutations are drawn
@@ -98,6 +99,54 @@ fn ron_files(dir: &Path) -> Vec<PathBuf> {
     v
 }
 
+/// A small ASCII STL (a tetrahedron) for the mutations.
+const STL_ASCII: &str = "solid tetra
+facet normal 0 0 -1
+ outer loop
+  vertex 0 0 0
+  vertex 0 1 0
+  vertex 1 0 0
+ endloop
+endfacet
+facet normal 0 -1 0
+ outer loop
+  vertex 0 0 0
+  vertex 1 0 0
+  vertex 0 0 1
+ endloop
+endfacet
+facet normal -1 0 0
+ outer loop
+  vertex 0 0 0
+  vertex 0 0 1
+  vertex 0 1 0
+ endloop
+endfacet
+facet normal 1 1 1
+ outer loop
+  vertex 1 0 0
+  vertex 0 1 0
+  vertex 0 0 1
+ endloop
+endfacet
+endsolid tetra
+";
+
+/// The same tetrahedron as a binary STL.
+fn binary_stl() -> Vec<u8> {
+    let triangles = grist::io::stl::parse_stl(STL_ASCII.as_bytes().to_vec(), "tetra").unwrap();
+    let mut bytes = vec![0u8; 80];
+    bytes.extend_from_slice(&(triangles.len() as u32).to_le_bytes());
+    for t in &triangles {
+        bytes.extend_from_slice(&[0u8; 12]);
+        for c in t.iter().flat_map(|v| v.to_array()) {
+            bytes.extend_from_slice(&(c as f32).to_le_bytes());
+        }
+        bytes.extend_from_slice(&[0u8; 2]);
+    }
+    bytes
+}
+
 #[test]
 fn mutated_scenario_and_state_files_never_panic_nor_allocate_without_bound() {
     let scenarios: Vec<(PathBuf, Vec<u8>)> = ron_files(&root().join("assets/scenarios"))
@@ -123,9 +172,11 @@ fn mutated_scenario_and_state_files_never_panic_nor_allocate_without_bound() {
     // Its payload alone, re-sealed after mutation, so that the RON reader sees the damage
     // (a mutated envelope fails its checksum first).
     let payload = restart_file[20..restart_file.len() - 8].to_vec();
+    let stls = [STL_ASCII.as_bytes().to_vec(), binary_stl()];
     let budget = Duration::from_secs_f64(seconds());
     let start = Instant::now();
     let (mut rounds, mut accepted, mut states_read, mut restarts_read) = (0u64, 0u64, 0u64, 0u64);
+    let mut meshes_read = 0u64;
     while start.elapsed() < budget {
         let mut rng = CounterRng::new(2026, rounds, 0, RngStream::User);
         // A scenario, mutated, through the loader and the validator (which also reads the
@@ -168,6 +219,19 @@ fn mutated_scenario_and_state_files_never_panic_nor_allocate_without_bound() {
                 Err(_) => panic!("round {rounds}: the restart reader panicked"),
             }
         }
+        // An STL file, ASCII and binary, mutated, through the reader and the mesh it makes.
+        for stl in &stls {
+            let bad = mutate(stl, &mut rng);
+            let result = catch_unwind(AssertUnwindSafe(|| {
+                grist::io::stl::parse_stl(bad, "fuzz.stl")
+                    .ok()
+                    .map(|t| grist::dem::mesh::TriMesh::new(t).is_ok())
+            }));
+            match result {
+                Ok(read) => meshes_read += read.is_some() as u64,
+                Err(_) => panic!("round {rounds}: the STL reader or the mesh panicked"),
+            }
+        }
         assert_eq!(
             REFUSED.load(Ordering::SeqCst),
             0,
@@ -178,7 +242,7 @@ fn mutated_scenario_and_state_files_never_panic_nor_allocate_without_bound() {
     }
     let _ = std::fs::remove_dir_all(&out);
     println!(
-        "{rounds} rounds in {:.0} s: {accepted} mutated scenarios still valid, {states_read} mutated state files and {restarts_read} restart payloads still readable",
+        "{rounds} rounds in {:.0} s: {accepted} mutated scenarios still valid, {states_read} mutated state files, {restarts_read} restart payloads and {meshes_read} STL files still readable",
         start.elapsed().as_secs_f64()
     );
     assert!(rounds > 0);

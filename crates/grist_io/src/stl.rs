@@ -78,8 +78,13 @@ pub enum StlError {
 /// the file's order. A binary file is told from an ASCII one by its size (84 + 50 per
 /// triangle), since exporters often start a binary header with `solid` too.
 pub fn read_stl(path: &Path) -> Result<Vec<[DVec3; 3]>, StlError> {
-    let mut bytes = read::read_bounded(path, read::limit_for(EXPANSION, u64::MAX))?;
-    let shown = || path.display().to_string();
+    let bytes = read::read_bounded(path, read::limit_for(EXPANSION, u64::MAX))?;
+    parse_stl(bytes, &path.display().to_string())
+}
+
+/// The triangles of the STL file whose bytes are `bytes`; errors name the file `name`.
+pub fn parse_stl(mut bytes: Vec<u8>, name: &str) -> Result<Vec<[DVec3; 3]>, StlError> {
+    let shown = || name.to_owned();
     if bytes.is_empty() {
         return Err(StlError::Empty { path: shown() });
     }
