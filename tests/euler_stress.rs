@@ -299,7 +299,7 @@ fn kernel_and_post_pass_virials(threads: usize, steps: u64) -> (Vec<[f64; 6]>, V
         state,
         world.resource::<Domain>(),
         world.resource::<grist::dem::Materials>(),
-        &world.resource::<grist::dem::Walls>().0,
+        world.resource::<grist::dem::Walls>(),
         world.resource::<grist::dem::ContactConfig>().model,
         &mut post,
     );

@@ -261,6 +261,45 @@ impl Wall {
         })
     }
 
+    /// How many tangential histories (m) a particle keeps for this wall: one for a
+    /// primitive. They are the wall's columns of the particle's row of wall histories.
+    pub fn history_width(&self) -> usize {
+        1
+    }
+
+    /// Calls `f` with each contact of a sphere at `x` of radius `r` (m) with this wall and
+    /// its tangential history from `row` (this wall's [`Wall::history_width`] columns of the
+    /// particle's wall histories), which `f` updates; the history of a contact that ended is
+    /// cleared.
+    #[inline]
+    pub fn touches(
+        &self,
+        x: DVec3,
+        r: f64,
+        row: &mut [DVec3],
+        mut f: impl FnMut(&WallTouch, &mut DVec3),
+    ) {
+        match self.touch(x, r) {
+            Some(t) => f(&t, &mut row[0]),
+            None => row[0] = DVec3::ZERO,
+        }
+    }
+
+    /// As [`Wall::touches`], reading the histories of `row` without changing them (the
+    /// virial and the elastic energy after a force step).
+    pub fn touches_read(
+        &self,
+        x: DVec3,
+        r: f64,
+        row: &[DVec3],
+        mut f: impl FnMut(&WallTouch, DVec3),
+    ) {
+        let mut copy = [DVec3::ZERO; MAX_HISTORY_WIDTH];
+        let copy = &mut copy[..row.len()];
+        copy.copy_from_slice(row);
+        self.touches(x, r, copy, |t, h| f(t, *h));
+    }
+
     fn advance(&mut self, dt: f64) {
         let d = self.velocity * dt;
         match &mut self.shape {
@@ -270,10 +309,41 @@ impl Wall {
     }
 }
 
+/// The largest [`Wall::history_width`] of any wall.
+pub const MAX_HISTORY_WIDTH: usize = 1;
+
 /// Every wall primitive of the simulation, in a fixed order (contact history is kept per
 /// particle and primitive index).
 #[derive(Resource, Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Walls(pub Vec<Wall>);
+
+impl Walls {
+    /// The width of a particle's row of wall histories: every wall's
+    /// [`Wall::history_width`], in wall order.
+    pub fn columns(&self) -> usize {
+        self.0.iter().map(Wall::history_width).sum()
+    }
+
+    /// Calls `f` with each wall, each of its contacts with a sphere at `x` of radius `r` (m)
+    /// and that contact's history in the particle's `row` of wall histories, read only (zero
+    /// where the row is shorter than [`Walls::columns`]: no history yet).
+    pub fn each_touch(
+        &self,
+        x: DVec3,
+        r: f64,
+        row: &[DVec3],
+        mut f: impl FnMut(&Wall, &WallTouch, DVec3),
+    ) {
+        let mut at = 0;
+        for wall in &self.0 {
+            let width = wall.history_width();
+            let zeros = [DVec3::ZERO; MAX_HISTORY_WIDTH];
+            let own = row.get(at..at + width).unwrap_or(&zeros[..width]);
+            wall.touches_read(x, r, own, |t, h| f(wall, t, h));
+            at += width;
+        }
+    }
+}
 
 /// Moves translating walls by `velocity·dt` (post-integrate phase).
 pub fn move_walls(mut walls: ResMut<Walls>, clock: Res<SimClock>) {

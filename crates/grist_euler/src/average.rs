@@ -496,7 +496,7 @@ pub fn average_cells(
                 state,
                 &contacts.domain,
                 materials,
-                &walls.0,
+                walls,
                 config.model,
                 &mut f.slot_virials,
             ),

@@ -129,6 +129,8 @@ struct Shared<'a> {
     image: MinimumImage,
     materials: &'a Materials,
     walls: &'a [Wall],
+    /// Width of a slot's row of wall histories.
+    wall_columns: usize,
     model: ContactModel,
     dt: f64,
 }
@@ -185,28 +187,29 @@ impl Shared<'_> {
         shear: &mut [DVec3],
     ) {
         let Body { x, v, w, r, m, mat } = self.b[i];
-        for (wall, sh) in self.walls.iter().zip(shear.iter_mut()) {
-            let Some(touch) = wall.touch(x, r) else {
-                *sh = DVec3::ZERO;
-                continue;
-            };
-            let input = ContactInput {
-                overlap: touch.overlap,
-                normal: touch.normal,
-                r_star: r,
-                m_star: m,
-                v_rel: v - touch.surface_velocity,
-                spin: r * w,
-                omega_rel: w,
-            };
-            let coeff = self.materials.pair(mat, wall.material.0);
-            let out = self.model.force(coeff, &input, sh, self.dt);
-            *f += out.force;
-            *t += -r * touch.normal.cross(out.tangential) + out.rolling_torque;
-            if VIRIAL {
-                let b = -(r - 0.5 * touch.overlap) * touch.normal;
-                add6(vir, sym_outer(b, out.force));
-            }
+        let mut rest = shear;
+        for wall in self.walls {
+            let (row, tail) = rest.split_at_mut(wall.history_width());
+            rest = tail;
+            wall.touches(x, r, row, |touch, sh| {
+                let input = ContactInput {
+                    overlap: touch.overlap,
+                    normal: touch.normal,
+                    r_star: r,
+                    m_star: m,
+                    v_rel: v - touch.surface_velocity,
+                    spin: r * w,
+                    omega_rel: w,
+                };
+                let coeff = self.materials.pair(mat, wall.material.0);
+                let out = self.model.force(coeff, &input, sh, self.dt);
+                *f += out.force;
+                *t += -r * touch.normal.cross(out.tangential) + out.rolling_torque;
+                if VIRIAL {
+                    let b = -(r - 0.5 * touch.overlap) * touch.normal;
+                    add6(vir, sym_outer(b, out.force));
+                }
+            });
         }
     }
 }
@@ -259,6 +262,7 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
         image: domain.image(),
         materials,
         walls,
+        wall_columns: walls.iter().map(Wall::history_width).sum(),
         model,
         dt,
     };
@@ -337,7 +341,7 @@ fn slot_chunks<'a, const VIRIAL: bool>(
     shared: &Shared,
     slots: Slots<'a>,
 ) -> Vec<SlotChunk<'a>> {
-    let nw = shared.walls.len();
+    let nw = shared.wall_columns;
     let mut chunks = Vec::with_capacity(plan.ranges.len());
     let Slots {
         mut f,
@@ -432,7 +436,7 @@ impl SlotChunk<'_> {
     fn own_pairs<const VIRIAL: bool>(&mut self, shared: &Shared, cross_out: &[PairResult]) {
         let a = self.start;
         let pair_base = shared.first[a] as usize;
-        let nw = shared.walls.len();
+        let nw = shared.wall_columns;
         let mut cursor = 0usize;
         for li in 0..self.f.len() {
             let i = a + li;

@@ -8,7 +8,6 @@ pub mod state;
 pub mod virial;
 
 use bevy_ecs::prelude::*;
-use glam::DVec3;
 use grist_core::parallel::one_batch_per_thread;
 use grist_core::{
     Domain, Force, Mass, Omega, ParticleId, Position, Radius, SimClock, SimError, SimPlugin,
@@ -150,7 +149,7 @@ pub fn update_neighbors(
     mut status: ResMut<SimStatus>,
 ) {
     let state = &mut *state;
-    let mut rebuild = walls.0.len() != state.n_walls
+    let mut rebuild = walls.columns() != state.n_walls
         || state.grid.is_none()
         || particles.p0().iter().len() != state.len();
     if !rebuild {
@@ -174,7 +173,14 @@ pub fn update_neighbors(
             old_slot: slot.0,
         })
         .collect();
-    match neighbor::rebuild(state, &rows, &domain, config.skin, walls.0.len(), *threads) {
+    match neighbor::rebuild(
+        state,
+        &rows,
+        &domain,
+        config.skin,
+        walls.columns(),
+        *threads,
+    ) {
         Ok(slots) => {
             for ((.., mut slot), s) in all.iter_mut().zip(slots) {
                 slot.0 = s;
@@ -315,24 +321,12 @@ pub fn contact_elastic_energy(world: &World) -> f64 {
         }
     }
     let nw = state.n_walls;
-    for s in 0..state.len() {
-        for (iw, wall) in walls.0.iter().enumerate() {
-            if let Some(t) = wall.touch(state.bodies[s].x, state.bodies[s].r) {
-                let c = materials.pair(state.bodies[s].mat, wall.material.0);
-                let shear = state
-                    .wall_shear
-                    .get(s * nw + iw)
-                    .copied()
-                    .unwrap_or(DVec3::ZERO);
-                e += config.model.elastic_energy(
-                    c,
-                    t.overlap,
-                    state.bodies[s].r,
-                    state.bodies[s].m,
-                    shear,
-                );
-            }
-        }
+    for (s, b) in state.bodies.iter().enumerate() {
+        let row = state.wall_shear.get(s * nw..(s + 1) * nw).unwrap_or(&[]);
+        walls.each_touch(b.x, b.r, row, |wall, t, shear| {
+            let c = materials.pair(b.mat, wall.material.0);
+            e += config.model.elastic_energy(c, t.overlap, b.r, b.m, shear);
+        });
     }
     e
 }

@@ -17,7 +17,7 @@ use super::{
     law::{ContactInput, ContactModel},
     state::ContactState,
 };
-use crate::{material::Materials, wall::Wall};
+use crate::{material::Materials, wall::Walls};
 
 /// A symmetric tensor as its six components `xx, yy, zz, xy, xz, yz`.
 pub type Sym6 = [f64; 6];
@@ -47,7 +47,7 @@ pub fn contact_virials(
     state: &ContactState,
     domain: &Domain,
     materials: &Materials,
-    walls: &[Wall],
+    walls: &Walls,
     model: ContactModel,
     out: &mut Vec<Sym6>,
 ) {
@@ -81,12 +81,10 @@ pub fn contact_virials(
         add(&mut out[i], sym_outer(bi_vec, f));
         add(&mut out[j], sym_outer(bj_vec, -f));
     }
-    let nw = walls.len();
+    let nw = state.n_walls;
     for (i, b) in state.bodies.iter().enumerate() {
-        for (w, wall) in walls.iter().enumerate() {
-            let Some(touch) = wall.touch(b.x, b.r) else {
-                continue;
-            };
+        let row = state.wall_shear.get(i * nw..(i + 1) * nw).unwrap_or(&[]);
+        walls.each_touch(b.x, b.r, row, |wall, touch, history| {
             let input = ContactInput {
                 overlap: touch.overlap,
                 normal: touch.normal,
@@ -97,9 +95,9 @@ pub fn contact_virials(
                 omega_rel: b.w,
             };
             let c = materials.pair(b.mat, wall.material.0);
-            let f = model.force_from_history(c, &input, state.wall_shear[i * nw + w]);
+            let f = model.force_from_history(c, &input, history);
             let bvec = -(b.r - 0.5 * touch.overlap) * touch.normal;
             add(&mut out[i], sym_outer(bvec, f));
-        }
+        });
     }
 }
