@@ -68,8 +68,13 @@ impl SaveState for DemState {
                 return Err("a particle slot beyond the contact slots".into());
             }
         }
-        if s.walls.0.len() != world.resource::<Walls>().0.len() {
+        let walls = &world.resource::<Walls>().0;
+        if s.walls.0.len() != walls.len() {
             return Err("another number of walls than the scenario's".into());
+        }
+        let kind = |w: &crate::wall::Wall| std::mem::discriminant(&w.shape);
+        if let Some(k) = (s.walls.0.iter().zip(walls)).position(|(a, b)| kind(a) != kind(b)) {
+            return Err(format!("wall {k} of another shape than the scenario's").into());
         }
         if s.poured.len() != world.resource::<Insertions>().poured.len() {
             return Err("another number of insertion commands than the scenario's".into());
@@ -108,7 +113,8 @@ impl SaveState for DemState {
             c.set_entities(entities);
             world.insert_resource(c);
         }
-        world.insert_resource(s.walls);
+        let walls = s.walls.keep_geometry_of(world.resource::<Walls>());
+        world.insert_resource(walls);
         world.resource_mut::<Insertions>().poured = s.poured;
         world.insert_resource(NextParticleId(s.next_id));
         Ok(())

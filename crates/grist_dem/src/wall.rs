@@ -1,4 +1,6 @@
-//! Walls: planes, boxes and cylinders, optionally translating or rotating.
+//! Walls: planes, boxes, cylinders and triangle meshes, optionally translating or rotating.
+
+use std::{cell::RefCell, sync::Arc};
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
@@ -6,6 +8,7 @@ pub use grist_core::Axis;
 use grist_core::{Domain, SimClock, SimError, check};
 
 use crate::material::MaterialId;
+use crate::mesh::{MeshTouch, TriMesh, patches};
 
 /// The shape of a wall primitive.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -29,6 +32,18 @@ pub enum WallShape {
         radius: f64,
         /// Whether particles are inside.
         inside: bool,
+    },
+    /// A triangle mesh (LIGGGHTS `fix mesh/surface`); a sphere touches each flat or convex
+    /// patch of it once ([`crate::mesh`]).
+    Mesh {
+        /// The triangles as loaded, m. Not saved in a restart file: a resumed run takes them
+        /// from its scenario again ([`Walls::keep_geometry_of`]).
+        #[serde(skip)]
+        mesh: Arc<TriMesh>,
+        /// How far the mesh has moved since it was loaded (its velocity times the time), m.
+        offset: DVec3,
+        /// The point the angular velocity turns the surface about, m.
+        center: DVec3,
     },
 }
 
@@ -130,10 +145,26 @@ impl Wall {
         self
     }
 
+    /// A mesh wall of `mesh` (m) whose angular velocity turns about `center` (m).
+    pub fn mesh(id: &str, mesh: TriMesh, center: DVec3, material: MaterialId) -> Self {
+        Self {
+            id: id.to_owned(),
+            shape: WallShape::Mesh {
+                mesh: Arc::new(mesh),
+                offset: DVec3::ZERO,
+                center,
+            },
+            material,
+            velocity: DVec3::ZERO,
+            angular_velocity: DVec3::ZERO,
+        }
+    }
+
     fn reference(&self) -> DVec3 {
         match self.shape {
             WallShape::Plane { point, .. } => point,
             WallShape::Cylinder { center, .. } => center,
+            WallShape::Mesh { center, offset, .. } => center + offset,
         }
     }
 
@@ -163,6 +194,12 @@ impl Wall {
             WallShape::Cylinder { center, radius, .. } => {
                 check::finite(&field("center"), *center)?;
                 check::positive(&field("radius"), *radius, "m")?;
+            }
+            WallShape::Mesh { center, mesh, .. } => {
+                check::finite(&field("center"), *center)?;
+                if mesh.is_empty() {
+                    return Err(SimError::config(field("file"), "holds no triangles"));
+                }
             }
         }
         check::finite(&field("velocity"), self.velocity)?;
@@ -219,16 +256,39 @@ impl Wall {
                         ),
                     ));
                 }
+                WallShape::Mesh {
+                    ref mesh, offset, ..
+                } => {
+                    let (lo, hi) = mesh.bounds();
+                    let (lo, hi) = (lo[a] + offset[a], hi[a] + offset[a]);
+                    if lo <= domain.lo[a] || hi >= domain.hi[a] {
+                        return Err(SimError::config(
+                            field("file"),
+                            format!(
+                                "the mesh `{}` spans {lo}..{hi} m along the periodic {} axis, reaching its boundaries at {} and {} m: a particle across the boundary would not see it; make the axis non-periodic or keep the mesh inside",
+                                self.id, NAMES[a], domain.lo[a], domain.hi[a]
+                            ),
+                        ));
+                    }
+                }
                 _ => {}
             }
         }
         Ok(())
     }
 
-    /// The contact of a sphere at `x` of radius `r` with this wall, if they overlap.
+    /// The contact of a sphere at `x` of radius `r` with this wall, if they overlap (the
+    /// nearest, for a mesh, which may have several: [`Wall::touches`] gives them all).
     #[inline]
     pub fn touch(&self, x: DVec3, r: f64) -> Option<WallTouch> {
         let (overlap, normal) = match self.shape {
+            WallShape::Mesh { .. } => {
+                let mut first = None;
+                self.touches_read(x, r, &[DVec3::ZERO; patches::WIDTH], |t, _| {
+                    first = first.or(Some(*t));
+                });
+                return first;
+            }
             WallShape::Plane { point, normal } => (r - (x - point).dot(normal), normal),
             WallShape::Cylinder {
                 axis,
@@ -264,7 +324,10 @@ impl Wall {
     /// How many tangential histories (m) a particle keeps for this wall: one for a
     /// primitive. They are the wall's columns of the particle's row of wall histories.
     pub fn history_width(&self) -> usize {
-        1
+        match self.shape {
+            WallShape::Mesh { .. } => patches::WIDTH,
+            _ => 1,
+        }
     }
 
     /// Calls `f` with each contact of a sphere at `x` of radius `r` (m) with this wall and
@@ -279,10 +342,45 @@ impl Wall {
         row: &mut [DVec3],
         mut f: impl FnMut(&WallTouch, &mut DVec3),
     ) {
+        if let WallShape::Mesh { mesh, offset, .. } = &self.shape {
+            return self.mesh_touches(mesh, *offset, x, r, row, f);
+        }
         match self.touch(x, r) {
             Some(t) => f(&t, &mut row[0]),
             None => row[0] = DVec3::ZERO,
         }
+    }
+
+    /// [`Wall::touches`] for a mesh moved by `offset`, m: the touches in the mesh's own
+    /// frame, their histories carried per patch ([`patches::carry`]).
+    fn mesh_touches(
+        &self,
+        mesh: &TriMesh,
+        offset: DVec3,
+        x: DVec3,
+        r: f64,
+        row: &mut [DVec3],
+        mut f: impl FnMut(&WallTouch, &mut DVec3),
+    ) {
+        thread_local! {
+            // The candidate triangles and the touches of one sphere, reused (no allocation
+            // in the force loop once they are large enough).
+            static SCRATCH: RefCell<(Vec<u32>, Vec<MeshTouch>)> = const {
+                RefCell::new((Vec::new(), Vec::new()))
+            };
+        }
+        SCRATCH.with_borrow_mut(|(candidates, touches)| {
+            mesh.touches(x - offset, r, candidates, touches);
+            patches::carry(row, touches, offset, r, |t, point, history| {
+                let touch = WallTouch {
+                    overlap: t.overlap,
+                    normal: t.normal,
+                    surface_velocity: self.velocity
+                        + self.angular_velocity.cross(point - self.reference()),
+                };
+                f(&touch, history);
+            });
+        });
     }
 
     /// As [`Wall::touches`], reading the histories of `row` without changing them (the
@@ -305,12 +403,13 @@ impl Wall {
         match &mut self.shape {
             WallShape::Plane { point, .. } => *point += d,
             WallShape::Cylinder { center, .. } => *center += d,
+            WallShape::Mesh { offset, .. } => *offset += d,
         }
     }
 }
 
-/// The largest [`Wall::history_width`] of any wall.
-pub const MAX_HISTORY_WIDTH: usize = 1;
+/// The largest [`Wall::history_width`] of any wall (a mesh's).
+pub const MAX_HISTORY_WIDTH: usize = patches::WIDTH;
 
 /// Every wall primitive of the simulation, in a fixed order (contact history is kept per
 /// particle and primitive index).
@@ -322,6 +421,19 @@ impl Walls {
     /// [`Wall::history_width`], in wall order.
     pub fn columns(&self) -> usize {
         self.0.iter().map(Wall::history_width).sum()
+    }
+
+    /// These walls as read from a restart file, with the triangles of `built`'s meshes (a
+    /// restart file keeps a mesh's motion, not its triangles).
+    pub fn keep_geometry_of(mut self, built: &Walls) -> Self {
+        for (w, b) in self.0.iter_mut().zip(&built.0) {
+            if let (WallShape::Mesh { mesh, .. }, WallShape::Mesh { mesh: from, .. }) =
+                (&mut w.shape, &b.shape)
+            {
+                *mesh = from.clone();
+            }
+        }
+        self
     }
 
     /// Calls `f` with each wall, each of its contacts with a sphere at `x` of radius `r` (m)

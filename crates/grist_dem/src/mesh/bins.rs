@@ -10,7 +10,7 @@ const MAX_CELLS: f64 = (1u64 << 22) as f64;
 const CELL_EDGES_PER_TRIANGLE: f64 = 1.5;
 
 /// Triangle indices binned by cell (compressed rows: `start[c]..start[c + 1]` of `members`).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct TriangleBins {
     lo: DVec3,
     hi: DVec3,
@@ -100,7 +100,11 @@ impl TriangleBins {
     /// The cell range `[first, last]` per axis meeting the box `[lo, hi]` (clamped to the
     /// grid), or `None` when the box misses the grid.
     fn cell_box(&self, lo: DVec3, hi: DVec3) -> Option<([usize; 3], [usize; 3])> {
-        if (0..3).any(|a| hi[a] < self.lo[a] || lo[a] > self.hi[a]) || lo.is_nan() || hi.is_nan() {
+        if self.n.contains(&0)
+            || (0..3).any(|a| hi[a] < self.lo[a] || lo[a] > self.hi[a])
+            || lo.is_nan()
+            || hi.is_nan()
+        {
             return None;
         }
         let cell = |x: f64, a: usize| {

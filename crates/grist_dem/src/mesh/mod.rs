@@ -13,6 +13,7 @@
 
 pub mod bins;
 pub mod closest;
+pub mod patches;
 
 use glam::DVec3;
 
@@ -20,7 +21,7 @@ use bins::TriangleBins;
 use closest::{Feature, closest_point};
 
 /// A triangle mesh wall's geometry: its triangles (m) with their unit normals, binned.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct TriMesh {
     triangles: Vec<[DVec3; 3]>,
     normals: Vec<DVec3>,

@@ -1,0 +1,178 @@
+//! Mesh walls against the plane wall they approximate: a flat mesh of two triangles gives a
+//! sphere the same impact, rebound, spin and sliding, to 1e-12 relative, on its faces and on
+//! the shared diagonal edge, with the tangential history carried across the edge.
+
+mod common;
+
+use common::*;
+use grist::dem::mesh::TriMesh;
+use grist::prelude::*;
+
+const R: f64 = 5e-4;
+
+/// The floor `z = 0` over `[-0.4, 0.4]²` m as two triangles sharing the diagonal `x = y`.
+fn floor_mesh(id: MaterialId) -> Wall {
+    let (a, b, c, d) = (
+        DVec3::new(-0.4, -0.4, 0.0),
+        DVec3::new(0.4, -0.4, 0.0),
+        DVec3::new(0.4, 0.4, 0.0),
+        DVec3::new(-0.4, 0.4, 0.0),
+    );
+    let mesh = TriMesh::new(vec![[a, b, c], [a, c, d]]).unwrap();
+    Wall::mesh("floor", mesh, DVec3::ZERO, id)
+}
+
+/// One sphere over `wall` with velocity `v` and spin `w`, without gravity.
+fn shot(wall: Wall, x: DVec3, v: DVec3, w: DVec3) -> Simulation {
+    let (mats, id) = materials(bead(0.5, 0.5));
+    assert_eq!(id, MaterialId(0));
+    Simulation::builder()
+        .dt(1e-6)
+        .domain(Domain::new(
+            DVec3::splat(-0.5),
+            DVec3::splat(0.5),
+            [false; 3],
+        ))
+        .plugin(DemPlugin {
+            materials: mats,
+            walls: vec![wall],
+            insert: vec![Insert::Particles(vec![
+                ParticleSpec::new(x, R, id).with_velocity(v).with_omega(w),
+            ])],
+        })
+        .plugin(ContactPlugin::default())
+        .build()
+        .unwrap()
+}
+
+/// Relative difference of two vectors, against the larger.
+fn vrel(a: DVec3, b: DVec3) -> f64 {
+    (a - b).length() / a.length().max(b.length()).max(f64::MIN_POSITIVE)
+}
+
+/// Straight and oblique impacts (with spin, so the tangential spring loads), on a face and on
+/// the shared diagonal, step by step: the mesh's trajectory is the plane's to 1e-12.
+#[test]
+fn impacts_on_a_flat_mesh_are_the_plane_walls_to_1e_12() {
+    let id = MaterialId(0);
+    let cases = [
+        (
+            DVec3::new(0.1, -0.2, R * 1.001),
+            DVec3::new(0.0, 0.0, -1.0),
+            DVec3::ZERO,
+        ),
+        (
+            DVec3::new(0.05, 0.05, R * 1.001),
+            DVec3::new(0.3, 0.2, -1.0),
+            DVec3::new(0.0, 50.0, 0.0),
+        ),
+        // Sliding along the diagonal edge, then off it onto a face.
+        (
+            DVec3::new(0.0, 0.0, R * 1.001),
+            DVec3::new(0.5, 0.45, -0.5),
+            DVec3::new(-20.0, 10.0, 0.0),
+        ),
+    ];
+    for (x, v, w) in cases {
+        let mut mesh = shot(floor_mesh(id), x, v, w);
+        let mut plane = shot(Wall::plane("floor", DVec3::ZERO, DVec3::Z, id), x, v, w);
+        for step in 0..200 {
+            mesh.run(1).unwrap();
+            plane.run(1).unwrap();
+            let (xm, vm, wm) = particle(&mut mesh, 0);
+            let (xp, vp, wp) = particle(&mut plane, 0);
+            assert!(vrel(xm, xp) < 1e-12, "step {step}: x {xm} against {xp}");
+            assert!(vrel(vm, vp) < 1e-12, "step {step}: v {vm} against {vp}");
+            assert!(vrel(wm, wp) < 1e-12, "step {step}: w {wm} against {wp}");
+        }
+        let (_, vm, _) = particle(&mut mesh, 0);
+        assert!(vm.z > 0.0, "no rebound: {vm}");
+    }
+}
+
+/// A bed falling into a mesh box (floor and four sides, 10 triangles, the floor turning
+/// about the z axis): the same bits on one and two threads, and the mesh holds the bed (no
+/// particle below the floor).
+#[test]
+fn a_bed_in_a_mesh_box_is_the_same_on_one_and_two_threads() {
+    let run = |threads: usize| {
+        let (mats, id) = materials(bead(0.5, 0.5));
+        let l = 8e-3;
+        let v = |x: f64, y: f64, z: f64| DVec3::new(x, y, z) * l;
+        let quad = |a: DVec3, b: DVec3, c: DVec3, d: DVec3| [[a, b, c], [a, c, d]];
+        let mut tris = Vec::new();
+        tris.extend(quad(
+            v(0., 0., 0.),
+            v(1., 0., 0.),
+            v(1., 1., 0.),
+            v(0., 1., 0.),
+        ));
+        tris.extend(quad(
+            v(0., 0., 0.),
+            v(0., 1., 0.),
+            v(0., 1., 3.),
+            v(0., 0., 3.),
+        ));
+        tris.extend(quad(
+            v(1., 0., 0.),
+            v(1., 0., 3.),
+            v(1., 1., 3.),
+            v(1., 1., 0.),
+        ));
+        tris.extend(quad(
+            v(0., 0., 0.),
+            v(0., 0., 3.),
+            v(1., 0., 3.),
+            v(1., 0., 0.),
+        ));
+        tris.extend(quad(
+            v(0., 1., 0.),
+            v(1., 1., 0.),
+            v(1., 1., 3.),
+            v(0., 1., 3.),
+        ));
+        let mesh = Wall::mesh("box", TriMesh::new(tris).unwrap(), v(0.5, 0.5, 0.0), id)
+            .rotating(DVec3::new(0.0, 0.0, 5.0));
+        let mut sim = Simulation::builder()
+            .dt(5e-6)
+            .seed(3)
+            .threads(threads)
+            .domain(Domain::new(
+                DVec3::splat(-1e-3),
+                v(1.0, 1.0, 3.0) + 1e-3,
+                [false; 3],
+            ))
+            .plugin(DemPlugin {
+                materials: mats,
+                walls: vec![mesh],
+                insert: vec![Insert::Pack {
+                    region: Region::Box {
+                        lo: v(0.0, 0.0, 0.1),
+                        hi: v(1.0, 1.0, 2.5),
+                    },
+                    target: PackTarget::VolumeFraction(0.3),
+                    template: Template {
+                        radius: RadiusDistribution::Uniform(3e-4, 5e-4),
+                        material: id,
+                        group: Group::default(),
+                        velocity: DVec3::new(0.0, 0.0, -0.5),
+                    },
+                    max_attempts: 1000,
+                }],
+            })
+            .plugin(ContactPlugin::default())
+            .plugin(earth_gravity())
+            .build()
+            .unwrap();
+        assert!(sim.particle_count() > 300, "{}", sim.particle_count());
+        sim.run(3000).unwrap();
+        let mut q = sim.world_mut().query::<&Position>();
+        let lowest = q.iter(sim.world()).map(|p| p.0.z).fold(f64::MAX, f64::min);
+        assert!(
+            lowest > 0.0,
+            "a particle fell through the floor: z = {lowest}"
+        );
+        sim.state_hash()
+    };
+    assert_eq!(run(1), run(2));
+}
