@@ -176,3 +176,44 @@ fn a_bed_in_a_mesh_box_is_the_same_on_one_and_two_threads() {
     };
     assert_eq!(run(1), run(2));
 }
+
+/// `grist run` of a bed in a sinking, turning mesh cup (`tests/scenarios/good/mesh_small.ron`),
+/// and `grist resume` from its restart file half way, on one and two threads: the same
+/// particles, to the bit, at the end (the mesh's offset and every per-patch history are in
+/// the restart file; its triangles come from the scenario again).
+#[test]
+fn a_run_with_a_mesh_wall_resumes_to_the_same_bits() {
+    use std::process::Command;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let tmp = std::env::temp_dir().join(format!("grist_mesh_resume_{}", std::process::id()));
+    let whole = tmp.join("whole");
+    let o = Command::new(env!("CARGO_BIN_EXE_grist"))
+        .args(["run", "--quiet", "--out"])
+        .arg(&whole)
+        .arg(root.join("tests/scenarios/good/mesh_small.ron"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let end = grist::scenario::restart::read(&whole.join("end.restart")).unwrap();
+    for threads in ["1", "2"] {
+        let resumed = tmp.join(format!("resumed_{threads}"));
+        let o = Command::new(env!("CARGO_BIN_EXE_grist"))
+            .args(["resume", "--quiet", "--threads", threads, "--out"])
+            .arg(&resumed)
+            .arg(whole.join("mid.restart"))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let again = grist::scenario::restart::read(&resumed.join("end.restart")).unwrap();
+        assert_eq!(again.world.step, 600);
+        assert_eq!(
+            again.world.particles, end.world.particles,
+            "{threads} thread(s)"
+        );
+        assert_eq!(
+            std::fs::read(resumed.join("end.csv")).unwrap(),
+            std::fs::read(whole.join("end.csv")).unwrap()
+        );
+    }
+    std::fs::remove_dir_all(&tmp).unwrap();
+}

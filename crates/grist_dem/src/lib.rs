@@ -63,7 +63,8 @@ impl SimPlugin for DemPlugin {
         for (k, i) in self.insert.iter().enumerate() {
             i.validate(k, &self.materials)?;
         }
-        insert::memory::check_memory(&self.insert, self.walls.len())?;
+        let columns = self.walls.iter().map(wall::Wall::history_width).sum();
+        insert::memory::check_memory(&self.insert, columns)?;
         let world = sim.world_mut();
         world.insert_resource(self.materials.clone());
         world.insert_resource(Walls(self.walls.clone()));

@@ -265,8 +265,13 @@ impl Wall {
                         return Err(SimError::config(
                             field("file"),
                             format!(
-                                "the mesh `{}` spans {lo}..{hi} m along the periodic {} axis, reaching its boundaries at {} and {} m: a particle across the boundary would not see it; make the axis non-periodic or keep the mesh inside",
-                                self.id, NAMES[a], domain.lo[a], domain.hi[a]
+                                "the mesh `{}` (as placed by `{}` and `{}`) spans {lo}..{hi} m along the periodic {} axis, reaching its boundaries at {} and {} m: a particle across the boundary would not see it; make the axis non-periodic or keep the mesh inside",
+                                self.id,
+                                field("scale"),
+                                field("translate"),
+                                NAMES[a],
+                                domain.lo[a],
+                                domain.hi[a]
                             ),
                         ));
                     }

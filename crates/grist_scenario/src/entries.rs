@@ -21,6 +21,22 @@ fn shapes(
     cx: &mut Context,
 ) -> Option<Vec<Wall>> {
     match def {
+        WallDef::Mesh {
+            file,
+            scale,
+            rotate,
+            translate,
+            center,
+            ..
+        } => {
+            let placement = grist_dem::mesh::placement::Placement {
+                scale: *scale,
+                rotate: *rotate,
+                translate: *translate,
+            };
+            let mesh = crate::mesh_wall::load(at, file, &placement, cx)?;
+            Some(vec![Wall::mesh(id, mesh, *center, mat)])
+        }
         WallDef::Plane { point, normal, .. } => {
             if !(normal.is_finite() && normal.length() > 0.0) {
                 cx.problem(
@@ -82,6 +98,13 @@ pub(crate) fn compile_walls(defs: &[WallDef], cx: &mut Context) -> Vec<Wall> {
                 ..
             }
             | WallDef::Cylinder {
+                id,
+                material,
+                velocity,
+                angular_velocity,
+                ..
+            }
+            | WallDef::Mesh {
                 id,
                 material,
                 velocity,

@@ -14,6 +14,7 @@ pub mod error;
 pub mod from_file;
 pub mod kinds;
 pub mod locate;
+mod mesh_wall;
 pub mod restart;
 pub mod run;
 pub mod schema;

@@ -129,10 +129,43 @@ pub enum WallDef {
         #[serde(default)]
         angular_velocity: DVec3,
     },
+    /// `Mesh(id, material, file, scale [1], rotate, translate, center, velocity,
+    /// angular_velocity)`: the triangles of an STL file (ASCII or binary), scaled, rotated
+    /// about the origin, then translated (LIGGGHTS `fix mesh/surface`).
+    Mesh {
+        /// Identifier.
+        id: String,
+        /// Material name.
+        material: String,
+        /// The STL file, relative to the scenario's folder.
+        file: String,
+        /// Factor from the file's units to m (0.001 for millimetres). Default 1.
+        #[serde(default = "unit")]
+        scale: f64,
+        /// `(axis: (x, y, z), angle: degrees)`, about the origin after scaling. Default none.
+        #[serde(default)]
+        rotate: Option<grist_dem::mesh::placement::Rotation>,
+        /// Shift after rotating, m. Default zero.
+        #[serde(default)]
+        translate: DVec3,
+        /// The point `angular_velocity` turns the surface about, m. Default the origin.
+        #[serde(default)]
+        center: DVec3,
+        /// Translational velocity, m/s. Default zero.
+        #[serde(default)]
+        velocity: DVec3,
+        /// Angular velocity of the surface about `center`, rad/s (a mesh drum). Default zero.
+        #[serde(default)]
+        angular_velocity: DVec3,
+    },
 }
 
 fn yes() -> bool {
     true
+}
+
+fn unit() -> f64 {
+    1.0
 }
 
 /// A radius distribution, m: `Constant(r)`, `Uniform(lo, hi)`, `Normal(mean, sd, lo, hi)`

@@ -15,7 +15,7 @@ use crate::{contact::ContactSlot, material::MaterialId};
 /// bed at a skin of 0.4 radii (BENCHMARKS.md).
 const PAIRS_PER_PARTICLE: usize = 8;
 
-/// Bytes one particle costs, with `walls` wall primitives: its entity (eleven components,
+/// Bytes one particle costs, with `walls` columns of wall history (`Walls::columns`): its entity (eleven components,
 /// their change ticks, the entity's row and metadata, table columns counted at twice their
 /// length, which a doubling `Vec` may reach), its record in the contact working set (the
 /// dense copies, forces, build positions, neighbour list and tangential histories of
@@ -94,8 +94,9 @@ impl Insert {
     }
 }
 
-/// Refuses `commands` when the particles they create, with `walls` walls, need more than the
-/// memory cap; the error names the count keyword of the command at which the total crosses it.
+/// Refuses `commands` when the particles they create, with `walls` columns of wall history
+/// each (`Walls::columns`), need more than the memory cap; the error names the count keyword
+/// of the command at which the total crosses it.
 pub fn check_memory(commands: &[Insert], walls: usize) -> Result<(), SimError> {
     let per = bytes_per_particle(walls);
     let mut total = 0.0;

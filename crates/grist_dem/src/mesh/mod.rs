@@ -14,6 +14,7 @@
 pub mod bins;
 pub mod closest;
 pub mod patches;
+pub mod placement;
 
 use glam::DVec3;
 
