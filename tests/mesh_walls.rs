@@ -217,3 +217,61 @@ fn a_run_with_a_mesh_wall_resumes_to_the_same_bits() {
     }
     std::fs::remove_dir_all(&tmp).unwrap();
 }
+
+/// A layer of 25 beads at rest on a flat mesh floor carries its weight: the mesh's published
+/// `fz` is `−m·g` summed (to 1e-6 relative), `fx` and `fy` vanish, and the torque about the
+/// floor's centre is the weights' moment `Σ (x − c) × (m g)` (to 1e-6 of its scale).
+#[test]
+fn a_bed_at_rest_on_a_mesh_floor_carries_its_weight() {
+    let (mats, id) = materials(bead(0.5, 0.5));
+    let mut list = Vec::new();
+    for i in 0..5 {
+        for j in 0..5 {
+            let x = DVec3::new(
+                -0.004 + 1.5e-3 * i as f64,
+                -0.003 + 1.5e-3 * j as f64,
+                R * 0.999,
+            );
+            list.push(ParticleSpec::new(x, R, id));
+        }
+    }
+    let mut sim = Simulation::builder()
+        .dt(2e-6)
+        .domain(Domain::new(
+            DVec3::splat(-0.5),
+            DVec3::splat(0.5),
+            [false; 3],
+        ))
+        .plugin(DemPlugin {
+            materials: mats,
+            walls: vec![floor_mesh(id)],
+            insert: vec![Insert::Particles(list)],
+        })
+        .plugin(ContactPlugin::default())
+        .plugin(earth_gravity())
+        .build()
+        .unwrap();
+    sim.run(40_000).unwrap();
+    let scalars = sim.world().resource::<grist::core::GlobalScalars>().clone();
+    let get = |n: &str| scalars.get(&format!("floor.{n}")).unwrap();
+    let mut q = sim.world_mut().query::<(&Position, &Mass)>();
+    let (mut weight, mut moment) = (DVec3::ZERO, DVec3::ZERO);
+    for (x, m) in q.iter(sim.world()) {
+        let w = DVec3::new(0.0, 0.0, -9.81) * m.0;
+        weight += w;
+        moment += DVec3::new(x.0.x, x.0.y, 0.0).cross(w);
+    }
+    assert!(
+        rel(get("fz"), weight.z) < 1e-6,
+        "fz {} against {}",
+        get("fz"),
+        weight.z
+    );
+    assert!(get("fx").abs() < 1e-9 * weight.z.abs() && get("fy").abs() < 1e-9 * weight.z.abs());
+    let scale = weight.length() * 4e-3;
+    let torque = DVec3::new(get("tx"), get("ty"), get("tz"));
+    assert!(
+        (torque - moment).length() < 1e-6 * scale,
+        "torque {torque} against {moment}"
+    );
+}

@@ -160,7 +160,9 @@ impl Wall {
         }
     }
 
-    fn reference(&self) -> DVec3 {
+    /// The point a wall's angular velocity turns its surface about (and a mesh's torque is
+    /// taken about), m.
+    pub(crate) fn reference(&self) -> DVec3 {
         match self.shape {
             WallShape::Plane { point, .. } => point,
             WallShape::Cylinder { center, .. } => center,
@@ -441,22 +443,23 @@ impl Walls {
         self
     }
 
-    /// Calls `f` with each wall, each of its contacts with a sphere at `x` of radius `r` (m)
-    /// and that contact's history in the particle's `row` of wall histories, read only (zero
-    /// where the row is shorter than [`Walls::columns`]: no history yet).
+    /// Calls `f` with each wall (its index and itself), each of its contacts with a sphere
+    /// at `x` of radius `r` (m) and that contact's history in the particle's `row` of wall
+    /// histories, read only (zero where the row is shorter than [`Walls::columns`]: no
+    /// history yet).
     pub fn each_touch(
         &self,
         x: DVec3,
         r: f64,
         row: &[DVec3],
-        mut f: impl FnMut(&Wall, &WallTouch, DVec3),
+        mut f: impl FnMut(usize, &Wall, &WallTouch, DVec3),
     ) {
         let mut at = 0;
-        for wall in &self.0 {
+        for (k, wall) in self.0.iter().enumerate() {
             let width = wall.history_width();
             let zeros = [DVec3::ZERO; MAX_HISTORY_WIDTH];
             let own = row.get(at..at + width).unwrap_or(&zeros[..width]);
-            wall.touches_read(x, r, own, |t, h| f(wall, t, h));
+            wall.touches_read(x, r, own, |t, h| f(k, wall, t, h));
             at += width;
         }
     }

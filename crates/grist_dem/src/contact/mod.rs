@@ -3,6 +3,7 @@
 
 pub(crate) mod kernel;
 pub mod law;
+pub mod loads;
 mod neighbor;
 pub mod state;
 pub mod virial;
@@ -116,6 +117,9 @@ impl SimPlugin for ContactPlugin {
             .add_systems_in(SimStep, StepSystems::Force, compute_contacts)
             .add_systems_in(SimStartup, StartupSystems::Neighbor, update_neighbors)
             .add_systems_in(SimStartup, StartupSystems::Force, compute_contacts);
+        if loads::register(sim.world_mut()) {
+            sim.add_systems_in(SimStep, StepSystems::Measure, loads::publish_mesh_loads);
+        }
         Ok(())
     }
 }
@@ -323,7 +327,7 @@ pub fn contact_elastic_energy(world: &World) -> f64 {
     let nw = state.n_walls;
     for (s, b) in state.bodies.iter().enumerate() {
         let row = state.wall_shear.get(s * nw..(s + 1) * nw).unwrap_or(&[]);
-        walls.each_touch(b.x, b.r, row, |wall, t, shear| {
+        walls.each_touch(b.x, b.r, row, |_, wall, t, shear| {
             let c = materials.pair(b.mat, wall.material.0);
             e += config.model.elastic_energy(c, t.overlap, b.r, b.m, shear);
         });

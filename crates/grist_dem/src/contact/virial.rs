@@ -81,23 +81,8 @@ pub fn contact_virials(
         add(&mut out[i], sym_outer(bi_vec, f));
         add(&mut out[j], sym_outer(bj_vec, -f));
     }
-    let nw = state.n_walls;
-    for (i, b) in state.bodies.iter().enumerate() {
-        let row = state.wall_shear.get(i * nw..(i + 1) * nw).unwrap_or(&[]);
-        walls.each_touch(b.x, b.r, row, |wall, touch, history| {
-            let input = ContactInput {
-                overlap: touch.overlap,
-                normal: touch.normal,
-                r_star: b.r,
-                m_star: b.m,
-                v_rel: b.v - touch.surface_velocity,
-                spin: b.r * b.w,
-                omega_rel: b.w,
-            };
-            let c = materials.pair(b.mat, wall.material.0);
-            let f = model.force_from_history(c, &input, history);
-            let bvec = -(b.r - 0.5 * touch.overlap) * touch.normal;
-            add(&mut out[i], sym_outer(bvec, f));
-        });
-    }
+    super::loads::each_wall_force(state, walls, materials, model, |i, _, b, touch, f| {
+        let bvec = -(b.r - 0.5 * touch.overlap) * touch.normal;
+        add(&mut out[i], sym_outer(bvec, f));
+    });
 }
