@@ -4,7 +4,7 @@
 //! reader (with the mesh it makes) for a bounded time. None may panic, and none may ask for an allocation
 //! without bound: a counting allocator fails the run on any single request above 1 GiB.
 //!
-//! The time is `GRIST_FUZZ_SECONDS` (default 10; `.ci/run` gives 60). Mutations are drawn
+//! The time is `GRIST_FUZZ_SECONDS` (default 10; `.ci/run` gives 30). Mutations are drawn
 //! from a counter-based generator, so a failure is reproduced by its printed round number.
 
 mod counting;
