@@ -6,6 +6,7 @@
 pub mod accumulate;
 pub mod average;
 pub mod cells;
+pub mod config;
 pub mod diffusivity;
 pub mod grid;
 pub mod mixing;
