@@ -22,7 +22,7 @@ pub use contact::{ContactConfig, ContactModel, ContactPlugin, ContactState};
 pub use gravity::GravityPlugin;
 pub use insert::{Insert, PackTarget, ParticleSpec, RadiusDistribution, Region, Template};
 pub use material::{Material, MaterialId, Materials};
-pub use wall::{Axis, Wall, WallShape, Walls};
+pub use wall::{Axis, Oscillation, Wall, WallShape, Walls};
 
 /// Sub-phases of [`StepSystems::Neighbor`], in order.
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -82,12 +82,13 @@ pub(crate) fn compile_walls(defs: &[WallDef], cx: &mut Context) -> Vec<Wall> {
     let mut out = Vec::new();
     for (k, def) in defs.iter().enumerate() {
         let at = format!("walls[{k}]");
-        let (id, material, velocity, angular_velocity) = match def {
+        let (id, material, velocity, angular_velocity, oscillation) = match def {
             WallDef::Plane {
                 id,
                 material,
                 velocity,
                 angular_velocity,
+                oscillation,
                 ..
             }
             | WallDef::Box {
@@ -95,6 +96,7 @@ pub(crate) fn compile_walls(defs: &[WallDef], cx: &mut Context) -> Vec<Wall> {
                 material,
                 velocity,
                 angular_velocity,
+                oscillation,
                 ..
             }
             | WallDef::Cylinder {
@@ -102,6 +104,7 @@ pub(crate) fn compile_walls(defs: &[WallDef], cx: &mut Context) -> Vec<Wall> {
                 material,
                 velocity,
                 angular_velocity,
+                oscillation,
                 ..
             }
             | WallDef::Mesh {
@@ -109,8 +112,9 @@ pub(crate) fn compile_walls(defs: &[WallDef], cx: &mut Context) -> Vec<Wall> {
                 material,
                 velocity,
                 angular_velocity,
+                oscillation,
                 ..
-            } => (id, material, *velocity, *angular_velocity),
+            } => (id, material, *velocity, *angular_velocity, *oscillation),
         };
         cx.claim_id(&at, id);
         let Some(mat) = cx.material(&format!("{at}.material"), material) else {
@@ -121,7 +125,8 @@ pub(crate) fn compile_walls(defs: &[WallDef], cx: &mut Context) -> Vec<Wall> {
         };
         let is_box = matches!(def, WallDef::Box { .. });
         for w in walls {
-            let w = w.moving(velocity).rotating(angular_velocity);
+            let mut w = w.moving(velocity).rotating(angular_velocity);
+            w.oscillation = oscillation;
             // A box face's normal is the box's orientation, which has no keyword: the box.
             let field = |name: &str| match is_box && name == "normal" {
                 true => at.clone(),
@@ -134,9 +139,10 @@ pub(crate) fn compile_walls(defs: &[WallDef], cx: &mut Context) -> Vec<Wall> {
                     Ok(())
                 }
             });
-            if cx.check(checked).is_some() {
-                out.push(w);
+            if cx.check(checked).is_none() {
+                break; // a box's other faces would repeat the problem
             }
+            out.push(w);
         }
     }
     out

@@ -327,10 +327,19 @@ impl Scanner {
             }
             Some('\'') => self.char_literal(),
             Some(c) if c.is_alphabetic() || c == '_' => {
-                self.ident();
+                let name = self.ident();
                 self.skip_space();
-                if self.peek() == Some('(') {
-                    // A struct name, an enum variant or `Some`: transparent.
+                if self.peek() == Some('(') && name == "Some" {
+                    // `Some(x)`: `x` answers for the path itself, so that the fields of
+                    // `Some(Wiggle(period: 0))` are `path.period`.
+                    self.bump();
+                    self.value(path.to_owned());
+                    self.skip_space();
+                    if self.peek() == Some(')') {
+                        self.bump();
+                    }
+                } else if self.peek() == Some('(') {
+                    // A struct name or an enum variant: transparent.
                     self.parens(path);
                 }
             }
@@ -474,7 +483,7 @@ mod tests {
         assert_eq!(at("walls[1].radius"), Some((6, 38)));
         assert_eq!(at("walls[0].point[2]"), Some((5, 42)));
         assert_eq!(at("insert[0].region.hi"), Some((8, 50)));
-        assert_eq!(at("insert[0].count"), Some((8, 69)));
+        assert_eq!(at("insert[0].count"), Some((8, 74)), "inside `Some`");
         // Missing keys fall back to the enclosing value.
         assert_eq!(at("walls[1].inside"), Some((6, 9)));
     }

@@ -70,7 +70,7 @@ pub struct DomainDef {
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub enum WallDef {
-    /// `Plane(id, material, point, normal, velocity, angular_velocity)`: particles live on the
+    /// `Plane(id, material, point, normal, velocity, angular_velocity, oscillation)`: particles live on the
     /// side the normal points to.
     Plane {
         /// Identifier (unique among walls).
@@ -87,8 +87,12 @@ pub enum WallDef {
         /// Angular velocity of the surface about `point`, rad/s. Default zero.
         #[serde(default)]
         angular_velocity: DVec3,
+        /// A `Wiggle(amplitude, period)` or, for a mesh, a `Riggle(axis, amplitude_deg,
+        /// period)` on top of the steady motion. Default none.
+        #[serde(default)]
+        oscillation: Option<grist_dem::Oscillation>,
     },
-    /// `Box(id, material, lo, hi, velocity, angular_velocity)`: six inward-facing planes.
+    /// `Box(id, material, lo, hi, velocity, angular_velocity, oscillation)`: six inward-facing planes.
     Box {
         /// Identifier.
         id: String,
@@ -104,9 +108,13 @@ pub enum WallDef {
         /// Angular velocity of each face about its corner point, rad/s. Default zero.
         #[serde(default)]
         angular_velocity: DVec3,
+        /// A `Wiggle(amplitude, period)` or, for a mesh, a `Riggle(axis, amplitude_deg,
+        /// period)` on top of the steady motion. Default none.
+        #[serde(default)]
+        oscillation: Option<grist_dem::Oscillation>,
     },
     /// `Cylinder(id, material, axis, center: (a, b), radius, inside [true], velocity,
-    /// angular_velocity)`: `center` holds the two coordinates normal to the axis, in x-y-z order.
+    /// angular_velocity, oscillation)`: `center` holds the two coordinates normal to the axis, in x-y-z order.
     Cylinder {
         /// Identifier.
         id: String,
@@ -128,9 +136,13 @@ pub enum WallDef {
         /// zero.
         #[serde(default)]
         angular_velocity: DVec3,
+        /// A `Wiggle(amplitude, period)` or, for a mesh, a `Riggle(axis, amplitude_deg,
+        /// period)` on top of the steady motion. Default none.
+        #[serde(default)]
+        oscillation: Option<grist_dem::Oscillation>,
     },
     /// `Mesh(id, material, file, scale [1], rotate, translate, center, velocity,
-    /// angular_velocity)`: the triangles of an STL file (ASCII or binary), scaled, rotated
+    /// angular_velocity, oscillation)`: the triangles of an STL file (ASCII or binary), scaled, rotated
     /// about the origin, then translated (LIGGGHTS `fix mesh/surface`).
     Mesh {
         /// Identifier.
@@ -148,15 +160,21 @@ pub enum WallDef {
         /// Shift after rotating, m. Default zero.
         #[serde(default)]
         translate: DVec3,
-        /// The point `angular_velocity` turns the surface about, m. Default the origin.
+        /// The point (after placing) that `angular_velocity` and a riggle turn the mesh
+        /// about, m. Default the origin.
         #[serde(default)]
         center: DVec3,
         /// Translational velocity, m/s. Default zero.
         #[serde(default)]
         velocity: DVec3,
-        /// Angular velocity of the surface about `center`, rad/s (a mesh drum). Default zero.
+        /// Angular velocity of the mesh about `center`, rad/s (a mesh drum, a mixer blade):
+        /// the triangles turn. Default zero.
         #[serde(default)]
         angular_velocity: DVec3,
+        /// A `Wiggle(amplitude, period)` or, for a mesh, a `Riggle(axis, amplitude_deg,
+        /// period)` on top of the steady motion. Default none.
+        #[serde(default)]
+        oscillation: Option<grist_dem::Oscillation>,
     },
 }
 

@@ -118,6 +118,12 @@ impl TriMesh {
         self.bins.bounds()
     }
 
+    /// The largest distance of a vertex from `c` (m): the radius of the ball the mesh sweeps
+    /// as it turns about `c`.
+    pub fn radius_about(&self, c: DVec3) -> f64 {
+        (self.triangles.iter().flatten()).fold(0.0, |m: f64, v| m.max((*v - c).length()))
+    }
+
     /// The contacts of a sphere at `x` of radius `r` (m) with the mesh, one per flat or
     /// convex patch, nearest first, into `out` (cleared first; `scratch` holds the candidate
     /// triangles). Neither allocates once their capacity suffices.

@@ -16,8 +16,7 @@ pub const PATCHES: usize = 4;
 /// patch.
 pub const WIDTH: usize = 2 * PATCHES;
 
-/// Calls `f` with each touch (offset by `shift`, m, into the world frame) and the history it
-/// continues, then writes the touches' points and updated histories into `row` ([`WIDTH`]
+/// Calls `f` with each touch (in the world frame) and the history it continues, then writes the touches' points and updated histories into `row` ([`WIDTH`]
 /// columns: point, history, point, history, ...). A remembered patch is continued by at most
 /// one touch, the first (nearest) within `0.5 r` of it; a patch with a zero history has
 /// nothing to continue and is skipped.
@@ -25,9 +24,8 @@ pub const WIDTH: usize = 2 * PATCHES;
 pub fn carry(
     row: &mut [DVec3],
     touches: &[MeshTouch],
-    shift: DVec3,
     r: f64,
-    mut f: impl FnMut(&MeshTouch, DVec3, &mut DVec3),
+    mut f: impl FnMut(&MeshTouch, &mut DVec3),
 ) {
     let mut old = [DVec3::ZERO; WIDTH];
     old.copy_from_slice(&row[..WIDTH]);
@@ -35,7 +33,7 @@ pub fn carry(
     let mut taken = [false; PATCHES];
     let reach2 = 0.25 * r * r;
     for (slot, t) in touches.iter().enumerate() {
-        let point = t.point + shift;
+        let point = t.point;
         let mut best: Option<(usize, f64)> = None;
         for k in 0..PATCHES {
             if taken[k] || old[2 * k + 1] == DVec3::ZERO {
@@ -53,7 +51,7 @@ pub fn carry(
             }
             None => DVec3::ZERO,
         };
-        f(t, point, &mut history);
+        f(t, &mut history);
         if slot < PATCHES {
             row[2 * slot] = point;
             row[2 * slot + 1] = history;
@@ -82,27 +80,17 @@ mod tests {
     fn a_moving_contact_keeps_its_history_and_a_new_one_starts_at_zero() {
         let mut row = [DVec3::ZERO; WIDTH];
         let h = DVec3::new(1e-6, 0.0, 0.0);
-        carry(
-            &mut row,
-            &[touch(0, DVec3::ZERO)],
-            DVec3::ZERO,
-            1e-3,
-            |_, _, s| *s += h,
-        );
+        carry(&mut row, &[touch(0, DVec3::ZERO)], 1e-3, |_, s| *s += h);
         assert_eq!(row[1], h);
         let moved = DVec3::new(1e-4, 0.0, 0.0);
         let far = DVec3::new(5e-3, 0.0, 0.0);
         let mut seen = Vec::new();
-        carry(
-            &mut row,
-            &[touch(1, moved), touch(7, far)],
-            DVec3::ZERO,
-            1e-3,
-            |t, _, s| seen.push((t.triangle, *s)),
-        );
+        carry(&mut row, &[touch(1, moved), touch(7, far)], 1e-3, |t, s| {
+            seen.push((t.triangle, *s));
+        });
         assert_eq!(seen, vec![(1, h), (7, DVec3::ZERO)]);
         assert_eq!((row[0], row[2]), (moved, far));
-        carry(&mut row, &[], DVec3::ZERO, 1e-3, |_, _, _| {});
+        carry(&mut row, &[], 1e-3, |_, _| {});
         assert!(row.iter().all(|v| *v == DVec3::ZERO));
     }
 
@@ -114,13 +102,9 @@ mod tests {
         row[1] = h;
         let mut seen = Vec::new();
         let (a, b) = (DVec3::new(1e-5, 0.0, 0.0), DVec3::new(-1e-5, 0.0, 0.0));
-        carry(
-            &mut row,
-            &[touch(0, a), touch(1, b)],
-            DVec3::ZERO,
-            1e-3,
-            |t, _, s| seen.push((t.triangle, *s)),
-        );
+        carry(&mut row, &[touch(0, a), touch(1, b)], 1e-3, |t, s| {
+            seen.push((t.triangle, *s));
+        });
         assert_eq!(seen, vec![(0, h), (1, DVec3::ZERO)]);
     }
 }

@@ -1,11 +1,16 @@
-//! Walls: planes, boxes, cylinders and triangle meshes, optionally translating or rotating.
+//! Walls: planes, boxes, cylinders and triangle meshes, optionally translating, rotating or
+//! oscillating ([`motion`]).
+
+mod motion;
+mod periodic;
 
 use std::{cell::RefCell, sync::Arc};
 
 use bevy_ecs::prelude::*;
-use glam::DVec3;
+use glam::{DQuat, DVec3};
 pub use grist_core::Axis;
-use grist_core::{Domain, SimClock, SimError, check};
+use grist_core::{SimError, check};
+pub use motion::{Oscillation, move_walls};
 
 use crate::material::MaterialId;
 use crate::mesh::{MeshTouch, TriMesh, patches};
@@ -42,17 +47,23 @@ pub enum WallShape {
         mesh: Arc<TriMesh>,
         /// How far the mesh has moved since it was loaded (its velocity times the time), m.
         offset: DVec3,
-        /// The point the angular velocity turns the surface about, m.
+        /// The point, in the loaded frame, that the angular velocity and a riggle turn the
+        /// mesh about, m.
         center: DVec3,
+        /// How far the mesh has turned about `center` since it was loaded: it maps the
+        /// loaded frame (where the triangles are binned) to the world.
+        #[serde(default)]
+        turn: DQuat,
     },
 }
 
 /// One wall primitive with its material and motion.
 ///
-/// `velocity` (m/s) moves the geometry; `angular_velocity` (rad/s) spins the surface about the
-/// wall's reference point (the cylinder axis, or the plane point) without moving its geometry:
-/// a rotating drum. Both enter the tangential contact through the surface velocity
-/// `u = velocity + angular_velocity × (p - reference)`.
+/// `velocity` (m/s) moves the geometry; `angular_velocity` (rad/s) turns a mesh about its
+/// centre (LIGGGHTS `move/mesh rotate`) and spins the surface of a plane or a cylinder about
+/// its reference point (the plane point, the cylinder axis) without moving its geometry: a
+/// rotating drum. An `oscillation` adds a wiggle or a riggle ([`motion`]). All enter the
+/// tangential contact through the surface velocity `u = v + ω × (p - reference)`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Wall {
     /// Identifier (a box's six faces share it, with suffixes `.xlo` … `.zhi`).
@@ -65,6 +76,12 @@ pub struct Wall {
     pub velocity: DVec3,
     /// Angular velocity about the reference point, rad/s.
     pub angular_velocity: DVec3,
+    /// An oscillation on top of the velocity and the angular velocity.
+    #[serde(default)]
+    pub oscillation: Option<Oscillation>,
+    /// The time the wall's position is for, s.
+    #[serde(default)]
+    time: f64,
 }
 
 /// The contact of a sphere with a wall.
@@ -90,6 +107,8 @@ impl Wall {
             material,
             velocity: DVec3::ZERO,
             angular_velocity: DVec3::ZERO,
+            oscillation: None,
+            time: 0.0,
         }
     }
 
@@ -113,6 +132,8 @@ impl Wall {
             material,
             velocity: DVec3::ZERO,
             angular_velocity: DVec3::ZERO,
+            oscillation: None,
+            time: 0.0,
         }
     }
 
@@ -153,15 +174,18 @@ impl Wall {
                 mesh: Arc::new(mesh),
                 offset: DVec3::ZERO,
                 center,
+                turn: DQuat::IDENTITY,
             },
             material,
             velocity: DVec3::ZERO,
             angular_velocity: DVec3::ZERO,
+            oscillation: None,
+            time: 0.0,
         }
     }
 
     /// The point a wall's angular velocity turns its surface about (and a mesh's torque is
-    /// taken about), m.
+    /// taken about), m: where a mesh's centre is now.
     pub(crate) fn reference(&self) -> DVec3 {
         match self.shape {
             WallShape::Plane { point, .. } => point,
@@ -172,7 +196,7 @@ impl Wall {
 
     /// Checks the geometry and motion, each field by itself; errors name the wall's field
     /// (`walls.<id>.point`, `.normal`, `.center`, `.radius`, `.velocity`,
-    /// `.angular_velocity`).
+    /// `.angular_velocity`, `.oscillation.period`, ...).
     pub fn validate(&self) -> Result<(), SimError> {
         self.validate_as(&|name| format!("walls.{}.{name}", self.id))
     }
@@ -205,81 +229,20 @@ impl Wall {
             }
         }
         check::finite(&field("velocity"), self.velocity)?;
-        check::finite(&field("angular_velocity"), self.angular_velocity)
-    }
-
-    /// Checks that the wall does not cut a periodic axis of `domain` (as LAMMPS refuses walls
-    /// in periodic dimensions): a plane's normal has no component along one, and a
-    /// cylinder across one stays inside the domain along it. Errors name `walls.<id>.normal`
-    /// or `walls.<id>.radius` and the axis.
-    pub fn check_periodic(&self, domain: &Domain) -> Result<(), SimError> {
-        self.check_periodic_as(domain, &|name| format!("walls.{}.{name}", self.id))
-    }
-
-    /// [`Wall::check_periodic`], errors naming the field `name` as `field(name)` gives it.
-    pub fn check_periodic_as(
-        &self,
-        domain: &Domain,
-        field: &dyn Fn(&str) -> String,
-    ) -> Result<(), SimError> {
-        const NAMES: [&str; 3] = ["x", "y", "z"];
-        for a in (0..3).filter(|&a| domain.periodic[a]) {
-            match self.shape {
-                WallShape::Plane { normal, .. } if normal[a].abs() > 1e-12 => {
-                    return Err(SimError::config(
-                        field("normal"),
-                        format!(
-                            "`{}` faces along the periodic {} axis (normal {:?}): a wall cannot cut a periodic axis (as in LAMMPS); make the axis non-periodic or drop the wall",
-                            self.id,
-                            NAMES[a],
-                            normal.to_array()
-                        ),
-                    ));
-                }
-                WallShape::Cylinder {
-                    axis,
-                    center,
-                    radius,
-                    ..
-                } if axis.index() != a
-                    && (center[a] - radius < domain.lo[a] || center[a] + radius > domain.hi[a]) =>
-                {
-                    return Err(SimError::config(
-                        field("radius"),
-                        format!(
-                            "the cylinder (axis {:?}, spanning {}..{} m along {}) crosses the periodic {} boundaries at {} and {} m: a wall cannot cross a periodic axis; make its axis the periodic one or keep it inside the domain",
-                            axis,
-                            center[a] - radius,
-                            center[a] + radius,
-                            NAMES[a],
-                            NAMES[a],
-                            domain.lo[a],
-                            domain.hi[a]
-                        ),
-                    ));
-                }
-                WallShape::Mesh {
-                    ref mesh, offset, ..
-                } => {
-                    let (lo, hi) = mesh.bounds();
-                    let (lo, hi) = (lo[a] + offset[a], hi[a] + offset[a]);
-                    if lo <= domain.lo[a] || hi >= domain.hi[a] {
-                        return Err(SimError::config(
-                            field("file"),
-                            format!(
-                                "the mesh `{}` (as placed by `{}` and `{}`) spans {lo}..{hi} m along the periodic {} axis, reaching its boundaries at {} and {} m: a particle across the boundary would not see it; make the axis non-periodic or keep the mesh inside",
-                                self.id,
-                                field("scale"),
-                                field("translate"),
-                                NAMES[a],
-                                domain.lo[a],
-                                domain.hi[a]
-                            ),
-                        ));
-                    }
-                }
-                _ => {}
-            }
+        check::finite(&field("angular_velocity"), self.angular_velocity)?;
+        let Some(o) = &self.oscillation else {
+            return Ok(());
+        };
+        o.validate(&|name| field(&format!("oscillation.{name}")))?;
+        if matches!(o, Oscillation::Riggle { .. }) && !matches!(self.shape, WallShape::Mesh { .. })
+        {
+            return Err(SimError::config(
+                field("oscillation"),
+                format!(
+                    "`{}` is not a mesh: a riggle turns a wall's geometry, which only a `Mesh` wall has (a plane's or a cylinder's angular velocity spins its surface only); use `Wiggle`, or a `Mesh`",
+                    self.id
+                ),
+            ));
         }
         Ok(())
     }
@@ -320,11 +283,10 @@ impl Wall {
         if overlap <= 0.0 {
             return None;
         }
-        let p = x - r * normal;
         Some(WallTouch {
             overlap,
             normal,
-            surface_velocity: self.velocity + self.angular_velocity.cross(p - self.reference()),
+            surface_velocity: self.surface_velocity(x - r * normal),
         })
     }
 
@@ -349,8 +311,8 @@ impl Wall {
         row: &mut [DVec3],
         mut f: impl FnMut(&WallTouch, &mut DVec3),
     ) {
-        if let WallShape::Mesh { mesh, offset, .. } = &self.shape {
-            return self.mesh_touches(mesh, *offset, x, r, row, f);
+        if let WallShape::Mesh { mesh, .. } = &self.shape {
+            return self.mesh_touches(mesh, x, r, row, f);
         }
         match self.touch(x, r) {
             Some(t) => f(&t, &mut row[0]),
@@ -358,12 +320,11 @@ impl Wall {
         }
     }
 
-    /// [`Wall::touches`] for a mesh moved by `offset`, m: the touches in the mesh's own
-    /// frame, their histories carried per patch ([`patches::carry`]).
+    /// [`Wall::touches`] for a mesh: the touches found in the mesh's loaded frame, taken to
+    /// the world, their histories carried per patch ([`patches::carry`]).
     fn mesh_touches(
         &self,
         mesh: &TriMesh,
-        offset: DVec3,
         x: DVec3,
         r: f64,
         row: &mut [DVec3],
@@ -376,14 +337,33 @@ impl Wall {
                 RefCell::new((Vec::new(), Vec::new()))
             };
         }
+        let WallShape::Mesh {
+            offset,
+            center,
+            turn,
+            ..
+        } = self.shape
+        else {
+            return;
+        };
+        let (v, w) = self.rates();
         SCRATCH.with_borrow_mut(|(candidates, touches)| {
-            mesh.touches(x - offset, r, candidates, touches);
-            patches::carry(row, touches, offset, r, |t, point, history| {
+            if turn == DQuat::IDENTITY {
+                mesh.touches(x - offset, r, candidates, touches);
+                touches.iter_mut().for_each(|t| t.point += offset);
+            } else {
+                let local = turn.inverse() * (x - offset - center) + center;
+                mesh.touches(local, r, candidates, touches);
+                for t in touches.iter_mut() {
+                    t.point = turn * (t.point - center) + center + offset;
+                    t.normal = turn * t.normal;
+                }
+            }
+            patches::carry(row, touches, r, |t, history| {
                 let touch = WallTouch {
                     overlap: t.overlap,
                     normal: t.normal,
-                    surface_velocity: self.velocity
-                        + self.angular_velocity.cross(point - self.reference()),
+                    surface_velocity: v + w.cross(t.point - (center + offset)),
                 };
                 f(&touch, history);
             });
@@ -403,15 +383,6 @@ impl Wall {
         let copy = &mut copy[..row.len()];
         copy.copy_from_slice(row);
         self.touches(x, r, copy, |t, h| f(t, *h));
-    }
-
-    fn advance(&mut self, dt: f64) {
-        let d = self.velocity * dt;
-        match &mut self.shape {
-            WallShape::Plane { point, .. } => *point += d,
-            WallShape::Cylinder { center, .. } => *center += d,
-            WallShape::Mesh { offset, .. } => *offset += d,
-        }
     }
 }
 
@@ -461,15 +432,6 @@ impl Walls {
             let own = row.get(at..at + width).unwrap_or(&zeros[..width]);
             wall.touches_read(x, r, own, |t, h| f(k, wall, t, h));
             at += width;
-        }
-    }
-}
-
-/// Moves translating walls by `velocity·dt` (post-integrate phase).
-pub fn move_walls(mut walls: ResMut<Walls>, clock: Res<SimClock>) {
-    if walls.0.iter().any(|w| w.velocity != DVec3::ZERO) {
-        for w in &mut walls.0 {
-            w.advance(clock.dt);
         }
     }
 }
