@@ -220,9 +220,12 @@ fn a_run_with_a_mesh_wall_resumes_to_the_same_bits() {
 
 /// A layer of 25 beads at rest on a flat mesh floor carries its weight: the mesh's published
 /// `fz` is `−m·g` summed (to 1e-6 relative), `fx` and `fy` vanish, and the torque about the
-/// floor's centre is the weights' moment `Σ (x − c) × (m g)` (to 1e-6 of its scale).
+/// floor's centre is the weights' moment `Σ (x − c) × (m g)` (to 1e-6 of its scale). The mesh
+/// dump's per-triangle forces, read back by VTK's reader, add up to the published force (to
+/// 1e-12), and its pressures times the areas to the weight.
 #[test]
 fn a_bed_at_rest_on_a_mesh_floor_carries_its_weight() {
+    let tmp = std::env::temp_dir().join(format!("grist_mesh_dump_{}", std::process::id()));
     let (mats, id) = materials(bead(0.5, 0.5));
     let mut list = Vec::new();
     for i in 0..5 {
@@ -249,6 +252,12 @@ fn a_bed_at_rest_on_a_mesh_floor_carries_its_weight() {
         })
         .plugin(ContactPlugin::default())
         .plugin(earth_gravity())
+        .plugin(grist::io::DumpMeshPlugin {
+            every: 40_000,
+            dir: tmp.clone(),
+            name: "floor".into(),
+            walls: vec![],
+        })
         .build()
         .unwrap();
     sim.run(40_000).unwrap();
@@ -274,4 +283,41 @@ fn a_bed_at_rest_on_a_mesh_floor_carries_its_weight() {
         (torque - moment).length() < 1e-6 * scale,
         "torque {torque} against {moment}"
     );
+    let force = DVec3::new(get("fx"), get("fy"), get("fz"));
+    let (f, pressure) = dumped_loads(&tmp.join("floor/floor_40000.vtp"));
+    assert_eq!(f.len(), 2, "two triangles");
+    let total: DVec3 = f.iter().sum();
+    assert!(vrel(total, force) < 1e-12, "dump {total} against {force}");
+    let pushed: f64 = pressure.iter().map(|p| p * 0.32).sum();
+    assert!(
+        rel(pushed, -weight.z) < 1e-6,
+        "{pushed} against {}",
+        -weight.z
+    );
+    let pvd = std::fs::read_to_string(tmp.join("floor.pvd")).unwrap();
+    assert!(pvd.contains("floor/floor_40000.vtp"), "{pvd}");
+    std::fs::remove_dir_all(&tmp).unwrap();
+}
+
+/// The per-triangle forces (N) and pressures (Pa) of a mesh dump, read by VTK's reader.
+fn dumped_loads(file: &std::path::Path) -> (Vec<DVec3>, Vec<f64>) {
+    let vtk = vtkio::Vtk::import(file).unwrap();
+    let vtkio::model::DataSet::PolyData { pieces, .. } = vtk.data else {
+        panic!("not poly data")
+    };
+    let vtkio::model::Piece::Inline(piece) = &pieces[0] else {
+        panic!("not inline")
+    };
+    let array = |name: &str| -> Vec<f64> {
+        (piece.data.cell.iter())
+            .find_map(|a| match a {
+                vtkio::model::Attribute::DataArray(d) if d.name == name => {
+                    d.data.cast_into::<f64>()
+                }
+                _ => None,
+            })
+            .unwrap_or_else(|| panic!("no array `{name}`"))
+    };
+    let f = array("f").chunks(3).map(DVec3::from_slice).collect();
+    (f, array("pressure"))
 }

@@ -139,6 +139,7 @@ fn every_kind_has_a_page_with_exactly_the_keywords_the_code_accepts() {
             "Gravity",
             "Contacts",
             "DumpParticles",
+            "DumpMesh",
             "EulerAverage",
             "TemporalAverage",
             "SteadyState",

@@ -66,6 +66,29 @@ pub fn wall_loads(
     loads
 }
 
+/// Per wall, the force (N) the contacts of `state` put on each of its triangles, in the
+/// mesh's triangle order (empty for a wall that is not a mesh); a contact counts on the
+/// triangle its closest point lies on.
+pub fn triangle_forces(
+    state: &ContactState,
+    walls: &Walls,
+    materials: &Materials,
+    config: &ContactConfig,
+) -> Vec<Vec<DVec3>> {
+    let mut forces: Vec<Vec<DVec3>> = (walls.0.iter())
+        .map(|w| match &w.shape {
+            WallShape::Mesh { mesh, .. } => vec![DVec3::ZERO; mesh.len()],
+            _ => Vec::new(),
+        })
+        .collect();
+    each_wall_force(state, walls, materials, config.model, |_, k, _, t, f| {
+        if let Some(on) = forces[k].get_mut(t.triangle as usize) {
+            *on -= f;
+        }
+    });
+    forces
+}
+
 /// The wall contact forces of the last force phase, recomputed from `state`'s bodies and the
 /// tangential histories that phase left: calls `f` with each (slot, wall index, body,
 /// touch, force on the particle in N), slot by slot, wall by wall.

@@ -93,6 +93,8 @@ pub struct WallTouch {
     pub normal: DVec3,
     /// Surface velocity of the wall at the contact point, m/s.
     pub surface_velocity: DVec3,
+    /// The triangle touched, for a mesh (zero for another wall).
+    pub triangle: u32,
 }
 
 impl Wall {
@@ -287,7 +289,24 @@ impl Wall {
             overlap,
             normal,
             surface_velocity: self.surface_velocity(x - r * normal),
+            triangle: 0,
         })
+    }
+
+    /// A mesh wall's triangles where it is now (m), in the loaded order; `None` for another
+    /// wall.
+    pub fn placed_triangles(&self) -> Option<Vec<[DVec3; 3]>> {
+        let WallShape::Mesh {
+            mesh,
+            offset,
+            center,
+            turn,
+        } = &self.shape
+        else {
+            return None;
+        };
+        let place = |v: DVec3| *turn * (v - *center) + *center + *offset;
+        Some(mesh.triangles().iter().map(|t| t.map(place)).collect())
     }
 
     /// How many tangential histories (m) a particle keeps for this wall: one for a
@@ -364,6 +383,7 @@ impl Wall {
                     overlap: t.overlap,
                     normal: t.normal,
                     surface_velocity: v + w.cross(t.point - (center + offset)),
+                    triangle: t.triangle,
                 };
                 f(&touch, history);
             });

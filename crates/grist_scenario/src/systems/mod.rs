@@ -68,6 +68,8 @@ pub(crate) fn bundled(kinds: Kinds) -> Kinds {
             .with::<ContactsDef>("Contacts")?
             // VTK particle dumps with a `.pvd` collection (`Output`).
             .with::<DumpParticlesDef>("DumpParticles")?
+            // VTK dumps of the mesh walls with their loads (`Output`).
+            .with::<DumpMeshDef>("DumpMesh")?
             // Cell averages (`Measure`).
             .with::<EulerAverageDef>("EulerAverage")?
             // Cell averages and their running time averages (`Measure`).
@@ -209,8 +211,10 @@ fn cell_size(
 
 mod euler;
 mod measure;
+mod output;
 pub(crate) mod steady;
 
 pub use euler::*;
 pub use measure::*;
+pub use output::*;
 pub use steady::*;
