@@ -2,6 +2,8 @@
 //! checks its own result against the terminal velocity, `settle` and `state_cells` must run to the end,
 //! `mixing_plot`'s reading and interpolation are checked on a known table.
 
+use glam::DVec3;
+
 #[path = "../examples/custom_force.rs"]
 mod custom_force;
 #[path = "../examples/mixing_plot.rs"]
@@ -9,6 +11,9 @@ mod custom_force;
 mod mixing_plot;
 #[path = "../examples/settle.rs"]
 mod settle;
+#[path = "../examples/silo_stl.rs"]
+#[allow(dead_code)] // its `main` is the example's, not the test's
+mod silo_stl;
 #[path = "../examples/state_cells.rs"]
 #[allow(dead_code)] // its `main` is the example's, not the test's
 mod state_cells;
@@ -25,6 +30,33 @@ fn state_cells_example_reads_the_bundled_state() {
     assert!(
         full > 300 && flowing > 10 && flowing < full,
         "{full} {flowing}"
+    );
+}
+
+/// The committed silo mesh is what `cargo run --example silo_stl` writes, and it is a closed
+/// cylinder wall and an annular floor: 192 triangles whose areas add up to the wall's
+/// `2πRH` and the floor's `π(R² − r²)`, less the polygons' shortfall (below 0.3 %).
+#[test]
+fn the_bundled_silo_mesh_is_what_the_generator_writes() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let silo = silo_stl::BUNDLED;
+    let committed = std::fs::read_to_string(root.join(silo_stl::PATH)).unwrap();
+    assert!(
+        committed == silo.ascii_stl(),
+        "regenerate with `cargo run --example silo_stl`"
+    );
+    let area = |t: &[[f64; 3]; 3]| {
+        let (a, b, c) = (DVec3::from(t[0]), DVec3::from(t[1]), DVec3::from(t[2]));
+        0.5 * (b - a).cross(c - a).length()
+    };
+    let tris = silo.triangles();
+    assert_eq!(tris.len(), 4 * silo.segments);
+    let total: f64 = tris.iter().map(|(_, t)| area(t)).sum();
+    let (r, h, ri) = (silo.radius, silo.height, 0.5 * silo.orifice);
+    let smooth = std::f64::consts::PI * (2.0 * r * h + r * r - ri * ri);
+    assert!(
+        total < smooth && total > 0.997 * smooth,
+        "{total} against {smooth}"
     );
 }
 

@@ -7,7 +7,8 @@
 use std::path::Path;
 
 /// Scenario file, steps, hash (`{:016x}`). `drum_diffusion` only samples the DEM of
-/// `drum_dem_mixing`, so the two share a hash.
+/// `drum_dem_mixing`, so the two share a hash. The silo runs until its first beads reach the
+/// mesh floor.
 const GOLDEN: &[(&str, u64, &str)] = &[
     ("chute.ron", 200, "98f8186593b9ef69"),
     ("drum_dem_mixing.ron", 200, "35ee6445919913c3"),
@@ -15,6 +16,7 @@ const GOLDEN: &[(&str, u64, &str)] = &[
     ("drum_extrapolate.ron", 200, "68a5e29bf2353dc7"),
     ("drum_sample.ron", 200, "758860a33e5006d1"),
     ("settle.ron", 200, "fe16171d26ba0ad8"),
+    ("silo.ron", 10000, "636ef249c2bbd477"),
 ];
 
 #[test]

@@ -138,6 +138,8 @@ fn every_kind_has_a_page_with_exactly_the_keywords_the_code_accepts() {
         [
             "Gravity",
             "Contacts",
+            "Remove",
+            "Inventory",
             "DumpParticles",
             "DumpMesh",
             "EulerAverage",

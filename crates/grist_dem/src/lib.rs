@@ -6,9 +6,11 @@ pub mod gravity;
 pub mod grid;
 pub mod insert;
 pub mod integrate;
+pub mod inventory;
 pub mod material;
 pub mod measure;
 pub mod mesh;
+pub mod remove;
 pub mod saved;
 pub mod timestep;
 pub mod wall;
@@ -21,7 +23,9 @@ use grist_core::{
 pub use contact::{ContactConfig, ContactModel, ContactPlugin, ContactState};
 pub use gravity::GravityPlugin;
 pub use insert::{Insert, PackTarget, ParticleSpec, RadiusDistribution, Region, Template};
+pub use inventory::InventoryPlugin;
 pub use material::{Material, MaterialId, Materials};
+pub use remove::RemovePlugin;
 pub use wall::{Axis, Oscillation, Wall, WallShape, Walls};
 
 /// Sub-phases of [`StepSystems::Neighbor`], in order.

@@ -18,11 +18,13 @@ pub struct TriangleBins {
     n: [usize; 3],
     start: Vec<u32>,
     members: Vec<u32>,
+    /// Per triangle, the first cell of its range per axis.
+    first: Vec<[u32; 3]>,
 }
 
 impl TriangleBins {
-    /// Bins `triangles` (m) in cells of about one and a half mean triangle extents (at
-    /// most 2²² cells).
+    /// Bins `triangles` (m) in cells of about one and a half mean triangle widths (at most
+    /// 2²² cells).
     pub fn new(triangles: &[[DVec3; 3]]) -> Self {
         let (lo, hi) = triangles.iter().flatten().fold(
             (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN)),
@@ -33,9 +35,12 @@ impl TriangleBins {
         } else {
             (lo, hi)
         };
+        // A triangle's size is its width, its height over its longest edge: a long thin
+        // triangle (the side of a cylinder) spans many small cells, rather than every cell
+        // holding every triangle of a few large ones.
         let extent = |t: &[DVec3; 3]| {
-            let (a, b) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
-            (b - a).max_element()
+            let long = [t[1] - t[0], t[2] - t[1], t[0] - t[2]].map(|e| e.length());
+            (t[1] - t[0]).cross(t[2] - t[0]).length() / long[0].max(long[1]).max(long[2])
         };
         let mean = triangles.iter().map(extent).sum::<f64>() / triangles.len().max(1) as f64;
         let size = (hi - lo).max(DVec3::splat(1e-300));
@@ -61,6 +66,7 @@ impl TriangleBins {
             n,
             start: Vec::new(),
             members: Vec::new(),
+            first: Vec::new(),
         };
         bins.fill(triangles);
         bins
@@ -75,7 +81,7 @@ impl TriangleBins {
             .map(|t| self.cell_box(t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2])))
             .collect();
         for b in &boxes {
-            self.each_cell(*b, |c| count[c + 1] += 1);
+            self.each_cell(*b, |_, c| count[c + 1] += 1);
         }
         for c in 0..cells {
             count[c + 1] += count[c];
@@ -83,13 +89,17 @@ impl TriangleBins {
         let mut next = count.clone();
         let mut members = vec![0; count[cells] as usize];
         for (k, b) in boxes.iter().enumerate() {
-            self.each_cell(*b, |c| {
+            self.each_cell(*b, |_, c| {
                 members[next[c] as usize] = k as u32;
                 next[c] += 1;
             });
         }
         self.members = members;
         self.start = count;
+        let first = |b: &Option<([usize; 3], [usize; 3])>| {
+            b.map_or([u32::MAX; 3], |b| b.0.map(|c| c as u32))
+        };
+        self.first = boxes.iter().map(first).collect();
     }
 
     /// The bounding box of the binned vertices, m.
@@ -116,8 +126,12 @@ impl TriangleBins {
         ))
     }
 
-    /// Calls `f` with the index of every cell of the range.
-    fn each_cell(&self, range: Option<([usize; 3], [usize; 3])>, mut f: impl FnMut(usize)) {
+    /// Calls `f` with the coordinates and the index of every cell of the range.
+    fn each_cell(
+        &self,
+        range: Option<([usize; 3], [usize; 3])>,
+        mut f: impl FnMut([usize; 3], usize),
+    ) {
         let Some((first, last)) = range else {
             return;
         };
@@ -125,22 +139,29 @@ impl TriangleBins {
             for j in first[1]..=last[1] {
                 let row = self.n[0] * (j + self.n[1] * k);
                 for i in first[0]..=last[0] {
-                    f(row + i);
+                    f([i, j, k], row + i);
                 }
             }
         }
     }
 
-    /// The triangles whose cells meet the box `[lo, hi]` (m), each once, in increasing
-    /// order, into `out` (cleared first).
+    /// The triangles whose cells meet the box `[lo, hi]` (m), each once, into `out` (cleared
+    /// first), in no particular order. A triangle is taken only in the first cell, per axis,
+    /// that both its range and the box's range hold: no duplicates, with no sort.
     pub fn candidates(&self, lo: DVec3, hi: DVec3, out: &mut Vec<u32>) {
         out.clear();
         let range = self.cell_box(lo, hi);
-        self.each_cell(range, |c| {
+        let Some((from, _)) = range else {
+            return;
+        };
+        self.each_cell(range, |at, c| {
             let (s, e) = (self.start[c] as usize, self.start[c + 1] as usize);
-            out.extend_from_slice(&self.members[s..e]);
+            for &k in &self.members[s..e] {
+                let first = self.first[k as usize];
+                if (0..3).all(|a| at[a] == (first[a] as usize).max(from[a])) {
+                    out.push(k);
+                }
+            }
         });
-        out.sort_unstable();
-        out.dedup();
     }
 }

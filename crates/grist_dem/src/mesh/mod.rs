@@ -133,11 +133,15 @@ impl TriMesh {
             .candidates(x - DVec3::splat(r), x + DVec3::splat(r), scratch);
         for &k in scratch.iter() {
             let (t, n) = (&self.triangles[k as usize], self.normals[k as usize]);
+            // A sphere as far from the triangle's plane as its radius cannot touch it.
+            let h = (x - t[0]).dot(n);
+            if h.abs() >= r {
+                continue;
+            }
             let (mut point, feature) = closest_point(x, t, n);
             // A centre over the triangle's boundary (a shared edge under a rolling sphere)
             // takes the face's projection, so that the contact is exactly the plane's and
             // not a normal tilted by the round-off of the edge point.
-            let h = (x - t[0]).dot(n);
             let foot = x - n * h;
             if feature != Feature::Face && (point - foot).length_squared() <= (1e-10 * r).powi(2) {
                 point = foot;

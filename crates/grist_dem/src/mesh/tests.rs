@@ -155,6 +155,14 @@ fn the_bins_miss_no_triangle_a_sphere_reaches() {
         let r = 0.05 + 0.2 * u(4);
         mesh.bins
             .candidates(x - DVec3::splat(r), x + DVec3::splat(r), &mut scratch);
+        let mut once = scratch.clone();
+        once.sort_unstable();
+        once.dedup();
+        assert_eq!(
+            once.len(),
+            scratch.len(),
+            "{x} r {r}: a triangle listed twice"
+        );
         for (k, t) in tris.iter().enumerate() {
             let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize();
             let (q, _) = closest_point(x, t, n);

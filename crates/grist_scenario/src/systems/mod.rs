@@ -66,6 +66,10 @@ pub(crate) fn bundled(kinds: Kinds) -> Kinds {
             .with::<GravityDef>("Gravity")?
             // Particle-particle and particle-wall contacts (`Neighbor`, `Force`).
             .with::<ContactsDef>("Contacts")?
+            // An outlet: deletes the particles that enter a region (`Neighbor`).
+            .with::<RemoveDef>("Remove")?
+            // The count and the mass of the particles in a region (`Measure`).
+            .with::<InventoryDef>("Inventory")?
             // VTK particle dumps with a `.pvd` collection (`Output`).
             .with::<DumpParticlesDef>("DumpParticles")?
             // VTK dumps of the mesh walls with their loads (`Output`).
@@ -111,6 +115,53 @@ impl SystemKind for GravityDef {
         let p = GravityPlugin { g: self.g };
         cx.check(p.validate(at))?;
         Some(Arc::new(p))
+    }
+}
+
+/// `Remove(id [removed], region)`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RemoveDef {
+    /// Identifier: the prefix of the scalars `<id>.count` and `<id>.mass`. Default `removed`.
+    #[serde(default)]
+    pub id: Option<String>,
+    /// Where particles are deleted: those whose centre enters it.
+    pub region: grist_core::Region,
+}
+
+impl SystemKind for RemoveDef {
+    fn id(&self) -> Option<&str> {
+        self.id.as_deref()
+    }
+    fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
+        cx.check(self.region.validate(&format!("{at}.region")))?;
+        Some(Arc::new(grist_dem::RemovePlugin {
+            id: self.id.clone().unwrap_or_else(|| "removed".into()),
+            region: self.region.clone(),
+        }))
+    }
+}
+
+/// `Inventory(id, region)`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct InventoryDef {
+    /// Identifier: the prefix of the scalars `<id>.count` and `<id>.mass`.
+    pub id: String,
+    /// The region counted: the particles whose centre lies in it.
+    pub region: grist_core::Region,
+}
+
+impl SystemKind for InventoryDef {
+    fn id(&self) -> Option<&str> {
+        Some(&self.id)
+    }
+    fn plugin(&self, at: &str, cx: &mut Context) -> Option<Arc<dyn SimPlugin>> {
+        cx.check(self.region.validate(&format!("{at}.region")))?;
+        Some(Arc::new(grist_dem::InventoryPlugin {
+            id: self.id.clone(),
+            region: self.region.clone(),
+        }))
     }
 }
 
