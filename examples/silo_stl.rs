@@ -31,6 +31,7 @@ pub struct Silo {
 impl Silo {
     /// The triangles, each with the normal that faces the grains (inwards, upwards).
     pub fn triangles(&self) -> Vec<([f64; 3], [[f64; 3]; 3])> {
+        // ANCHOR: triangles
         let n = self.segments;
         let at = |r: f64, k: usize, z: f64| {
             let a = TAU * (k % n) as f64 / n as f64;
@@ -49,6 +50,7 @@ impl Silo {
             out.push(([0.0, 0.0, 1.0], [i0, a0, a1]));
             out.push(([0.0, 0.0, 1.0], [i0, a1, i1]));
         }
+        // ANCHOR_END: triangles
         out
     }
 
