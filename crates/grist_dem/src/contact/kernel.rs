@@ -131,6 +131,8 @@ struct Shared<'a> {
     walls: &'a [Wall],
     /// Width of a slot's row of wall histories.
     wall_columns: usize,
+    /// Number of mesh walls: the width of a slot's row of mesh loads.
+    meshes: usize,
     model: ContactModel,
     dt: f64,
 }
@@ -176,7 +178,7 @@ impl Shared<'_> {
     }
 
     /// Adds the wall contacts of slot `i` to `f`, `t` (and their virial to `vir` when
-    /// `VIRIAL`); `shear` is its row of wall histories.
+    /// `VIRIAL`); `shear` is its row of wall histories, `loads` its row of mesh loads.
     #[inline]
     fn walls<const VIRIAL: bool>(
         &self,
@@ -185,12 +187,22 @@ impl Shared<'_> {
         t: &mut DVec3,
         vir: &mut Sym6,
         shear: &mut [DVec3],
+        loads: &mut [[DVec3; 2]],
     ) {
         let Body { x, v, w, r, m, mat } = self.b[i];
         let mut rest = shear;
+        loads.fill([DVec3::ZERO; 2]);
+        let mut mesh = 0;
         for wall in self.walls {
             let (row, tail) = rest.split_at_mut(wall.history_width());
             rest = tail;
+            let load = match wall.shape {
+                crate::WallShape::Mesh { .. } => {
+                    mesh += 1;
+                    Some((mesh - 1, wall.reference()))
+                }
+                _ => None,
+            };
             wall.touches(x, r, row, |touch, sh| {
                 let input = ContactInput {
                     overlap: touch.overlap,
@@ -205,6 +217,11 @@ impl Shared<'_> {
                 let out = self.model.force(coeff, &input, sh, self.dt);
                 *f += out.force;
                 *t += -r * touch.normal.cross(out.tangential) + out.rolling_torque;
+                if let Some((k, reference)) = load {
+                    let point = x - (r - touch.overlap) * touch.normal;
+                    loads[k][0] -= out.force;
+                    loads[k][1] += (point - reference).cross(-out.force);
+                }
                 if VIRIAL {
                     let b = -(r - 0.5 * touch.overlap) * touch.normal;
                     add6(vir, sym_outer(b, out.force));
@@ -231,6 +248,8 @@ struct SlotChunk<'a> {
     w: &'a mut [Sym6],
     shear: &'a mut [DVec3],
     wall_shear: &'a mut [DVec3],
+    /// The chunk's rows of mesh loads.
+    mesh_loads: &'a mut [[DVec3; 2]],
     /// Crossing pairs owned by this chunk (pair indices and results).
     cross_k: &'a [u32],
     cross_base: usize,
@@ -263,6 +282,9 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
         materials,
         walls,
         wall_columns: walls.iter().map(Wall::history_width).sum(),
+        meshes: (walls.iter())
+            .filter(|w| matches!(w.shape, crate::WallShape::Mesh { .. }))
+            .count(),
         model,
         dt,
     };
@@ -273,12 +295,14 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
         state.virial.clear();
         state.virial.resize(n, [0.0; 6]);
     }
+    state.mesh_loads.resize(n * shared.meshes, [DVec3::ZERO; 2]);
     let slots = Slots {
         f: &mut state.f,
         t: &mut state.t,
         virial: &mut state.virial,
         shear: &mut state.shear,
         wall_shear: &mut state.wall_shear,
+        mesh_loads: &mut state.mesh_loads,
     };
     let chunks = slot_chunks::<VIRIAL>(&state.plan, &shared, slots);
     let crossed = Crossed::of(&state.plan);
@@ -333,6 +357,7 @@ struct Slots<'a> {
     virial: &'a mut [Sym6],
     shear: &'a mut [DVec3],
     wall_shear: &'a mut [DVec3],
+    mesh_loads: &'a mut [[DVec3; 2]],
 }
 
 /// Splits the per-slot arrays along the plan's slot ranges: one [`SlotChunk`] per range.
@@ -349,6 +374,7 @@ fn slot_chunks<'a, const VIRIAL: bool>(
         virial: mut w,
         shear: mut sh,
         wall_shear: mut ws,
+        mesh_loads: mut ml,
     } = slots;
     for (c, &(a, b)) in plan.ranges.iter().enumerate() {
         let (f0, f1) = f.split_at_mut(b - a);
@@ -362,6 +388,7 @@ fn slot_chunks<'a, const VIRIAL: bool>(
         let np = (shared.first[b] - shared.first[a]) as usize;
         let (s0, s1) = sh.split_at_mut(np);
         let (w0, w1) = ws.split_at_mut((b - a) * nw);
+        let (m0, m1) = ml.split_at_mut((b - a) * shared.meshes);
         let (p0, p1) = (
             plan.cross_start[c] as usize,
             plan.cross_start[c + 1] as usize,
@@ -373,10 +400,11 @@ fn slot_chunks<'a, const VIRIAL: bool>(
             w: v0,
             shear: s0,
             wall_shear: w0,
+            mesh_loads: m0,
             cross_k: &plan.cross_k[p0..p1],
             cross_base: p0,
         });
-        (f, t, sh, ws) = (f1, t1, s1, w1);
+        (f, t, sh, ws, ml) = (f1, t1, s1, w1, m1);
     }
     chunks
 }
@@ -477,12 +505,14 @@ impl SlotChunk<'_> {
                 }
             }
             if nw > 0 {
+                let nm = shared.meshes;
                 shared.walls::<VIRIAL>(
                     i,
                     &mut fi,
                     &mut ti,
                     &mut wi,
                     &mut self.wall_shear[li * nw..(li + 1) * nw],
+                    &mut self.mesh_loads[li * nm..(li + 1) * nm],
                 );
             }
             self.f[li] = fi;

@@ -2,10 +2,11 @@
 //! mesh's centre (N·m), published as the global scalars `<id>.fx`, `.fy`, `.fz`, `.tx`, `.ty`,
 //! `.tz` for `thermo.csv` (LIGGGHTS `fix mesh/surface/stress`).
 //!
-//! The forces are those of the step's force phase, recomputed from the contact state and the
-//! tangential histories it left (as the virial is), one particle after the other in slot
-//! order: the sums have the same bits on any number of threads. The rolling-resistance torque
-//! is not included in the mesh's torque.
+//! The force kernel leaves each particle's load on each mesh in a per-slot row (minus its
+//! wall contact force, applied at the contact point); the totals add the rows in slot order,
+//! so they have the same bits on any number of threads. The per-triangle loads of a mesh dump
+//! are recomputed from the contact state and the histories the force phase left, as the
+//! virial is. The rolling-resistance torque is not included in the mesh's torque.
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
@@ -42,27 +43,19 @@ pub(crate) fn register(world: &mut World) -> bool {
     true
 }
 
-/// Per wall, the force (N) and the torque about its reference point (N·m) the contacts of
-/// `state` put on it: minus the force on each particle, applied at the contact point.
-pub fn wall_loads(
-    state: &ContactState,
-    walls: &Walls,
-    materials: &Materials,
-    config: &ContactConfig,
-) -> Vec<(DVec3, DVec3)> {
-    let mut loads = vec![(DVec3::ZERO, DVec3::ZERO); walls.0.len()];
-    each_wall_force(
-        state,
-        walls,
-        materials,
-        config.model,
-        |_, k, b, touch, force| {
-            let on_wall = -force;
-            let point = b.x - (b.r - touch.overlap) * touch.normal;
-            loads[k].0 += on_wall;
-            loads[k].1 += (point - walls.0[k].reference()).cross(on_wall);
-        },
-    );
+/// Per mesh wall (in wall order), the force (N) and the torque about its reference point
+/// (N·m) the contacts of the last force phase put on it: the force kernel's per-slot loads,
+/// summed slot by slot (the same bits on any number of threads).
+pub fn mesh_loads(state: &ContactState, meshes: usize) -> Vec<(DVec3, DVec3)> {
+    let mut loads = vec![(DVec3::ZERO, DVec3::ZERO); meshes];
+    if meshes > 0 {
+        for row in state.mesh_loads.chunks_exact(meshes).take(state.len()) {
+            for (total, [f, t]) in loads.iter_mut().zip(row) {
+                total.0 += *f;
+                total.1 += *t;
+            }
+        }
+    }
     loads
 }
 
@@ -121,15 +114,11 @@ pub(crate) fn each_wall_force(
 /// Publishes each mesh wall's force and torque (`Measure` phase, every step).
 pub fn publish_mesh_loads(
     state: Res<ContactState>,
-    walls: Res<Walls>,
-    materials: Res<Materials>,
-    config: Res<ContactConfig>,
     meshes: Res<MeshLoads>,
     mut scalars: ResMut<GlobalScalars>,
 ) {
-    let loads = wall_loads(&state, &walls, &materials, &config);
-    for &(k, ids) in &meshes.0 {
-        let (f, t) = loads[k];
+    let loads = mesh_loads(&state, meshes.0.len());
+    for (&(_, ids), (f, t)) in meshes.0.iter().zip(loads) {
         for (id, v) in ids.iter().zip([f.x, f.y, f.z, t.x, t.y, t.z]) {
             scalars.set(*id, v);
         }

@@ -67,6 +67,10 @@ pub struct ContactState {
     pub(crate) virial: Vec<super::virial::Sym6>,
     #[serde(skip)]
     pub(crate) virial_step: Option<u64>,
+    /// Per slot and mesh wall (in wall order), the force (N) and the torque about the mesh's
+    /// reference point (N·m) the particle put on the mesh in the last force phase.
+    #[serde(skip)]
+    pub(crate) mesh_loads: Vec<[DVec3; 2]>,
 }
 
 impl ContactState {
