@@ -26,16 +26,29 @@ fn shapes(
             scale,
             rotate,
             translate,
+            curvature,
             center,
             ..
         } => {
+            if !(0.0..90.0).contains(curvature) {
+                cx.problem(
+                    format!("{at}.curvature"),
+                    format!("must be an angle in [0, 90) degrees, got {curvature}"),
+                );
+                return None;
+            }
             let placement = grist_dem::mesh::placement::Placement {
                 scale: *scale,
                 rotate: *rotate,
                 translate: *translate,
             };
             let mesh = crate::mesh_wall::load(at, file, &placement, cx)?;
-            Some(vec![Wall::mesh(id, mesh, *center, mat)])
+            Some(vec![Wall::mesh(
+                id,
+                mesh.with_curvature(*curvature),
+                *center,
+                mat,
+            )])
         }
         WallDef::Plane { point, normal, .. } => {
             if !(normal.is_finite() && normal.length() > 0.0) {

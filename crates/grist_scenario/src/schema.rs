@@ -141,8 +141,8 @@ pub enum WallDef {
         #[serde(default)]
         oscillation: Option<grist_dem::Oscillation>,
     },
-    /// `Mesh(id, material, file, scale [1], rotate, translate, center, velocity,
-    /// angular_velocity, oscillation)`: the triangles of an STL file (ASCII or binary), scaled, rotated
+    /// `Mesh(id, material, file, scale [1], rotate, translate, curvature [10], center,
+    /// velocity, angular_velocity, oscillation)`: the triangles of an STL file (ASCII or binary), scaled, rotated
     /// about the origin, then translated (LIGGGHTS `fix mesh/surface`).
     Mesh {
         /// Identifier.
@@ -160,6 +160,11 @@ pub enum WallDef {
         /// Shift after rotating, m. Default zero.
         #[serde(default)]
         translate: DVec3,
+        /// The largest angle between two faces of one smooth surface, degrees, in [0, 90)
+        /// (LIGGGHTS `curvature`): a sphere in a shallower concave crease gets one contact.
+        /// Default 10.
+        #[serde(default = "curvature_deg")]
+        curvature: f64,
         /// The point (after placing) that `angular_velocity` and a riggle turn the mesh
         /// about, m. Default the origin.
         #[serde(default)]
@@ -308,4 +313,8 @@ impl<'de, V: Deserialize<'de>> Deserialize<'de> for Named<V> {
         }
         d.deserialize_map(Visit(std::marker::PhantomData))
     }
+}
+
+fn curvature_deg() -> f64 {
+    grist_dem::mesh::CURVATURE_DEG
 }

@@ -27,7 +27,13 @@ pub struct TriMesh {
     triangles: Vec<[DVec3; 3]>,
     normals: Vec<DVec3>,
     bins: TriangleBins,
+    /// The cosine of the largest angle between two faces of one smooth surface.
+    cos_curvature: f64,
 }
+
+/// The default largest angle between two faces of one smooth surface, degrees: a drum or a
+/// hopper of 36 segments or more is smooth, a box's corner is not.
+pub const CURVATURE_DEG: f64 = 10.0;
 
 /// The contact of a sphere with one triangle of a mesh.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -95,7 +101,17 @@ impl TriMesh {
             triangles,
             normals,
             bins,
+            cos_curvature: CURVATURE_DEG.to_radians().cos(),
         })
+    }
+
+    /// With `degrees` as the largest angle between two faces of one smooth surface
+    /// (LIGGGHTS' `curvature`): in a concave crease shallower than it, a sphere touching both
+    /// faces gets one contact, the deeper; in a steeper one, one per face. Default
+    /// [`CURVATURE_DEG`].
+    pub fn with_curvature(mut self, degrees: f64) -> Self {
+        self.cos_curvature = degrees.to_radians().cos();
+        self
     }
 
     /// Number of triangles.
@@ -166,15 +182,18 @@ impl TriMesh {
                 normal,
             });
         }
-        merge_patches(out, r);
+        merge_patches(out, r, self.cos_curvature);
     }
 }
 
-/// Keeps one touch per flat or convex patch: nearest first (ties by triangle index), a touch
-/// whose point is on or behind the tangent plane of a kept touch is dropped. The tolerance,
-/// `1e-9 r`, is far above the round-off of a point computed in two triangles and far below
-/// any real step of the surface.
-fn merge_patches(touches: &mut Vec<MeshTouch>, r: f64) {
+/// Keeps one touch per flat or convex patch, and per smooth concave crease: nearest first
+/// (ties by triangle index), a touch is dropped when its point is on or behind the tangent
+/// plane of a kept touch (a flat or convex patch), or when its normal is within the
+/// curvature angle of a kept touch's (`cos_curvature`: the two faces of a crease shallower
+/// than that angle, such as the facets of a drum, are one surface). The tolerance, `1e-9 r`,
+/// is far above the round-off of a point computed in two triangles and far below any real
+/// step of the surface.
+fn merge_patches(touches: &mut Vec<MeshTouch>, r: f64, cos_curvature: f64) {
     touches.sort_unstable_by(|a, b| {
         b.overlap
             .total_cmp(&a.overlap)
@@ -184,10 +203,10 @@ fn merge_patches(touches: &mut Vec<MeshTouch>, r: f64) {
     let mut kept = 0;
     for j in 0..touches.len() {
         let t = touches[j];
-        let behind = touches[..kept]
-            .iter()
-            .any(|k| (t.point - k.point).dot(k.normal) <= tol);
-        if !behind {
+        let merged = touches[..kept].iter().any(|k| {
+            (t.point - k.point).dot(k.normal) <= tol || t.normal.dot(k.normal) >= cos_curvature
+        });
+        if !merged {
             touches[kept] = t;
             kept += 1;
         }

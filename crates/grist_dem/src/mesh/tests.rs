@@ -130,6 +130,34 @@ fn a_concave_corner_keeps_both_touches() {
     assert!(got.iter().all(|t| t.feature == Feature::Face));
 }
 
+/// A sphere in a shallow crease (two faces at `degrees` to each other) gets one touch below
+/// the curvature angle, the deeper face's, and one per face above it.
+#[test]
+fn a_crease_shallower_than_the_curvature_is_one_surface() {
+    let crease = |degrees: f64| {
+        let s = (0.5 * degrees).to_radians().tan();
+        TriMesh::new(vec![
+            [
+                DVec3::new(-1.0, 0.0, 0.0),
+                DVec3::new(1.0, 0.0, 0.0),
+                DVec3::new(0.0, 1.0, s),
+            ],
+            [
+                DVec3::new(1.0, 0.0, 0.0),
+                DVec3::new(-1.0, 0.0, 0.0),
+                DVec3::new(0.0, -1.0, s),
+            ],
+        ])
+        .unwrap()
+    };
+    let x = DVec3::new(0.0, 0.01, 0.3);
+    let got = touches(&crease(5.0), x, 0.32);
+    assert_eq!(got.len(), 1, "{got:?}");
+    assert_eq!(got[0].triangle, 0, "the deeper face");
+    assert_eq!(touches(&crease(20.0), x, 0.32).len(), 2);
+    assert_eq!(touches(&crease(5.0).with_curvature(1.0), x, 0.32).len(), 2);
+}
+
 /// A closed mesh (a cube of 12 triangles, 1 m): the bins' candidates hold every triangle a
 /// sphere overlaps, wherever the sphere is.
 #[test]

@@ -1,7 +1,7 @@
 //! Walls: planes, boxes, cylinders and triangle meshes, optionally translating, rotating or
 //! oscillating ([`motion`]).
 
-mod motion;
+pub mod motion;
 mod periodic;
 
 use std::{cell::RefCell, sync::Arc};
