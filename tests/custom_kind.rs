@@ -48,7 +48,8 @@ fn an_unknown_kind_is_refused_with_the_registered_kinds() {
     assert_eq!(d.position, Some((16, 9)));
     assert!(
         d.message.contains("unknown system kind `LinearDrag`")
-            && d.message.contains("Gravity, Contacts, DumpParticles"),
+            && d.message
+                .contains("Gravity, Contacts, Remove, Inventory, DumpParticles"),
         "{}",
         d.message
     );

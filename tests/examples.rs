@@ -11,6 +11,9 @@ mod custom_force;
 mod mixing_plot;
 #[path = "../examples/settle.rs"]
 mod settle;
+#[path = "../examples/silo_rate.rs"]
+#[allow(dead_code)] // its `main` is the example's, not the test's
+mod silo_rate;
 #[path = "../examples/silo_stl.rs"]
 #[allow(dead_code)] // its `main` is the example's, not the test's
 mod silo_stl;
@@ -58,6 +61,33 @@ fn the_bundled_silo_mesh_is_what_the_generator_writes() {
         total < smooth && total > 0.997 * smooth,
         "{total} against {smooth}"
     );
+}
+
+/// The discharge rate is minus the slope of the mass inside, fitted in the window only, from
+/// either code's output; Beverloo's correlation is `C·ρ_b·√g·(D − k·d)^(5/2)`.
+#[test]
+fn silo_rate_fits_the_slope_in_its_window() {
+    let csv = "step,time,particles,inside.mass,wall_time\n\
+               0,0e0,0,NaN,0.0\n\
+               1,5e-1,9,9e-1,0.1\n\
+               2,1e0,8,8.8e-1,0.2\n\
+               3,1.5e0,7,8.6e-1,0.3\n\
+               4,2e0,6,5e-1,0.4\n";
+    let curve = silo_rate::grist_curve(csv).unwrap();
+    assert_eq!(curve.len(), 4, "the NaN row is dropped");
+    let (w, n) = silo_rate::rate(&curve, 0.4, 1.6);
+    assert_eq!(n, 3);
+    assert!((w - 0.04).abs() < 1e-12, "{w}");
+    let log = "    Step              t    Atoms            nin            min \n\
+               2000 0.5 10 9 0.9\n\
+               insertion: proc 0 at 10 %\n\
+               4000 1.0 10 8 0.88\n";
+    assert_eq!(
+        silo_rate::liggghts_curve(log),
+        vec![(0.5, 0.9), (1.0, 0.88)]
+    );
+    let b = silo_rate::beverloo(0.58, 1500.0, 0.012, 1.5, 0.002);
+    assert!((b - 0.58 * 1500.0 * 9.81f64.sqrt() * 0.009f64.powf(2.5)).abs() < 1e-15);
 }
 
 #[test]

@@ -16,7 +16,7 @@ const GOLDEN: &[(&str, u64, &str)] = &[
     ("drum_extrapolate.ron", 200, "68a5e29bf2353dc7"),
     ("drum_sample.ron", 200, "758860a33e5006d1"),
     ("settle.ron", 200, "fe16171d26ba0ad8"),
-    ("silo.ron", 10000, "b9e5001171662166"),
+    ("silo.ron", 10000, "690e3aee02e72ead"),
 ];
 
 #[test]

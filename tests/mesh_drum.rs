@@ -136,8 +136,8 @@ fn mean_of_two(side: impl Fn() -> Wall) -> Drum {
     }
 }
 
-/// Measured: kinetic energy 7.22e-7 J (cylinder) against 7.33e-7 J (mesh, 96 segments), bed
-/// angle -26.1° against -26.5°, the mesh's torque 0.87 of the weight's moment (the end plates
+/// Measured: kinetic energy 7.22e-7 J (cylinder) against 7.32e-7 J (mesh, 96 segments), bed
+/// angle -26.1° against -26.0°, the mesh's torque 0.93 of the weight's moment (the end plates
 /// take the rest). The bars allow for the packings' scatter.
 #[test]
 fn a_mesh_drum_turns_its_bed_as_the_cylinder_wall_does() {

@@ -71,7 +71,9 @@ impl SimPlugin for DemPlugin {
         insert::memory::check_memory(&self.insert, columns)?;
         let world = sim.world_mut();
         world.insert_resource(self.materials.clone());
-        world.insert_resource(Walls(self.walls.clone()));
+        let r_max = (self.insert.iter()).fold(0.0, |m: f64, i| m.max(i.max_radius()));
+        let walls = self.walls.iter().cloned().map(|w| w.fit_to_radius(r_max));
+        world.insert_resource(Walls(walls.collect()));
         let insertions = insert::Insertions::new(
             self.insert.clone(),
             &mut world.resource_mut::<grist_core::GlobalScalars>(),

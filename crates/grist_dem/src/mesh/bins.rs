@@ -26,6 +26,12 @@ impl TriangleBins {
     /// Bins `triangles` (m) in cells of about one and a half mean triangle widths (at most
     /// 2²² cells).
     pub fn new(triangles: &[[DVec3; 3]]) -> Self {
+        Self::with_smallest_cell(triangles, 0.0)
+    }
+
+    /// [`TriangleBins::new`] with cells of at least `h_min` (m): for spheres of radius
+    /// `h_min / 2`, whose box then meets at most two cells along each axis.
+    pub fn with_smallest_cell(triangles: &[[DVec3; 3]], h_min: f64) -> Self {
         let (lo, hi) = triangles.iter().flatten().fold(
             (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN)),
             |(lo, hi), v| (lo.min(*v), hi.max(*v)),
@@ -44,7 +50,9 @@ impl TriangleBins {
         };
         let mean = triangles.iter().map(extent).sum::<f64>() / triangles.len().max(1) as f64;
         let size = (hi - lo).max(DVec3::splat(1e-300));
-        let mut h = (CELL_EDGES_PER_TRIANGLE * mean).max(size.max_element() * 1e-6);
+        let mut h = (CELL_EDGES_PER_TRIANGLE * mean)
+            .max(h_min)
+            .max(size.max_element() * 1e-6);
         let cells = |h: f64| {
             (0..3)
                 .map(|a| (size[a] / h).ceil().max(1.0))

@@ -105,6 +105,16 @@ impl TriMesh {
         })
     }
 
+    /// Binned for spheres up to radius `r` (m): cells no smaller than `2 r`, so that a
+    /// sphere's lookup visits at most eight cells (the run does this with its largest
+    /// radius). The touches are the same in any binning.
+    pub fn fit_to_radius(mut self, r: f64) -> Self {
+        if r.is_finite() && r > 0.0 {
+            self.bins = TriangleBins::with_smallest_cell(&self.triangles, 2.0 * r);
+        }
+        self
+    }
+
     /// With `degrees` as the largest angle between two faces of one smooth surface
     /// (LIGGGHTS' `curvature`): in a concave crease shallower than it, a sphere touching both
     /// faces gets one contact, the deeper; in a steeper one, one per face. Default
@@ -149,7 +159,12 @@ impl TriMesh {
             .candidates(x - DVec3::splat(r), x + DVec3::splat(r), scratch);
         for &k in scratch.iter() {
             let (t, n) = (&self.triangles[k as usize], self.normals[k as usize]);
-            // A sphere as far from the triangle's plane as its radius cannot touch it.
+            // A sphere whose box misses the triangle's, or as far from the triangle's plane as
+            // its radius, cannot touch it.
+            let (lo, hi) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
+            if (lo - x).max_element() >= r || (x - hi).max_element() >= r {
+                continue;
+            }
             let h = (x - t[0]).dot(n);
             if h.abs() >= r {
                 continue;
@@ -182,18 +197,27 @@ impl TriMesh {
                 normal,
             });
         }
-        merge_patches(out, r, self.cos_curvature);
+        merge_patches(out, r, self.cos_curvature, |t| {
+            let n = self.normals[t.triangle as usize];
+            if (x - t.point).dot(n) < 0.0 { -n } else { n }
+        });
     }
 }
 
 /// Keeps one touch per flat or convex patch, and per smooth concave crease: nearest first
 /// (ties by triangle index), a touch is dropped when its point is on or behind the tangent
-/// plane of a kept touch (a flat or convex patch), or when its normal is within the
-/// curvature angle of a kept touch's (`cos_curvature`: the two faces of a crease shallower
-/// than that angle, such as the facets of a drum, are one surface). The tolerance, `1e-9 r`,
-/// is far above the round-off of a point computed in two triangles and far below any real
-/// step of the surface.
-fn merge_patches(touches: &mut Vec<MeshTouch>, r: f64, cos_curvature: f64) {
+/// plane of a kept touch (a flat or convex patch), or when its triangle's face, turned
+/// towards the sphere (`face`), is within the curvature angle of a kept touch's
+/// (`cos_curvature`: the faces of a crease shallower than that angle, such as the facets of a
+/// drum, are one surface, whichever of their edges the closest point lies on). The
+/// tolerance, `1e-9 r`, is far above the round-off of a point computed in two triangles and
+/// far below any real step of the surface.
+fn merge_patches(
+    touches: &mut Vec<MeshTouch>,
+    r: f64,
+    cos_curvature: f64,
+    face: impl Fn(&MeshTouch) -> DVec3,
+) {
     touches.sort_unstable_by(|a, b| {
         b.overlap
             .total_cmp(&a.overlap)
@@ -203,9 +227,10 @@ fn merge_patches(touches: &mut Vec<MeshTouch>, r: f64, cos_curvature: f64) {
     let mut kept = 0;
     for j in 0..touches.len() {
         let t = touches[j];
-        let merged = touches[..kept].iter().any(|k| {
-            (t.point - k.point).dot(k.normal) <= tol || t.normal.dot(k.normal) >= cos_curvature
-        });
+        let n = face(&t);
+        let merged = touches[..kept]
+            .iter()
+            .any(|k| (t.point - k.point).dot(k.normal) <= tol || n.dot(face(k)) >= cos_curvature);
         if !merged {
             touches[kept] = t;
             kept += 1;

@@ -293,6 +293,15 @@ impl Wall {
         })
     }
 
+    /// This wall with a mesh's triangles binned for spheres up to radius `r` (m)
+    /// ([`TriMesh::fit_to_radius`]); another wall unchanged.
+    pub fn fit_to_radius(mut self, r: f64) -> Self {
+        if let WallShape::Mesh { mesh, .. } = &mut self.shape {
+            *mesh = Arc::new(TriMesh::clone(mesh).fit_to_radius(r));
+        }
+        self
+    }
+
     /// A mesh wall's triangles where it is now (m), in the loaded order; `None` for another
     /// wall.
     pub fn placed_triangles(&self) -> Option<Vec<[DVec3; 3]>> {
