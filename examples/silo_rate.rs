@@ -3,8 +3,8 @@
 //! `cargo run --release --example silo_rate -- runs/silo/thermo.csv [liggghts.log] [T0 T1]`
 //! fits a straight line to the mass still inside the silo (`inside.mass` of Grist's
 //! `thermo.csv`, or the last column of the thermo table of `peers/liggghts/in.silo`'s log)
-//! between `T0` and `T1` s (default 0.8 and 1.4: after the pour, while the bed stands higher
-//! than the orifice is wide), and prints minus its slope, the discharge rate `W` (kg/s), next to
+//! between `T0` and `T1` s (default 0.7 and 1.6: the bundled silo's drain, after the pour,
+//! while the bed stands 33 to 19 mm high, above the orifice's 12 mm), and prints minus its slope, the discharge rate `W` (kg/s), next to
 //! `W = C·ρ_b·√g·(D − k·d)^(5/2)` for the bundled silo and beads.
 
 /// `(time s, mass inside kg)` from Grist's `thermo.csv`.
@@ -66,7 +66,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     let (t0, t1) = match window.as_slice() {
         [a, b] => (*a, *b),
-        _ => (0.8, 1.4),
+        _ => (0.7, 1.6),
     };
     let grist = grist_curve(&std::fs::read_to_string(
         files.first().ok_or("give thermo.csv")?,
