@@ -18,15 +18,15 @@ use crate::{
     wall::{WallShape, WallTouch, Walls},
 };
 
-/// The scalars of each mesh wall: its index among the walls and its six scalar indices.
+/// The six scalar indices of each mesh wall, in wall order (the order of the kernel's loads).
 #[derive(Resource, Clone, Debug, Default)]
-pub struct MeshLoads(pub Vec<(usize, [usize; 6])>);
+pub struct MeshLoads(pub Vec<[usize; 6]>);
 
 /// Registers the six scalars of every mesh wall of the world; whether there is one.
 pub(crate) fn register(world: &mut World) -> bool {
-    let meshes: Vec<(usize, String)> = (world.resource::<Walls>().0.iter().enumerate())
-        .filter(|(_, w)| matches!(w.shape, WallShape::Mesh { .. }))
-        .map(|(k, w)| (k, w.id.clone()))
+    let meshes: Vec<String> = (world.resource::<Walls>().0.iter())
+        .filter(|w| matches!(w.shape, WallShape::Mesh { .. }))
+        .map(|w| w.id.clone())
         .collect();
     if meshes.is_empty() {
         return false;
@@ -34,9 +34,9 @@ pub(crate) fn register(world: &mut World) -> bool {
     let mut scalars = world.resource_mut::<GlobalScalars>();
     let loads = meshes
         .into_iter()
-        .map(|(k, id)| {
+        .map(|id| {
             let names = ["fx", "fy", "fz", "tx", "ty", "tz"];
-            (k, names.map(|n| scalars.register(format!("{id}.{n}"))))
+            names.map(|n| scalars.register(format!("{id}.{n}")))
         })
         .collect();
     world.insert_resource(MeshLoads(loads));
@@ -118,7 +118,7 @@ pub fn publish_mesh_loads(
     mut scalars: ResMut<GlobalScalars>,
 ) {
     let loads = mesh_loads(&state, meshes.0.len());
-    for (&(_, ids), (f, t)) in meshes.0.iter().zip(loads) {
+    for (ids, (f, t)) in meshes.0.iter().zip(loads) {
         for (id, v) in ids.iter().zip([f.x, f.y, f.z, t.x, t.y, t.z]) {
             scalars.set(*id, v);
         }

@@ -10,6 +10,7 @@ use bevy_ecs::prelude::*;
 use glam::{DQuat, DVec3};
 pub use grist_core::Axis;
 use grist_core::{SimError, check};
+use motion::Pose;
 pub use motion::{Oscillation, move_walls};
 
 use crate::material::MaterialId;
@@ -314,8 +315,13 @@ impl Wall {
         else {
             return None;
         };
-        let place = |v: DVec3| *turn * (v - *center) + *center + *offset;
-        Some(mesh.triangles().iter().map(|t| t.map(place)).collect())
+        let pose = Pose::new(*offset, *center, *turn);
+        Some(
+            mesh.triangles()
+                .iter()
+                .map(|t| t.map(|v| pose.to_world(v)))
+                .collect(),
+        )
     }
 
     /// How many tangential histories (m) a particle keeps for this wall: one for a
@@ -375,17 +381,12 @@ impl Wall {
             return;
         };
         let (v, w) = self.rates();
+        let pose = Pose::new(offset, center, turn);
         SCRATCH.with_borrow_mut(|(candidates, touches)| {
-            if turn == DQuat::IDENTITY {
-                mesh.touches(x - offset, r, candidates, touches);
-                touches.iter_mut().for_each(|t| t.point += offset);
-            } else {
-                let local = turn.inverse() * (x - offset - center) + center;
-                mesh.touches(local, r, candidates, touches);
-                for t in touches.iter_mut() {
-                    t.point = turn * (t.point - center) + center + offset;
-                    t.normal = turn * t.normal;
-                }
+            mesh.touches(pose.to_local(x), r, candidates, touches);
+            for t in touches.iter_mut() {
+                t.point = pose.to_world(t.point);
+                t.normal = pose.rotate(t.normal);
             }
             patches::carry(row, touches, r, |t, history| {
                 let touch = WallTouch {

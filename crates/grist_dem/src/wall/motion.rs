@@ -110,6 +110,57 @@ impl Oscillation {
     }
 }
 
+/// Where a mesh wall is now: the map between its loaded frame (where its triangles are
+/// binned) and the world, `world = turn·(local − center) + center + offset` (m).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Pose {
+    offset: DVec3,
+    center: DVec3,
+    turn: DQuat,
+}
+
+impl Pose {
+    /// The pose of a mesh that has moved by `offset` (m) and turned by `turn` about its
+    /// loaded `center` (m).
+    pub(crate) fn new(offset: DVec3, center: DVec3, turn: DQuat) -> Self {
+        Self {
+            offset,
+            center,
+            turn,
+        }
+    }
+
+    /// The world point (m) of the loaded-frame point `v`; a shift alone when unturned.
+    #[inline]
+    pub(crate) fn to_world(self, v: DVec3) -> DVec3 {
+        if self.turn == DQuat::IDENTITY {
+            v + self.offset
+        } else {
+            self.turn * (v - self.center) + self.center + self.offset
+        }
+    }
+
+    /// The loaded-frame point (m) of the world point `x`; a shift alone when unturned.
+    #[inline]
+    pub(crate) fn to_local(self, x: DVec3) -> DVec3 {
+        if self.turn == DQuat::IDENTITY {
+            x - self.offset
+        } else {
+            self.turn.inverse() * (x - self.offset - self.center) + self.center
+        }
+    }
+
+    /// The world direction of the loaded-frame direction `n`.
+    #[inline]
+    pub(crate) fn rotate(self, n: DVec3) -> DVec3 {
+        if self.turn == DQuat::IDENTITY {
+            n
+        } else {
+            self.turn * n
+        }
+    }
+}
+
 impl Wall {
     /// With an oscillation on top of its velocity and angular velocity.
     pub fn oscillating(mut self, oscillation: Oscillation) -> Self {
@@ -134,13 +185,6 @@ impl Wall {
     pub fn surface_velocity(&self, p: DVec3) -> DVec3 {
         let (v, w) = self.rates();
         v + w.cross(p - self.reference())
-    }
-
-    /// Whether the wall's geometry turns (a mesh with an angular velocity or a riggle).
-    pub fn turns(&self) -> bool {
-        matches!(self.shape, WallShape::Mesh { .. })
-            && (self.angular_velocity != DVec3::ZERO
-                || matches!(self.oscillation, Some(Oscillation::Riggle { .. })))
     }
 
     /// Moves the wall from its time to `t` (s): shifts it by its velocity times `dt` (s)
