@@ -15,6 +15,7 @@ use grist_core::{Domain, MinimumImage, Threads};
 use super::virial::{Sym6, sym_outer};
 use super::{
     law::{ContactInput, ContactModel},
+    mesh_near::MeshNear,
     state::{Body, ContactState},
 };
 use crate::{material::Materials, wall::Wall};
@@ -133,6 +134,10 @@ struct Shared<'a> {
     wall_columns: usize,
     /// Number of mesh walls: the width of a slot's row of mesh loads.
     meshes: usize,
+    /// The mesh neighbour lists, when they hold what the slots can touch now.
+    near: Option<&'a MeshNear>,
+    /// The slots' positions at the last neighbour build, m (the lists are made from them).
+    x_build: &'a [DVec3],
     model: ContactModel,
     dt: f64,
 }
@@ -196,14 +201,15 @@ impl Shared<'_> {
         for wall in self.walls {
             let (row, tail) = rest.split_at_mut(wall.history_width());
             rest = tail;
-            let load = match wall.shape {
+            let (load, near) = match wall.shape {
                 crate::WallShape::Mesh { .. } => {
                     mesh += 1;
-                    Some((mesh - 1, wall.reference()))
+                    let near = (self.near).and_then(|n| n.list(i, mesh - 1, x, self.x_build[i]));
+                    (Some((mesh - 1, wall.reference())), near)
                 }
-                _ => None,
+                _ => (None, None),
             };
-            wall.touches(x, r, row, |touch, sh| {
+            wall.touches_near(x, r, near, row, |touch, sh| {
                 let input = ContactInput {
                     overlap: touch.overlap,
                     normal: touch.normal,
@@ -285,6 +291,8 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
         meshes: (walls.iter())
             .filter(|w| matches!(w.shape, crate::WallShape::Mesh { .. }))
             .count(),
+        near: (state.mesh_near.valid(state, walls)).then_some(&state.mesh_near),
+        x_build: &state.x_build,
         model,
         dt,
     };

@@ -4,6 +4,7 @@
 pub(crate) mod kernel;
 pub mod law;
 pub mod loads;
+mod mesh_near;
 mod neighbor;
 pub mod state;
 pub mod virial;
@@ -159,10 +160,53 @@ pub fn update_neighbors(
     if !rebuild {
         rebuild = gather(state, &particles.p0(), &domain, config.skin);
     }
-    if !rebuild {
-        return;
+    if rebuild {
+        rebuild_list(
+            state,
+            particles.p1(),
+            &domain,
+            &config,
+            &walls,
+            *threads,
+            &mut status,
+        );
     }
-    let mut all = particles.p1();
+    let meshes = walls.0.iter().any(|w| w.pose().is_some());
+    if meshes && !state.mesh_near.valid(state, &walls.0) {
+        let mut near = std::mem::take(&mut state.mesh_near);
+        near.make(state, &walls.0, config.skin);
+        state.mesh_near = near;
+    }
+}
+
+/// The particle query a neighbour build reads and writes the slots of.
+type BuildQuery<'w, 's> = Query<
+    'w,
+    's,
+    (
+        Entity,
+        &'static ParticleId,
+        &'static Position,
+        &'static Velocity,
+        &'static Omega,
+        &'static Radius,
+        &'static Mass,
+        &'static MaterialId,
+        &'static mut ContactSlot,
+    ),
+>;
+
+/// Rebuilds the neighbour list of `state` from every particle of `all` and gives each its
+/// new slot; a failure stops the run through `status`.
+fn rebuild_list(
+    state: &mut ContactState,
+    mut all: BuildQuery,
+    domain: &Domain,
+    config: &ContactConfig,
+    walls: &Walls,
+    threads: Threads,
+    status: &mut SimStatus,
+) {
     let rows: Vec<neighbor::Gathered> = all
         .iter()
         .map(|(e, id, x, v, w, r, m, mat, slot)| neighbor::Gathered {
@@ -177,14 +221,7 @@ pub fn update_neighbors(
             old_slot: slot.0,
         })
         .collect();
-    match neighbor::rebuild(
-        state,
-        &rows,
-        &domain,
-        config.skin,
-        walls.columns(),
-        *threads,
-    ) {
+    match neighbor::rebuild(state, &rows, domain, config.skin, walls.columns(), threads) {
         Ok(slots) => {
             for ((.., mut slot), s) in all.iter_mut().zip(slots) {
                 slot.0 = s;

@@ -71,6 +71,9 @@ pub struct ContactState {
     /// reference point (N·m) the particle put on the mesh in the last force phase.
     #[serde(skip)]
     pub(crate) mesh_loads: Vec<[DVec3; 2]>,
+    /// The triangles each slot can reach on each mesh wall (remade from `x_build`, not saved).
+    #[serde(skip)]
+    pub(crate) mesh_near: super::mesh_near::MeshNear,
 }
 
 impl ContactState {

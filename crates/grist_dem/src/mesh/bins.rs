@@ -125,8 +125,10 @@ impl TriangleBins {
         {
             return None;
         }
+        // `as usize` truncates, which for the non-negative values left by `max` is the floor
+        // (and takes NaN to 0): no call to `floor` on CPUs without SSE4.1's rounding.
         let cell = |x: f64, a: usize| {
-            (((x - self.lo[a]) * self.inv_h[a]).floor().max(0.0) as usize).min(self.n[a] - 1)
+            (((x - self.lo[a]) * self.inv_h[a]).max(0.0) as usize).min(self.n[a] - 1)
         };
         Some((
             [cell(lo.x, 0), cell(lo.y, 1), cell(lo.z, 2)],

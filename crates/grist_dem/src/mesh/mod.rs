@@ -154,21 +154,49 @@ impl TriMesh {
     /// convex patch, nearest first, into `out` (cleared first; `scratch` holds the candidate
     /// triangles). Neither allocates once their capacity suffices.
     pub fn touches(&self, x: DVec3, r: f64, scratch: &mut Vec<u32>, out: &mut Vec<MeshTouch>) {
-        out.clear();
         self.bins
             .candidates(x - DVec3::splat(r), x + DVec3::splat(r), scratch);
+        self.touches_among(x, r, scratch, out);
+    }
+
+    /// The triangles closer than `reach` (m) to `x` (m), into `out` (cleared first; `scratch`
+    /// holds the candidates): a sphere of radius `r` that stays within `reach − r` of `x`
+    /// can touch no other ([`TriMesh::touches_among`] these gives its touches).
+    pub fn near(&self, x: DVec3, reach: f64, scratch: &mut Vec<u32>, out: &mut Vec<u32>) {
+        out.clear();
+        self.bins
+            .candidates(x - DVec3::splat(reach), x + DVec3::splat(reach), scratch);
         for &k in scratch.iter() {
+            let (t, n) = (&self.triangles[k as usize], self.normals[k as usize]);
+            if Self::out_of_reach(x, reach, t, n) {
+                continue;
+            }
+            if (x - closest_point(x, t, n).0).length() < reach {
+                out.push(k);
+            }
+        }
+    }
+
+    /// Whether a sphere at `x` of radius `r` misses triangle `t` (unit normal `n`) by its
+    /// box or by its plane: it cannot touch it.
+    #[inline]
+    fn out_of_reach(x: DVec3, r: f64, t: &[DVec3; 3], n: DVec3) -> bool {
+        let (lo, hi) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
+        (lo - x).max_element() >= r || (x - hi).max_element() >= r || (x - t[0]).dot(n).abs() >= r
+    }
+
+    /// [`TriMesh::touches`] among the triangles `candidates` only (each listed once, all the
+    /// sphere can reach among them: the bins' candidates, or a [`TriMesh::near`] list).
+    pub fn touches_among(&self, x: DVec3, r: f64, candidates: &[u32], out: &mut Vec<MeshTouch>) {
+        out.clear();
+        for &k in candidates {
             let (t, n) = (&self.triangles[k as usize], self.normals[k as usize]);
             // A sphere whose box misses the triangle's, or as far from the triangle's plane as
             // its radius, cannot touch it.
-            let (lo, hi) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
-            if (lo - x).max_element() >= r || (x - hi).max_element() >= r {
+            if Self::out_of_reach(x, r, t, n) {
                 continue;
             }
             let h = (x - t[0]).dot(n);
-            if h.abs() >= r {
-                continue;
-            }
             let (mut point, feature) = closest_point(x, t, n);
             // A centre over the triangle's boundary (a shared edge under a rolling sphere)
             // takes the face's projection, so that the contact is exactly the plane's and

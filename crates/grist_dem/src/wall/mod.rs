@@ -10,7 +10,7 @@ use bevy_ecs::prelude::*;
 use glam::{DQuat, DVec3};
 pub use grist_core::Axis;
 use grist_core::{SimError, check};
-use motion::Pose;
+pub(crate) use motion::Pose;
 pub use motion::{Oscillation, move_walls};
 
 use crate::material::MaterialId;
@@ -306,16 +306,9 @@ impl Wall {
     /// A mesh wall's triangles where it is now (m), in the loaded order; `None` for another
     /// wall.
     pub fn placed_triangles(&self) -> Option<Vec<[DVec3; 3]>> {
-        let WallShape::Mesh {
-            mesh,
-            offset,
-            center,
-            turn,
-        } = &self.shape
-        else {
+        let (WallShape::Mesh { mesh, .. }, Some(pose)) = (&self.shape, self.pose()) else {
             return None;
         };
-        let pose = Pose::new(*offset, *center, *turn);
         Some(
             mesh.triangles()
                 .iter()
@@ -343,10 +336,25 @@ impl Wall {
         x: DVec3,
         r: f64,
         row: &mut [DVec3],
+        f: impl FnMut(&WallTouch, &mut DVec3),
+    ) {
+        self.touches_near(x, r, None, row, f);
+    }
+
+    /// [`Wall::touches`], a mesh testing only the triangles of `near` when it is given: a
+    /// list that holds every triangle the sphere can reach (the contact kernel's
+    /// [`crate::contact`] mesh neighbour lists), in place of the mesh's bins.
+    #[inline]
+    pub(crate) fn touches_near(
+        &self,
+        x: DVec3,
+        r: f64,
+        near: Option<&[u32]>,
+        row: &mut [DVec3],
         mut f: impl FnMut(&WallTouch, &mut DVec3),
     ) {
         if let WallShape::Mesh { mesh, .. } = &self.shape {
-            return self.mesh_touches(mesh, x, r, row, f);
+            return self.mesh_touches(mesh, x, r, near, row, f);
         }
         match self.touch(x, r) {
             Some(t) => f(&t, &mut row[0]),
@@ -354,13 +362,14 @@ impl Wall {
         }
     }
 
-    /// [`Wall::touches`] for a mesh: the touches found in the mesh's loaded frame, taken to
-    /// the world, their histories carried per patch ([`patches::carry`]).
+    /// [`Wall::touches_near`] for a mesh: the touches found in the mesh's loaded frame, taken
+    /// to the world, their histories carried per patch ([`patches::carry`]).
     fn mesh_touches(
         &self,
         mesh: &TriMesh,
         x: DVec3,
         r: f64,
+        near: Option<&[u32]>,
         row: &mut [DVec3],
         mut f: impl FnMut(&WallTouch, &mut DVec3),
     ) {
@@ -371,19 +380,22 @@ impl Wall {
                 RefCell::new((Vec::new(), Vec::new()))
             };
         }
-        let WallShape::Mesh {
-            offset,
-            center,
-            turn,
-            ..
-        } = self.shape
-        else {
+        if near.is_some_and(|n| n.is_empty()) {
+            // Nothing within reach: every remembered contact has ended.
+            row.fill(DVec3::ZERO);
+            return;
+        }
+        let Some(pose) = self.pose() else {
             return;
         };
         let (v, w) = self.rates();
-        let pose = Pose::new(offset, center, turn);
+        let reference = self.reference();
         SCRATCH.with_borrow_mut(|(candidates, touches)| {
-            mesh.touches(pose.to_local(x), r, candidates, touches);
+            let local = pose.to_local(x);
+            match near {
+                Some(near) => mesh.touches_among(local, r, near, touches),
+                None => mesh.touches(local, r, candidates, touches),
+            }
             for t in touches.iter_mut() {
                 t.point = pose.to_world(t.point);
                 t.normal = pose.rotate(t.normal);
@@ -392,7 +404,7 @@ impl Wall {
                 let touch = WallTouch {
                     overlap: t.overlap,
                     normal: t.normal,
-                    surface_velocity: v + w.cross(t.point - (center + offset)),
+                    surface_velocity: v + w.cross(t.point - reference),
                     triangle: t.triangle,
                 };
                 f(&touch, history);

@@ -150,6 +150,13 @@ impl Pose {
         }
     }
 
+    /// A bound on how far (m) any point within `radius` (m) of the centre has moved from
+    /// where pose `from` put it: the shift plus the chord of the turn between them.
+    pub(crate) fn moved_since(self, from: Pose, radius: f64) -> f64 {
+        let chord = 2.0 * (from.turn.inverse() * self.turn).xyz().length();
+        (self.offset - from.offset).length() + chord * radius
+    }
+
     /// The world direction of the loaded-frame direction `n`.
     #[inline]
     pub(crate) fn rotate(self, n: DVec3) -> DVec3 {
@@ -162,6 +169,19 @@ impl Pose {
 }
 
 impl Wall {
+    /// Where a mesh wall is now (`None` for a primitive).
+    pub(crate) fn pose(&self) -> Option<Pose> {
+        match self.shape {
+            WallShape::Mesh {
+                offset,
+                center,
+                turn,
+                ..
+            } => Some(Pose::new(offset, center, turn)),
+            _ => None,
+        }
+    }
+
     /// With an oscillation on top of its velocity and angular velocity.
     pub fn oscillating(mut self, oscillation: Oscillation) -> Self {
         self.oscillation = Some(oscillation);
