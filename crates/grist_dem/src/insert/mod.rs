@@ -243,20 +243,36 @@ pub fn spawn_particle(world: &mut World, p: &ParticleSpec) -> Entity {
         .id()
 }
 
+/// Fewest particles an insertion must ask for to mark the centre space its particles close
+/// ([`OverlapIndex::with_cover`]): a pour's few particles per step cost less to search for
+/// than the bitmap costs to mark (which changes no answer either way).
+const COVER_FROM: u64 = 64;
+
 /// The particles already in the world, indexed for new spheres of `radius` drawn with centres
-/// in `region`.
+/// in `region` (with the bitmap of covered centres when `cover`).
 fn existing_index<'d>(
     world: &mut World,
     domain: &'d Domain,
     region: &Region,
     radius: &RadiusDistribution,
+    cover: bool,
 ) -> OverlapIndex<'d> {
     let mut q = world.query::<(&Position, &Radius)>();
     let rows: Vec<(DVec3, f64)> = q.iter(world).map(|(x, r)| (x.0, r.0)).collect();
     let r_max = rows.iter().map(|p| p.1).fold(radius.max(), f64::max);
     let (lo, hi) = region.bounds();
-    let mut index = OverlapIndex::new(domain, r_max).with_cover(lo, hi, radius.min());
-    for (x, r) in rows {
+    let mut index = OverlapIndex::new(domain, r_max);
+    if cover {
+        index = index.with_cover(lo, hi, radius.min());
+    }
+    // A new sphere's centre lies in the region's box: a particle further from the box than
+    // its radius plus the largest new radius cannot overlap one (along a periodic axis,
+    // every particle is kept).
+    let reach = radius.max();
+    let may_touch = |x: DVec3, r: f64| {
+        (0..3).all(|a| domain.periodic[a] || (x[a] > lo[a] - r - reach && x[a] < hi[a] + r + reach))
+    };
+    for (x, r) in rows.into_iter().filter(|&(x, r)| may_touch(x, r)) {
         index.add(x, r);
     }
     index
@@ -277,9 +293,10 @@ fn place_random(
     max_attempts: usize,
 ) -> (u64, f64) {
     let domain = *world.resource::<Domain>();
-    let mut index = existing_index(world, &domain, region, &template.radius);
     let requested = count
         .unwrap_or_else(|| (volume.unwrap_or(0.0) / template.radius.mean_volume()).ceil() as u64);
+    let cover = requested >= COVER_FROM;
+    let mut index = existing_index(world, &domain, region, &template.radius, cover);
     let mut budget = requested.saturating_mul(max_attempts as u64);
     let (mut placed, mut placed_volume) = (0u64, 0.0);
     let mut spots = Vec::new();
