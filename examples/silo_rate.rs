@@ -1,6 +1,7 @@
 //! Prints a silo's discharge rate from the mass inside over time, and Beverloo's correlation for it.
 //!
-//! `cargo run --release --example silo_rate -- runs/silo/thermo.csv [liggghts.log] [T0 T1]`
+//! `cargo run --release --example silo_rate -- runs/silo/thermo.csv [liggghts.log] [T0 T1]
+//! [--orifice MM]`
 //! fits a straight line to the mass still inside the silo (`inside.mass` of Grist's
 //! `thermo.csv`, or the last column of the thermo table of `peers/liggghts/in.silo`'s log)
 //! between `T0` and `T1` s (default 0.7 and 1.6: the bundled silo's drain, after the pour,
@@ -59,7 +60,16 @@ pub fn beverloo(c: f64, bulk_density: f64, orifice: f64, k: f64, d: f64) -> f64 
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    // `--orifice MM`: the orifice's diameter across the corners of its 48-gon, mm.
+    let mut across = 12.0;
+    if let Some(k) = args.iter().position(|a| a == "--orifice") {
+        across = args
+            .get(k + 1)
+            .and_then(|v| v.parse().ok())
+            .ok_or("--orifice MM")?;
+        args.drain(k..k + 2);
+    }
     let (files, window): (Vec<&String>, Vec<f64>) = (
         args.iter().filter(|a| a.parse::<f64>().is_err()).collect(),
         args.iter().filter_map(|a| a.parse().ok()).collect(),
@@ -80,10 +90,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             w / wl
         );
     }
-    // The orifice is a 48-gon of 12 mm across its corners: the circle of its area is 0.14 %
-    // narrower. Bulk density 0.6 of the beads' 2,500 kg/m³.
-    let orifice =
-        0.012 * (48.0 / std::f64::consts::TAU * (std::f64::consts::TAU / 48.0).sin()).sqrt();
+    // The orifice is a 48-gon of `across` mm across its corners: the circle of its area is
+    // 0.14 % narrower. Bulk density 0.6 of the beads' 2,500 kg/m³.
+    let orifice = 1e-3
+        * across
+        * (48.0 / std::f64::consts::TAU * (std::f64::consts::TAU / 48.0).sin()).sqrt();
+    println!(
+        "orifice {:.3} mm (the circle of the 48-gon's area)",
+        orifice * 1e3
+    );
     for (c, k) in [
         (0.58, 1.5),
         (0.55, 1.5),

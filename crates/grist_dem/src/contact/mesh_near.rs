@@ -12,6 +12,7 @@
 //! saved in a restart file but remade from the build positions.
 
 use glam::DVec3;
+use grist_core::Threads;
 
 use super::state::ContactState;
 use crate::mesh::TriMesh;
@@ -60,8 +61,15 @@ impl MeshNear {
     }
 
     /// Remakes the lists of every slot of `state` on the mesh walls of `walls` where they are
-    /// now: the triangles within `r + skin` of each slot's build position.
-    pub(crate) fn make(&mut self, state: &ContactState, walls: &[Wall], skin: f64) {
+    /// now: the triangles within `r + skin` of each slot's build position, over contiguous
+    /// slot ranges on `threads`, joined in slot order.
+    pub(crate) fn make(
+        &mut self,
+        state: &ContactState,
+        walls: &[Wall],
+        skin: f64,
+        threads: Threads,
+    ) {
         let meshes: Vec<(&TriMesh, Pose, f64)> = (walls.iter())
             .filter_map(|w| match (&w.shape, w.pose()) {
                 (WallShape::Mesh { mesh, center, .. }, Some(pose)) => {
@@ -74,21 +82,53 @@ impl MeshNear {
             .iter()
             .map(|&(_, pose, radius)| (pose, radius))
             .collect();
+        let n = state.len();
+        let chunks = if threads.is_serial() {
+            1
+        } else {
+            4 * threads.0
+        };
+        let mut outs: Vec<Lists> = (0..chunks)
+            .map(|c| Lists {
+                range: (n * c / chunks, n * (c + 1) / chunks),
+                ..Lists::default()
+            })
+            .collect();
+        threads.run_chunks(outs.iter_mut().collect(), |out| {
+            let (mut scratch, mut near) = (Vec::new(), Vec::new());
+            for s in out.range.0..out.range.1 {
+                let reach = reach(state.bodies[s].r, skin);
+                for (mesh, pose, _) in &meshes {
+                    mesh.near(
+                        pose.to_local(state.x_build[s]),
+                        reach,
+                        &mut scratch,
+                        &mut near,
+                    );
+                    out.tris.extend_from_slice(&near);
+                    out.ends.push(out.tris.len() as u32);
+                }
+            }
+        });
         self.start.clear();
         self.tris.clear();
         self.start.push(0);
-        let (mut scratch, mut near) = (Vec::new(), Vec::new());
-        for (x, b) in state.x_build.iter().zip(&state.bodies) {
-            let reach = reach(b.r, skin);
-            for (mesh, pose, _) in &meshes {
-                mesh.near(pose.to_local(*x), reach, &mut scratch, &mut near);
-                self.tris.extend_from_slice(&near);
-                self.start.push(self.tris.len() as u32);
-            }
+        for out in &outs {
+            let base = self.tris.len() as u32;
+            self.start.extend(out.ends.iter().map(|e| base + e));
+            self.tris.extend_from_slice(&out.tris);
         }
         self.build = Some(state.builds);
         self.half_skin_sq = 0.25 * skin * skin;
     }
+}
+
+/// The lists of a range of slots: the triangles, and the end of each (slot, mesh) list.
+#[derive(Default)]
+struct Lists {
+    range: (usize, usize),
+    tris: Vec<u32>,
+    ends: Vec<u32>,
 }
 
 /// How far (m) a list reaches for a sphere of radius `r` (m) with skin `skin` (m): a hair

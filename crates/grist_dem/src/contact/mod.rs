@@ -174,7 +174,7 @@ pub fn update_neighbors(
     let meshes = walls.0.iter().any(|w| w.pose().is_some());
     if meshes && !state.mesh_near.valid(state, &walls.0) {
         let mut near = std::mem::take(&mut state.mesh_near);
-        near.make(state, &walls.0, config.skin);
+        near.make(state, &walls.0, config.skin, *threads);
         state.mesh_near = near;
     }
 }
