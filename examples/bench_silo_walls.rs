@@ -3,10 +3,11 @@
 //! Both silos have the bundled silo's size (radius 18 mm, the mesh's side 96 triangles of 48
 //! segments, its floor a fan of 48 more) and hold the same beads (2 mm glass, packed and then
 //! settled under gravity). Each is timed on one thread in alternating blocks (mesh, plain,
-//! mesh, plain), so the two are measured back to back; the difference per particle-step is
+//! mesh, plain, ...), so the two are measured back to back; the difference per particle-step is
 //! what the mesh contacts cost over the primitive walls.
 //!
-//! `cargo run --release --example bench_silo_walls [-- --beads 4000 --settle 20000 --steps 5000]`
+//! `cargo run --release --example bench_silo_walls [-- --beads 4000 --settle 20000 --steps 5000
+//! --rounds 3]`
 //!
 //! stdout: `mesh particle_steps_per_second=<n>`, `plain ...` and
 //! `mesh_extra_ns_per_particle_step=<x>`; details on stderr.
@@ -139,6 +140,7 @@ fn main() -> anyhow::Result<()> {
     let beads = arg("--beads", 4000) as usize;
     let settle = arg("--settle", 20_000);
     let steps = arg("--steps", 5_000);
+    let rounds = arg("--rounds", 3);
     let mesh = closed_silo();
     eprintln!("closed silo: {} triangles", mesh.len());
     let mut sims = [
@@ -171,7 +173,7 @@ fn main() -> anyhow::Result<()> {
         sim.world_mut().insert_resource(Threads(1));
     }
     let mut secs = [0.0; 2];
-    for round in 0..2 {
+    for round in 0..rounds {
         for (k, sim) in sims.iter_mut().enumerate() {
             let builds = sim.world().resource::<ContactState>().builds();
             let t = Instant::now();
@@ -189,7 +191,7 @@ fn main() -> anyhow::Result<()> {
         }
     }
     let rates: Vec<f64> = (sims.iter_mut().zip(secs))
-        .map(|(sim, s)| sim.particle_count() as f64 * 2.0 * steps as f64 / s)
+        .map(|(sim, s)| sim.particle_count() as f64 * (rounds * steps) as f64 / s)
         .collect();
     let extra = 1e9 / rates[0] - 1e9 / rates[1];
     let contacts = wall_contacts(&mut sims[0]) as f64 / sims[0].particle_count() as f64;
