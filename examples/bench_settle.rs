@@ -17,14 +17,9 @@ use grist::prelude::*;
 #[path = "common/bench_bed.rs"]
 mod bench_bed;
 
-fn arg(name: &str, default: u64) -> u64 {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|k| args.get(k + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
+#[path = "common/args.rs"]
+mod args;
+use args::named as arg;
 
 fn main() -> anyhow::Result<()> {
     let settle = arg("--settle", 15_000);

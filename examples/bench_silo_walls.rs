@@ -23,14 +23,9 @@ const RADIUS: f64 = 0.018;
 const HEIGHT: f64 = 0.08;
 const SEGMENTS: usize = 48;
 
-fn arg(name: &str, default: u64) -> u64 {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|k| args.get(k + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
+#[path = "common/args.rs"]
+mod args;
+use args::named as arg;
 
 /// The closed silo: the bundled silo's side and a floor without an orifice (a fan of
 /// triangles about the axis), m.

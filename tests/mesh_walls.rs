@@ -321,3 +321,29 @@ fn dumped_loads(file: &std::path::Path) -> (Vec<DVec3>, Vec<f64>) {
     let f = array("f").chunks(3).map(DVec3::from_slice).collect();
     (f, array("pressure"))
 }
+
+/// An STL file larger than the memory cap allows is refused before it is read: exit 2, the
+/// scenario's `file:line:col` and field, the file's size and the limit, and no output folder.
+#[test]
+fn an_stl_too_large_for_memory_is_refused_before_reading() {
+    use std::process::Command;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = std::env::temp_dir().join(format!("grist_mesh_cap_{}", std::process::id()));
+    // The silo's STL is 39,769 bytes; a cap of 100 kB leaves 20 kB for a mesh file.
+    let o = Command::new(env!("CARGO_BIN_EXE_grist"))
+        .env("GRIST_MAX_MEMORY", "1e5")
+        .args(["run", "--quiet", "--out"])
+        .arg(&out)
+        .arg(root.join("assets/scenarios/silo.ron"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("silo.ron:20:51"), "{err}");
+    assert!(err.contains("`walls[0].file`"), "{err}");
+    assert!(
+        err.contains("39769 bytes, larger than the 20000 bytes"),
+        "{err}"
+    );
+    assert!(!out.exists(), "output written for a refused scenario");
+}

@@ -1,9 +1,23 @@
-//! Positional command-line arguments of the profiling examples.
+//! Command-line arguments of the benchmark and profiling examples.
+
+// Each example includes this file and uses one of its readers.
+#![allow(dead_code)]
 
 /// The `k`-th command-line argument as an integer, or `default` when it is absent or not one.
 pub fn positional(k: usize, default: u64) -> u64 {
     std::env::args()
         .nth(k)
         .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
+}
+
+/// The integer after the argument `name` (`--steps 4000`), or `default` when it is absent or
+/// not one.
+pub fn named(name: &str, default: u64) -> u64 {
+    let args: Vec<String> = std::env::args().collect();
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|k| args.get(k + 1))
+        .and_then(|v| v.parse().ok())
         .unwrap_or(default)
 }

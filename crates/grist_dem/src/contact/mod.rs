@@ -130,22 +130,13 @@ impl SimPlugin for ContactPlugin {
 /// than half the skin since the last build. A new particle is seen by its slot
 /// (`ContactSlot::NEW`) and by the count, not by change detection: particles respawned from a
 /// restart file keep their slots and must not trigger a rebuild the uninterrupted run did not
-/// have.
+/// have. Then remakes the mesh neighbour lists if they no longer hold every triangle the
+/// particles can touch (after a build, or once a mesh has moved half the skin).
 pub fn update_neighbors(
     mut state: ResMut<ContactState>,
     mut particles: ParamSet<(
         Query<(&ContactSlot, &Position, &Velocity, &Omega)>,
-        Query<(
-            Entity,
-            &ParticleId,
-            &Position,
-            &Velocity,
-            &Omega,
-            &Radius,
-            &Mass,
-            &MaterialId,
-            &mut ContactSlot,
-        )>,
+        BuildQuery,
     )>,
     config: Res<ContactConfig>,
     domain: Res<Domain>,

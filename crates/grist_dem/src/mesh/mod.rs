@@ -161,7 +161,7 @@ impl TriMesh {
 
     /// The triangles closer than `reach` (m) to `x` (m), into `out` (cleared first; `scratch`
     /// holds the candidates): a sphere of radius `r` that stays within `reach − r` of `x`
-    /// can touch no other ([`TriMesh::touches_among`] these gives its touches).
+    /// can touch no other, and [`TriMesh::touches_among`] this list gives its touches.
     pub fn near(&self, x: DVec3, reach: f64, scratch: &mut Vec<u32>, out: &mut Vec<u32>) {
         out.clear();
         self.bins
