@@ -1,6 +1,7 @@
 //! Grist core: the particle components, simulation clock and domain, the ordered timestep
 //! schedules every other crate plugs into, the [`Simulation`] driver and the counter-based RNG.
 
+pub mod bricks;
 pub mod check;
 pub mod components;
 pub mod domain;
