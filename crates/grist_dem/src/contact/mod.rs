@@ -1,6 +1,8 @@
 //! Particle-particle and particle-wall contacts: linked-cell neighbour lists with a skin and the
 //! Hertz-Mindlin or Hooke contact law with tangential history.
 
+#[cfg(test)]
+mod bricks_tests;
 pub(crate) mod kernel;
 pub mod law;
 pub mod loads;

@@ -31,10 +31,63 @@ pub(crate) fn rebuild(
     n_walls: usize,
     threads: Threads,
 ) -> Result<Vec<u32>, SimError> {
+    rebuild_in(
+        state,
+        rows,
+        domain,
+        skin,
+        n_walls,
+        threads,
+        Frame::of(rows, domain),
+    )
+}
+
+/// What fixes the cells of a neighbour build, and so the slot order: the box the cells cover
+/// (the particles' bounding box along non-periodic axes, m), the particle count that caps the
+/// cells, and the largest radius (m), which sizes them. A process that holds part of a bed
+/// (its own particles and ghost copies of their neighbours) builds in the frame of the whole
+/// bed, so that its slots are in the whole bed's order, restricted to the particles it holds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Frame {
+    lo: DVec3,
+    hi: DVec3,
+    count: usize,
+    r_max: f64,
+}
+
+impl Frame {
+    /// The frame of a build of `rows` alone (the domain's box when there are none).
+    pub(crate) fn of(rows: &[Gathered], domain: &Domain) -> Self {
+        let (lo, hi) = if rows.is_empty() {
+            (domain.lo, domain.hi)
+        } else {
+            rows.iter()
+                .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), g| {
+                    (lo.min(g.x), hi.max(g.x))
+                })
+        };
+        Self {
+            lo,
+            hi,
+            count: rows.len(),
+            r_max: rows.iter().map(|g| g.r).fold(0.0, f64::max),
+        }
+    }
+}
+
+/// [`rebuild`] in the cells of `frame` (a whole bed's, for a process holding part of it).
+pub(crate) fn rebuild_in(
+    state: &mut ContactState,
+    rows: &[Gathered],
+    domain: &Domain,
+    skin: f64,
+    n_walls: usize,
+    threads: Threads,
+    frame: Frame,
+) -> Result<Vec<u32>, SimError> {
     let n = rows.len();
-    let r_max = rows.iter().map(|g| g.r).fold(0.0, f64::max);
-    check_range(domain, r_max, skin, n)?;
-    let bins = Bins::of(rows, domain, (2.0 * r_max + skin).max(f64::MIN_POSITIVE));
+    check_range(domain, frame.r_max, skin, frame.count)?;
+    let bins = Bins::of(rows, domain, &frame, skin);
     let old = Old {
         first: std::mem::take(&mut state.first),
         nbr: std::mem::take(&mut state.nbr),
@@ -96,20 +149,13 @@ struct Bins {
 }
 
 impl Bins {
-    /// Bins `rows` into cells of side `cell`, m, over their bounding box (the domain when
-    /// there are none): a counting sort by cell, stable over rows in id order, so that the
-    /// order does not depend on the order entities are stored in.
-    fn of(rows: &[Gathered], domain: &Domain, cell: f64) -> Self {
+    /// Bins `rows` into the cells of `frame` (side `2·r_max + skin`, m, over its box): a
+    /// counting sort by cell, stable over rows in id order, so that the order does not depend
+    /// on the order entities are stored in.
+    fn of(rows: &[Gathered], domain: &Domain, frame: &Frame, skin: f64) -> Self {
         let n = rows.len();
-        let (lo, hi) = if n == 0 {
-            (domain.lo, domain.hi)
-        } else {
-            rows.iter()
-                .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), g| {
-                    (lo.min(g.x), hi.max(g.x))
-                })
-        };
-        let grid = CellGrid::covering(domain, lo, hi, cell, (4 * n).max(64));
+        let cell = (2.0 * frame.r_max + skin).max(f64::MIN_POSITIVE);
+        let grid = CellGrid::covering(domain, frame.lo, frame.hi, cell, (4 * frame.count).max(64));
         let coords: Vec<[i64; 3]> = rows.iter().map(|g| grid.coords(g.x)).collect();
         let mut by_id: Vec<u32> = (0..n as u32).collect();
         if !rows.windows(2).all(|w| w[0].id < w[1].id) {
