@@ -10,7 +10,7 @@ use super::kernel::compute_forces;
 use super::law::ContactModel;
 use super::neighbor::{Frame, Gathered, rebuild_in};
 use super::state::ContactState;
-use crate::material::{Material, Materials};
+use crate::material::{Material, Materials, test_glass};
 use crate::wall::Wall;
 
 /// 3,000 beads at random in a 10 × 10 × 10 mm box periodic in x and y, many touching
@@ -47,12 +47,8 @@ fn forces(
     let glass = materials.add(
         "glass",
         Material {
-            density: 2500.0,
-            youngs_modulus: 1e7,
-            poisson_ratio: 0.3,
-            restitution: 0.5,
-            friction: 0.5,
             rolling_friction: 0.02,
+            ..test_glass()
         },
     );
     let walls = [Wall::plane("floor", DVec3::ZERO, DVec3::Z, glass)];
