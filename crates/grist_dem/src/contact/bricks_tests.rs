@@ -117,3 +117,143 @@ fn a_brick_and_its_ghosts_give_its_particles_the_whole_beds_bits() {
         assert_eq!(owned_total, rows.len(), "every bead owned once in {grid:?}");
     }
 }
+
+/// One process of the emulated decomposed run: its contact state and the ids it owned at its
+/// last build, with each held id's slot there.
+#[derive(Default)]
+struct Part {
+    state: ContactState,
+    owned: Vec<u64>,
+    slots: std::collections::HashMap<u64, u32>,
+}
+
+/// Steps `beads` (in id order) `steps` times on `grid` bricks, each brick a [`Part`] that holds its own
+/// beads and ghosts of their neighbours, rebuilt every 5 steps in the whole bed's frame, with
+/// the histories of migrating beads brought from their old owner ([`super::migrate`]). Ghost
+/// data is copied from the owners every step, as an exchange would. Returns the beads and how
+/// many times one changed owner.
+fn stepped(
+    beads: &[Gathered],
+    domain: &Domain,
+    grid: [usize; 3],
+    steps: usize,
+) -> (Vec<Gathered>, usize) {
+    use super::migrate::{export, import};
+    let mut materials = Materials::default();
+    let glass = materials.add("glass", test_glass());
+    let walls = [Wall::plane("floor", DVec3::ZERO, DVec3::Z, glass)];
+    let (dt, skin, range) = (1e-6, 2e-4, 2.0 * 4e-4 + 2e-4);
+    let ranks: usize = grid.iter().product();
+    let bricks = Bricks::with_grid(domain, grid, ranks, "--procs").unwrap();
+    let mut beads = beads.to_vec();
+    let mut parts: Vec<Part> = (0..ranks).map(|_| Part::default()).collect();
+    let (mut ghosts, mut migrations) = (Vec::new(), 0);
+    let mut held: Vec<Vec<usize>> = vec![Vec::new(); ranks];
+    for step in 0..steps {
+        if step % 5 == 0 {
+            let rows = beads.clone();
+            let frame = Frame::of(&rows, domain);
+            let owner: Vec<usize> = rows.iter().map(|g| bricks.owner(g.x)).collect();
+            // Each part exports the histories of the beads it owned that now leave it.
+            let brought: Vec<_> = (0..ranks)
+                .map(|r| {
+                    let mut leaving: Vec<u64> = (rows.iter().zip(&owner))
+                        .filter(|(g, o)| **o != r && parts[r].owned.binary_search(&g.id).is_ok())
+                        .map(|(g, _)| g.id)
+                        .collect();
+                    leaving.sort_unstable();
+                    migrations += leaving.len();
+                    export(&parts[r].state, &leaving)
+                })
+                .collect();
+            let all: Vec<_> = brought.concat();
+            for (r, part) in parts.iter_mut().enumerate() {
+                held[r].clear();
+                let mut local = Vec::new();
+                for (k, g) in rows.iter().enumerate() {
+                    bricks.ghost_ranks(g.x, range, &mut ghosts);
+                    if owner[k] == r || ghosts.contains(&r) {
+                        held[r].push(k);
+                        let old_slot = part.slots.get(&g.id).copied().unwrap_or(u32::MAX);
+                        local.push(Gathered { old_slot, ..*g });
+                    }
+                }
+                let slots = rebuild_in(&mut part.state, &local, domain, skin, 1, Threads(1), frame)
+                    .unwrap();
+                let was = std::mem::take(&mut part.owned);
+                let was_owned = |id: u64| was.binary_search(&id).is_ok();
+                let owns = |id: u64| owner[rows.binary_search_by_key(&id, |g| g.id).unwrap()] == r;
+                import(&mut part.state, &all, |a, b| {
+                    !was_owned(a) && !was_owned(b) && (owns(a) || owns(b))
+                });
+                part.slots = local.iter().zip(slots).map(|(g, s)| (g.id, s)).collect();
+                part.owned = (local.iter().map(|g| g.id))
+                    .filter(|&id| owns(id))
+                    .collect();
+            }
+        }
+        // The exchange: every part's copies take their owners' state.
+        let mut next = beads.clone();
+        for part in &mut parts {
+            let state = &mut part.state;
+            for s in 0..state.len() {
+                let k = beads.binary_search_by_key(&state.ids[s], |b| b.id).unwrap();
+                let g = &beads[k];
+                (state.bodies[s].x, state.bodies[s].v, state.bodies[s].w) = (g.x, g.v, g.w);
+            }
+            compute_forces::<false>(
+                state,
+                domain,
+                &materials,
+                &walls,
+                ContactModel::HertzMindlin,
+                dt,
+                Threads(1),
+            );
+            for s in 0..state.len() {
+                if part.owned.binary_search(&state.ids[s]).is_err() {
+                    continue;
+                }
+                let k = beads.binary_search_by_key(&state.ids[s], |b| b.id).unwrap();
+                let g = &mut next[k];
+                g.v += state.f[s] / g.m * dt;
+                g.w += state.t[s] / (0.4 * g.m * g.r * g.r) * dt;
+                g.x = domain.wrap(g.x + g.v * dt);
+            }
+        }
+        beads = next;
+    }
+    (beads, migrations)
+}
+
+/// Stepped 60 times with tangential springs loading, rebuilt every 5 steps, beads moving
+/// between bricks: 2 × 2 × 1 and 3 × 1 × 2 bricks give every bead the bits of one process, and
+/// beads did change owner.
+#[test]
+fn a_decomposed_bed_steps_to_the_bits_of_one_process_with_migrating_histories() {
+    let (rows, domain) = bed();
+    let mut beads = rows;
+    beads.sort_by_key(|b| b.id);
+    let (one, _) = stepped(&beads, &domain, [1, 1, 1], 60);
+    let bits = |b: &[Gathered]| -> Vec<[u64; 9]> {
+        b.iter()
+            .map(|b| {
+                let [x, y, z] = b.x.to_array().map(f64::to_bits);
+                let [u, v, w] = b.v.to_array().map(f64::to_bits);
+                let [p, q, s] = b.w.to_array().map(f64::to_bits);
+                [x, y, z, u, v, w, p, q, s]
+            })
+            .collect()
+    };
+    for grid in [[2, 2, 1], [3, 1, 2]] {
+        let (many, migrations) = stepped(&beads, &domain, grid, 60);
+        assert!(
+            migrations > 20,
+            "only {migrations} beads changed owner on {grid:?}"
+        );
+        assert!(
+            bits(&many) == bits(&one),
+            "{grid:?} differs from one process"
+        );
+    }
+}

@@ -7,6 +7,9 @@ pub(crate) mod kernel;
 pub mod law;
 pub mod loads;
 mod mesh_near;
+// For the decomposed run's driver (issue 19); exercised by `bricks_tests` until it lands.
+#[cfg_attr(not(test), allow(dead_code))]
+mod migrate;
 mod neighbor;
 pub mod state;
 pub mod virial;
