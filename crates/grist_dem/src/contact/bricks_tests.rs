@@ -130,14 +130,14 @@ struct Part {
 /// Steps `beads` (in id order) `steps` times on `grid` bricks, each brick a [`Part`] that holds its own
 /// beads and ghosts of their neighbours, rebuilt every 5 steps in the whole bed's frame, with
 /// the histories of migrating beads brought from their old owner ([`super::migrate`]). Ghost
-/// data is copied from the owners every step, as an exchange would. Returns the beads and how
-/// many times one changed owner.
+/// data is copied from the owners every step, as an exchange would. Returns the beads, how
+/// many times one changed owner, and how many of those brought a wall history.
 fn stepped(
     beads: &[Gathered],
     domain: &Domain,
     grid: [usize; 3],
     steps: usize,
-) -> (Vec<Gathered>, usize) {
+) -> (Vec<Gathered>, usize, usize) {
     use super::migrate::{export, import};
     let mut materials = Materials::default();
     let glass = materials.add("glass", test_glass());
@@ -147,7 +147,7 @@ fn stepped(
     let bricks = Bricks::with_grid(domain, grid, ranks, "--procs").unwrap();
     let mut beads = beads.to_vec();
     let mut parts: Vec<Part> = (0..ranks).map(|_| Part::default()).collect();
-    let (mut ghosts, mut migrations) = (Vec::new(), 0);
+    let (mut ghosts, mut migrations, mut walled) = (Vec::new(), 0, 0);
     let mut held: Vec<Vec<usize>> = vec![Vec::new(); ranks];
     for step in 0..steps {
         if step % 5 == 0 {
@@ -166,7 +166,15 @@ fn stepped(
                     export(&parts[r].state, &leaving)
                 })
                 .collect();
-            let all: Vec<_> = brought.concat();
+            let mut all = super::migrate::Brought::default();
+            for b in brought {
+                walled += b
+                    .walls
+                    .iter()
+                    .filter(|(_, w)| w.iter().any(|h| *h != DVec3::ZERO))
+                    .count();
+                all.extend(b);
+            }
             for (r, part) in parts.iter_mut().enumerate() {
                 held[r].clear();
                 let mut local = Vec::new();
@@ -223,18 +231,21 @@ fn stepped(
         }
         beads = next;
     }
-    (beads, migrations)
+    (beads, migrations, walled)
 }
 
 /// Stepped 60 times with tangential springs loading, rebuilt every 5 steps, beads moving
 /// between bricks: 2 × 2 × 1 and 3 × 1 × 2 bricks give every bead the bits of one process, and
-/// beads did change owner.
+/// beads did change owner, some touching the floor. Without the brought pair histories the
+/// 3 × 1 × 2 run differs; the wall rows of these migrants were already right where they
+/// arrived (they had been ghosts there since their wall contact began), and `migrate`'s own
+/// test checks that brought rows are taken.
 #[test]
 fn a_decomposed_bed_steps_to_the_bits_of_one_process_with_migrating_histories() {
     let (rows, domain) = bed();
     let mut beads = rows;
     beads.sort_by_key(|b| b.id);
-    let (one, _) = stepped(&beads, &domain, [1, 1, 1], 60);
+    let (one, ..) = stepped(&beads, &domain, [1, 1, 1], 60);
     let bits = |b: &[Gathered]| -> Vec<[u64; 9]> {
         b.iter()
             .map(|b| {
@@ -246,10 +257,14 @@ fn a_decomposed_bed_steps_to_the_bits_of_one_process_with_migrating_histories() 
             .collect()
     };
     for grid in [[2, 2, 1], [3, 1, 2]] {
-        let (many, migrations) = stepped(&beads, &domain, grid, 60);
+        let (many, migrations, walled) = stepped(&beads, &domain, grid, 60);
         assert!(
             migrations > 20,
             "only {migrations} beads changed owner on {grid:?}"
+        );
+        assert!(
+            walled > 0,
+            "no bead touching the floor changed owner on {grid:?}"
         );
         assert!(
             bits(&many) == bits(&one),
