@@ -6,6 +6,7 @@ pub mod check;
 pub mod components;
 pub mod domain;
 pub mod error;
+pub mod exact_sum;
 pub mod memory;
 pub mod normal;
 pub mod parallel;
