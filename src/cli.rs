@@ -59,6 +59,11 @@ struct RunOptions {
     /// Plain log lines instead of a progress bar.
     #[arg(long)]
     quiet: bool,
+    /// Bricks of the decomposition over MPI processes along x, y and z (`2x1x1`; their
+    /// product is the process count). Default: chosen from the domain's shape. Alone, on one
+    /// process, it runs the decomposed code path there (`1x1x1`).
+    #[arg(long)]
+    procs: Option<String>,
 }
 
 #[derive(Subcommand)]
@@ -97,6 +102,8 @@ pub fn main(kinds: &Kinds) -> ExitCode {
     if let Some(cap) = cli.max_memory {
         grist_core::memory::set_cap(cap);
     }
+    // A decomposed run prints its error once, on rank 0.
+    let mut root = true;
     let result = match cli.command {
         Command::Check { scenario } => check(&scenario, kinds),
         Command::Run {
@@ -104,22 +111,45 @@ pub fn main(kinds: &Kinds) -> ExitCode {
             out,
             options,
         } => threads_of(options.threads).and_then(|t| {
+            let session = crate::processes::session(options.procs.as_deref()).map_err(|e| {
+                RunError::Invalid(grist_scenario::ScenarioError::single(
+                    &scenario,
+                    None,
+                    e.to_string(),
+                ))
+            })?;
+            root = session.ranks.as_ref().is_none_or(|r| r.is_root());
             let loaded = grist_scenario::load_with(&scenario, out.as_deref(), kinds)?;
-            run(Runner::new(loaded, t)?, options.quiet)
+            let runner = match session.ranks.clone() {
+                Some(ranks) => Runner::with_ranks(loaded, t, ranks)?,
+                None => Runner::new(loaded, t)?,
+            };
+            let result = run(runner, options.quiet, root);
+            drop(session);
+            result
         }),
         Command::Resume {
             restart,
             out,
             options,
         } => threads_of(options.threads).and_then(|t| {
+            if options.procs.is_some() {
+                return Err(RunError::Invalid(grist_scenario::ScenarioError::single(
+                    &restart,
+                    None,
+                    "`--procs`: a decomposed run does not resume from a restart file yet".into(),
+                )));
+            }
             let runner = Runner::resume_with(&restart, out.as_deref(), t, kinds)?;
-            run(runner, options.quiet)
+            run(runner, options.quiet, true)
         }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("{e}");
+            if root {
+                eprintln!("{e}");
+            }
             ExitCode::from(e.exit_code() as u8)
         }
     }
@@ -150,18 +180,24 @@ fn threads_of(threads: Option<usize>) -> Result<usize, RunError> {
 
 /// Runs the stages of `runner` with progress on the terminal or in log lines. SIGINT and
 /// SIGTERM stop it after the current step with a restart file.
-fn run(mut runner: Runner, quiet: bool) -> Result<(), RunError> {
+fn run(mut runner: Runner, quiet: bool, root: bool) -> Result<(), RunError> {
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let flag = stop.clone();
     // Without a handler a signal kills the run as before; the files stay valid either way.
-    if ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::SeqCst)).is_ok() {
+    // A decomposed run does not write restart files yet: a signal ends it as before.
+    if runner.ranks().is_none()
+        && ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::SeqCst)).is_ok()
+    {
         runner.interrupt_on(stop);
     }
     for w in runner.sim.warnings() {
         eprintln!("warning: {w}");
     }
     let terminal = std::io::stderr().is_terminal() && !quiet;
-    let mut progress: Box<dyn Progress> = if terminal {
+    // Of a decomposed run's processes, only rank 0 reports.
+    let mut progress: Box<dyn Progress> = if !root {
+        Box::new(grist_scenario::Silent)
+    } else if terminal {
         Box::new(Bar::default())
     } else {
         Box::new(Log::default())
@@ -172,6 +208,9 @@ fn run(mut runner: Runner, quiet: bool) -> Result<(), RunError> {
         eprintln!("warning: {w}");
     }
     let report = result?;
+    if !root {
+        return Ok(());
+    }
     let s = &report.summary;
     eprintln!(
         "done: {} steps, {:.4} s simulated, {} particles, {:.3e} particle-steps/s, {:.1} s wall",

@@ -7,6 +7,10 @@
 //! forcing).
 
 pub mod cli;
+/// The transport of a decomposed run over MPI (the `mpi` feature).
+#[cfg(feature = "mpi")]
+pub mod mpi_world;
+pub mod processes;
 
 pub use grist_core as core;
 pub use grist_dem as dem;

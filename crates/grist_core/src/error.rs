@@ -72,6 +72,15 @@ pub enum SimError {
     /// The schedule could not be built (for example an ambiguous system order).
     #[error("schedule: {0}")]
     Schedule(String),
+    /// Another process of a decomposed run failed (the lowest rank that did, and its
+    /// error): every process stops with it.
+    #[error("process {rank}: {message}")]
+    OnRank {
+        /// The rank of the process that failed.
+        rank: usize,
+        /// Its error.
+        message: String,
+    },
 }
 
 impl SimError {

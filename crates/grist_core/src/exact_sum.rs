@@ -93,6 +93,24 @@ impl ExactSum {
         }
     }
 
+    /// The accumulator as words (the limbs, then 1 if a non-finite value was added), to send
+    /// to another process.
+    pub fn to_words(&self) -> Vec<u64> {
+        let mut w = self.limbs.to_vec();
+        w.push(u64::from(self.non_finite));
+        w
+    }
+
+    /// The accumulator [`ExactSum::to_words`] gave (missing words are zero).
+    pub fn from_words(words: &[u64]) -> Self {
+        let mut s = Self::default();
+        for (limb, w) in s.limbs.iter_mut().zip(words) {
+            *limb = *w;
+        }
+        s.non_finite = words.get(LIMBS).is_some_and(|&w| w != 0);
+        s
+    }
+
     /// Adds the total of `other` (a partial sum of another thread or process).
     pub fn merge(&mut self, other: &ExactSum) {
         self.non_finite |= other.non_finite;

@@ -10,6 +10,7 @@ pub mod exact_sum;
 pub mod memory;
 pub mod normal;
 pub mod parallel;
+pub mod ranks;
 pub mod region;
 pub mod report;
 pub mod rng;
@@ -29,7 +30,9 @@ pub use rng::{CounterRng, RngStream, StepKey};
 pub use saved::{SaveState, Section, StateRegistry};
 pub use scalars::GlobalScalars;
 pub use schedule::{SimClock, SimStartup, SimStep, StartupSystems, StepSystems};
-pub use simulation::{SimPlugin, SimSeed, Simulation, SimulationBuilder, state_hash, step_world};
+pub use simulation::{
+    SimPlugin, SimSeed, Simulation, SimulationBuilder, particle_count, state_hash, step_world,
+};
 
 /// Re-exports for `use grist_core::prelude::*`.
 pub mod prelude {

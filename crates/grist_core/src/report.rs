@@ -83,6 +83,10 @@ impl<P: SimPlugin> SimPlugin for Labelled<P> {
     fn label(&self) -> PluginLabel {
         self.label.clone()
     }
+
+    fn across_ranks(&self) -> bool {
+        self.plugin.across_ranks()
+    }
 }
 
 /// One line of the built schedule: the systems of one plugin in one phase.

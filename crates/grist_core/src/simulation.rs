@@ -15,6 +15,7 @@ use crate::{
     domain::Domain,
     error::{SimError, SimStatus},
     parallel::Threads,
+    ranks::Ranks,
     report::{BuiltSchedule, PluginLabel, ScheduledSlot, built_schedule},
     scalars::GlobalScalars,
     schedule::{
@@ -40,6 +41,13 @@ pub trait SimPlugin {
     fn label(&self) -> PluginLabel {
         PluginLabel::of::<Self>()
     }
+
+    /// Whether the plugin works in a run decomposed over processes ([`Ranks`]): its systems
+    /// see only the particles a process owns and reduce what they publish across processes.
+    /// A plugin that does not is refused in such a run, by its label. Default: `false`.
+    fn across_ranks(&self) -> bool {
+        false
+    }
 }
 
 impl<P: SimPlugin + ?Sized> SimPlugin for std::sync::Arc<P> {
@@ -50,6 +58,10 @@ impl<P: SimPlugin + ?Sized> SimPlugin for std::sync::Arc<P> {
     fn label(&self) -> PluginLabel {
         (**self).label()
     }
+
+    fn across_ranks(&self) -> bool {
+        (**self).across_ranks()
+    }
 }
 
 /// Builds a [`Simulation`] from code: timestep, domain, seed, threads and plugins.
@@ -58,6 +70,7 @@ pub struct SimulationBuilder {
     domain: Domain,
     seed: u64,
     threads: usize,
+    ranks: Option<Ranks>,
     plugins: Vec<Box<dyn SimPlugin>>,
 }
 
@@ -83,6 +96,14 @@ impl SimulationBuilder {
     /// Threads of the inner loops (results do not depend on it).
     pub fn threads(mut self, threads: usize) -> Self {
         self.threads = threads.max(1);
+        self
+    }
+
+    /// Decomposes the domain over the processes of `ranks` (a distributed run, issue 19):
+    /// each process owns the particles in its brick. Plugins that do not work across
+    /// processes ([`SimPlugin::across_ranks`]) are refused.
+    pub fn ranks(mut self, ranks: Ranks) -> Self {
+        self.ranks = Some(ranks);
         self
     }
 
@@ -129,13 +150,30 @@ impl SimulationBuilder {
         world.insert_resource(threads);
         world.init_resource::<SimStatus>();
         world.init_resource::<GlobalScalars>();
+        if let Some(ranks) = self.ranks {
+            world.insert_resource(ranks);
+        }
         world.add_schedule(new_step_schedule());
         world.add_schedule(new_startup_schedule());
         sim.add_systems_in(SimStep, StepSystems::First, advance_clock);
         sim.labels.push(PluginLabel::new("Clock", None));
         for (k, plugin) in self.plugins.iter().enumerate() {
             sim.plugin = k + 1;
-            sim.labels.push(plugin.label());
+            let label = plugin.label();
+            if sim.world.contains_resource::<Ranks>() && !plugin.across_ranks() {
+                return Err(SimError::config(
+                    label
+                        .path
+                        .clone()
+                        .or(label.id.clone())
+                        .unwrap_or(label.kind.clone()),
+                    format!(
+                        "`{}` does not run across processes yet (run it without mpirun, or on one process)",
+                        label.kind
+                    ),
+                ));
+            }
+            sim.labels.push(label);
             plugin.build(sim)?;
         }
         sim.plugin = self.plugins.len() + 1;
@@ -226,6 +264,7 @@ impl Simulation {
             domain: Domain::new(DVec3::ZERO, DVec3::ONE, [false; 3]),
             seed: 0,
             threads: 1,
+            ranks: None,
             plugins: Vec::new(),
         }
     }
@@ -317,9 +356,9 @@ impl Simulation {
         &self.world.resource::<SimStatus>().warnings
     }
 
-    /// Number of particles.
+    /// Number of particles (of every process, in a decomposed run: a collective).
     pub fn particle_count(&mut self) -> usize {
-        self.world.query::<&ParticleId>().iter(&self.world).count()
+        particle_count(&mut self.world)
     }
 
     /// FNV-1a hash of every particle's id, position, velocity and angular velocity bits, in id
@@ -334,7 +373,34 @@ impl Simulation {
 pub fn step_world(world: &mut World) -> Result<(), SimError> {
     check_status(world)?;
     world.run_schedule(SimStep);
+    agree_on_status(world);
     check_status(world)
+}
+
+/// In a decomposed run, makes every process stop with the error of the lowest rank that
+/// failed ([`SimError::OnRank`] on the others), so that no process steps on alone and waits
+/// for the rest forever. One collective per step.
+pub fn agree_on_status(world: &mut World) {
+    let Some(ranks) = world.get_resource::<Ranks>().cloned() else {
+        return;
+    };
+    let mine = world
+        .resource::<SimStatus>()
+        .error
+        .as_ref()
+        .map(|e| e.to_string());
+    let all = ranks
+        .comm
+        .all_gather(mine.as_deref().map_or(&[][..], str::as_bytes));
+    let Some((rank, message)) = all.iter().enumerate().find(|(_, m)| !m.is_empty()) else {
+        return;
+    };
+    if mine.is_none() {
+        world.resource_mut::<SimStatus>().fail(SimError::OnRank {
+            rank,
+            message: String::from_utf8_lossy(message).into_owned(),
+        });
+    }
 }
 
 fn check_status(world: &World) -> Result<(), SimError> {
@@ -352,6 +418,9 @@ pub fn state_hash(world: &mut World) -> u64 {
         .iter(world)
         .map(|(id, x, v, w)| (id.0, x.0, v.0, w.0))
         .collect();
+    if let Some(ranks) = world.get_resource::<Ranks>() {
+        rows = gather_rows(ranks, &rows);
+    }
     rows.sort_by_key(|r| r.0);
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut eat = |bits: u64| {
@@ -369,6 +438,44 @@ pub fn state_hash(world: &mut World) -> u64 {
         }
     }
     h
+}
+
+/// The number of particles in `world`, of every process in a decomposed run (a collective).
+pub fn particle_count(world: &mut World) -> usize {
+    let n = world.query::<&ParticleId>().iter(world).count();
+    match world.get_resource::<Ranks>() {
+        Some(ranks) => ranks.sum_u64(n as u64) as usize,
+        None => n,
+    }
+}
+
+/// Every process's `(id, position, velocity, angular velocity)` rows, on every process.
+fn gather_rows(
+    ranks: &Ranks,
+    rows: &[(u64, DVec3, DVec3, DVec3)],
+) -> Vec<(u64, DVec3, DVec3, DVec3)> {
+    let words: Vec<u64> = (rows.iter())
+        .flat_map(|(id, x, v, w)| {
+            let f = [x, v, w].map(|q| q.to_array().map(f64::to_bits));
+            std::iter::once(*id).chain(f.into_iter().flatten())
+        })
+        .collect();
+    let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+    let vec3 = |w: &[u64]| {
+        DVec3::new(
+            f64::from_bits(w[0]),
+            f64::from_bits(w[1]),
+            f64::from_bits(w[2]),
+        )
+    };
+    (ranks.comm.all_gather(&bytes).iter())
+        .flat_map(|b| {
+            crate::ranks::words_of(b)
+                .chunks_exact(10)
+                .map(|w| (w[0], vec3(&w[1..4]), vec3(&w[4..7]), vec3(&w[7..10])))
+                .collect::<Vec<_>>()
+        })
+        .collect()
 }
 
 #[cfg(test)]

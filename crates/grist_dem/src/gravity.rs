@@ -29,6 +29,10 @@ impl GravityPlugin {
 }
 
 impl SimPlugin for GravityPlugin {
+    fn across_ranks(&self) -> bool {
+        true
+    }
+
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         self.validate("gravity")?;
         sim.world_mut().insert_resource(Gravity(self.g));

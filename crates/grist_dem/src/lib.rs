@@ -28,6 +28,27 @@ pub use material::{Material, MaterialId, Materials};
 pub use remove::RemovePlugin;
 pub use wall::{Axis, Oscillation, Wall, WallShape, Walls};
 
+/// The parts of the DEM that do not run across processes yet: `Pour` (its overlap test sees
+/// only one process's particles) and mesh walls (their loads are not reduced yet).
+fn refuse_across_ranks(insert: &[Insert], walls: &[Wall]) -> Result<(), SimError> {
+    if let Some(k) = insert.iter().position(|i| matches!(i, Insert::Pour { .. })) {
+        return Err(SimError::config(
+            format!("insert[{k}]"),
+            "`Pour` does not run across processes yet (run it without mpirun, or on one process)",
+        ));
+    }
+    if let Some(w) = walls
+        .iter()
+        .find(|w| matches!(w.shape, WallShape::Mesh { .. }))
+    {
+        return Err(SimError::config(
+            format!("walls.{}", w.id),
+            "mesh walls do not run across processes yet (run without mpirun, or on one process)",
+        ));
+    }
+    Ok(())
+}
+
 /// Sub-phases of [`StepSystems::Neighbor`], in order.
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum NeighborSystems {
@@ -51,8 +72,17 @@ pub struct DemPlugin {
 }
 
 impl SimPlugin for DemPlugin {
+    /// Across processes, every process inserts the same particles at startup and keeps its
+    /// own at the first neighbour build; `Pour` and mesh walls are refused there for now.
+    fn across_ranks(&self) -> bool {
+        true
+    }
+
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         self.materials.validate()?;
+        if sim.world().contains_resource::<grist_core::ranks::Ranks>() {
+            refuse_across_ranks(&self.insert, &self.walls)?;
+        }
         let domain = *sim.world().resource::<grist_core::Domain>();
         for w in &self.walls {
             w.validate()?;

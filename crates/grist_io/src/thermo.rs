@@ -4,7 +4,9 @@
 use std::{path::PathBuf, time::Instant};
 
 use bevy_ecs::prelude::*;
-use grist_core::{GlobalScalars, ParticleId, SimClock, SimError, SimPlugin, SimStatus, Simulation};
+use grist_core::{
+    GlobalScalars, SimClock, SimError, SimPlugin, SimStatus, Simulation, ranks::Ranks,
+};
 
 use crate::{atomic::append_whole, dump::OutputFiles, dump::add_output_system};
 
@@ -34,6 +36,10 @@ pub struct ThermoPlugin {
 }
 
 impl SimPlugin for ThermoPlugin {
+    fn across_ranks(&self) -> bool {
+        true
+    }
+
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         if self.every == 0 {
             return Err(SimError::config("thermo_every", "must be >= 1 step"));
@@ -48,7 +54,12 @@ impl SimPlugin for ThermoPlugin {
         let every = self.every;
         add_output_system(sim, move |world: &mut World| {
             let step = world.resource::<SimClock>().step;
-            if step.is_multiple_of(every) && world.resource::<SimStatus>().error.is_none() {
+            // Every process of a decomposed run makes the row (its sums are collectives),
+            // whatever its own status: the processes agree on failures at the step's end.
+            let ranked = world.contains_resource::<Ranks>();
+            if step.is_multiple_of(every)
+                && (ranked || world.resource::<SimStatus>().error.is_none())
+            {
                 write_row(world);
             }
         });
@@ -102,7 +113,7 @@ pub fn append_row_of(from: &mut World, into: &mut World) {
 /// time `wall` (s).
 fn row_text(world: &mut World, header: bool, wall: f64) -> (u64, String) {
     let clock = *world.resource::<SimClock>();
-    let particles = world.query::<&ParticleId>().iter(world).count();
+    let particles = grist_core::particle_count(world);
     let ke = grist_dem::measure::kinetic_energy(world);
     let scalars = world.resource::<GlobalScalars>();
     let mut text = String::new();
@@ -131,6 +142,13 @@ fn row_text(world: &mut World, header: bool, wall: f64) -> (u64, String) {
 fn append_row(world: &mut World, step: u64, text: &str) {
     let table = world.resource::<ThermoTable>();
     if table.last_step == Some(step) {
+        return;
+    }
+    // A decomposed run's table is written once, by rank 0 (every process made the row).
+    if world.get_resource::<Ranks>().is_some_and(|r| !r.is_root()) {
+        let mut table = world.resource_mut::<ThermoTable>();
+        table.rows += 1;
+        table.last_step = Some(step);
         return;
     }
     let path = table.path.clone();

@@ -86,6 +86,37 @@ impl Runner {
     /// Builds the simulation of `loaded` on `threads` threads; nothing is written yet.
     pub fn new(loaded: Loaded, threads: usize) -> Result<Self, RunError> {
         let sim = loaded.build(threads)?;
+        Self::of(loaded, sim, threads)
+    }
+
+    /// Builds the simulation of `loaded` on `threads` threads, decomposed over the processes
+    /// of `ranks` (issue 19). The stages that write files of their own (`WriteParticles`,
+    /// `WriteRestart`, `SaveState`) are refused there for now, by their path.
+    pub fn with_ranks(
+        loaded: Loaded,
+        threads: usize,
+        ranks: grist_core::ranks::Ranks,
+    ) -> Result<Self, RunError> {
+        let refused = (loaded.plan.stages.iter()).position(|s| {
+            matches!(
+                s,
+                Resolved::WriteParticles(_)
+                    | Resolved::WriteRestart(_)
+                    | Resolved::SaveState { .. }
+            )
+        });
+        if let Some(k) = refused {
+            let e = SimError::config(
+                format!("stages[{k}]"),
+                "this stage does not run across processes yet (run it without mpirun, or on one process)",
+            );
+            return Err(loaded.locate(e).into());
+        }
+        let sim = (loaded.builder(threads).ranks(ranks).build()).map_err(|e| loaded.locate(e))?;
+        Self::of(loaded, sim, threads)
+    }
+
+    fn of(loaded: Loaded, sim: Simulation, threads: usize) -> Result<Self, RunError> {
         Ok(Self {
             loaded,
             sim,
@@ -243,6 +274,9 @@ impl Runner {
         let SimError::NonFinite { step, .. } = cause else {
             return cause;
         };
+        if self.ranks().is_some() {
+            return cause;
+        }
         let out = self.loaded.plan.out_dir.clone();
         let path = out.join(LAST_GOOD_RESTART);
         match self.replay_to(step - 1, &path) {
@@ -364,7 +398,11 @@ impl Runner {
             Err(e) => format!("failed: {e}"),
         };
         let summary = self.summary(status, wall, steps_before);
-        let written = summary.write(&out.join("summary.json"));
+        // A decomposed run's summary is written once, by rank 0.
+        let written = match self.ranks() {
+            Some(r) if !r.is_root() => Ok(()),
+            _ => summary.write(&out.join("summary.json")),
+        };
         result?;
         written?;
         Ok(RunReport {
@@ -544,6 +582,11 @@ impl Runner {
         *particle_steps += particles as f64;
         progress.step(*done, self.sim.clock().time(), particles, *particle_steps);
         Ok(())
+    }
+
+    /// The processes of a decomposed run, if it is one.
+    pub fn ranks(&self) -> Option<&grist_core::ranks::Ranks> {
+        self.sim.world().get_resource()
     }
 
     fn summary(&mut self, status: String, wall: f64, steps_before: u64) -> Summary {

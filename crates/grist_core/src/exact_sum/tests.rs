@@ -97,3 +97,13 @@ fn small_exact_sums_are_the_arithmetic_ones() {
         assert_eq!(sum(&values), want, "{ints:?} × {scale}");
     }
 }
+
+/// An accumulator sent as words and read back is the same accumulator.
+#[test]
+fn words_round_trip() {
+    let mut s = ExactSum::default();
+    [1e300, -2.5e-310, 7.0].iter().for_each(|v| s.add(*v));
+    assert_eq!(ExactSum::from_words(&s.to_words()), s);
+    s.add(f64::NAN);
+    assert!(ExactSum::from_words(&s.to_words()).value().is_nan());
+}

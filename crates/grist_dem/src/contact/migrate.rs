@@ -31,6 +31,7 @@ pub(crate) struct Brought {
 
 impl Brought {
     /// Adds what `other` brings.
+    #[cfg(test)]
     pub(crate) fn extend(&mut self, other: Brought) {
         self.pairs.extend(other.pairs);
         self.walls.extend(other.walls);

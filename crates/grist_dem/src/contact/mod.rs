@@ -7,10 +7,9 @@ pub(crate) mod kernel;
 pub mod law;
 pub mod loads;
 mod mesh_near;
-// For the decomposed run's driver (issue 19); exercised by `bricks_tests` until it lands.
-#[cfg_attr(not(test), allow(dead_code))]
 mod migrate;
 mod neighbor;
+pub mod ranked;
 pub mod state;
 pub mod virial;
 
@@ -111,6 +110,10 @@ impl ContactConfig {
 pub struct ContactPlugin(pub ContactConfig);
 
 impl SimPlugin for ContactPlugin {
+    fn across_ranks(&self) -> bool {
+        true
+    }
+
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         let c = &self.0;
         c.validate("contacts")?;
@@ -119,9 +122,22 @@ impl SimPlugin for ContactPlugin {
         world.init_resource::<ContactState>();
         world.init_resource::<Walls>();
         world.init_resource::<Materials>();
-        sim.add_systems_in(SimStep, crate::NeighborSystems::Lists, update_neighbors)
-            .add_systems_in(SimStep, StepSystems::Force, compute_contacts)
-            .add_systems_in(SimStartup, StartupSystems::Neighbor, update_neighbors)
+        if sim.world().contains_resource::<grist_core::ranks::Ranks>() {
+            sim.add_systems_in(
+                SimStep,
+                crate::NeighborSystems::Lists,
+                ranked::update_neighbors_ranked,
+            )
+            .add_systems_in(
+                SimStartup,
+                StartupSystems::Neighbor,
+                ranked::update_neighbors_ranked,
+            );
+        } else {
+            sim.add_systems_in(SimStep, crate::NeighborSystems::Lists, update_neighbors)
+                .add_systems_in(SimStartup, StartupSystems::Neighbor, update_neighbors);
+        }
+        sim.add_systems_in(SimStep, StepSystems::Force, compute_contacts)
             .add_systems_in(SimStartup, StartupSystems::Force, compute_contacts);
         if loads::register(sim.world_mut()) {
             sim.add_systems_in(SimStep, StepSystems::Measure, loads::publish_mesh_loads);

@@ -56,6 +56,27 @@ pub(crate) struct Frame {
 }
 
 impl Frame {
+    /// The frame of a bed whose particle centres lie in `lo..hi` (m), `count` particles,
+    /// the largest of radius `r_max` (m).
+    pub(crate) fn new(lo: DVec3, hi: DVec3, count: usize, r_max: f64) -> Self {
+        let (lo, hi) = if count == 0 {
+            (DVec3::ZERO, DVec3::ZERO)
+        } else {
+            (lo, hi)
+        };
+        Self {
+            lo,
+            hi,
+            count,
+            r_max,
+        }
+    }
+
+    /// The largest radius, m.
+    pub(crate) fn r_max(&self) -> f64 {
+        self.r_max
+    }
+
     /// The frame of a build of `rows` alone (the domain's box when there are none).
     pub(crate) fn of(rows: &[Gathered], domain: &Domain) -> Self {
         let (lo, hi) = if rows.is_empty() {

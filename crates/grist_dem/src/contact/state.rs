@@ -71,6 +71,10 @@ pub struct ContactState {
     /// reference point (N·m) the particle put on the mesh in the last force phase.
     #[serde(skip)]
     pub(crate) mesh_loads: Vec<[DVec3; 2]>,
+    /// In a decomposed run, whether each slot is a ghost (a copy of another process's
+    /// particle); empty in a run of one process.
+    #[serde(skip)]
+    pub(crate) ghost: Vec<bool>,
     /// The triangles each slot can reach on each mesh wall (remade from `x_build`, not saved).
     #[serde(skip)]
     pub(crate) mesh_near: super::mesh_near::MeshNear,

@@ -1,0 +1,173 @@
+//! The processes of a decomposed run (issue 19): who this process is among how many, and the
+//! collective operations the systems that work across processes use.
+//!
+//! The transport is behind [`Comm`], so that the core needs no MPI: the `grist_mpi` crate
+//! (cargo feature `mpi` of the `grist` command) implements it over MPI, and [`Alone`] is one
+//! process by itself. Every reduction here is exact or order-free (minimum, maximum, logical
+//! or, integer and [`ExactSum`] sums, combined in rank order), so its result has the same bits
+//! on any number of processes.
+
+use std::sync::Arc;
+
+use bevy_ecs::resource::Resource;
+use glam::DVec3;
+
+use crate::exact_sum::ExactSum;
+
+/// A group of processes that exchange bytes (an MPI communicator). Every process must call
+/// each collective in the same order.
+pub trait Comm: Send + Sync + 'static {
+    /// This process's rank, `0..size()`.
+    fn rank(&self) -> usize;
+    /// How many processes.
+    fn size(&self) -> usize;
+    /// Every process's `mine`, in rank order, on every process (`MPI_Allgatherv`).
+    fn all_gather(&self, mine: &[u8]) -> Vec<Vec<u8>>;
+    /// Sends `to[r]` to rank `r` (one buffer per rank, empty for none); returns what each
+    /// rank sent to this one, in rank order (`MPI_Alltoallv`).
+    fn all_to_all(&self, to: &[Vec<u8>]) -> Vec<Vec<u8>>;
+    /// Ends every process of the group with exit code `code` (`MPI_Abort`): the way out of a
+    /// failure the other processes cannot learn of by a collective.
+    fn abort(&self, code: i32) -> !;
+}
+
+/// One process by itself.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Alone;
+
+impl Comm for Alone {
+    fn rank(&self) -> usize {
+        0
+    }
+
+    fn size(&self) -> usize {
+        1
+    }
+
+    fn all_gather(&self, mine: &[u8]) -> Vec<Vec<u8>> {
+        vec![mine.to_vec()]
+    }
+
+    fn all_to_all(&self, to: &[Vec<u8>]) -> Vec<Vec<u8>> {
+        to.to_vec()
+    }
+
+    fn abort(&self, code: i32) -> ! {
+        std::process::exit(code)
+    }
+}
+
+/// The processes of a decomposed run and the brick grid the user asked for, a resource: its
+/// presence makes the DEM core decompose the domain over the processes.
+#[derive(Resource, Clone)]
+pub struct Ranks {
+    /// The transport.
+    pub comm: Arc<dyn Comm>,
+    /// Bricks along x, y and z (`--procs`), or `None` to choose from the domain's shape.
+    pub grid: Option<[usize; 3]>,
+}
+
+impl std::fmt::Debug for Ranks {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Ranks")
+            .field("rank", &self.rank())
+            .field("size", &self.size())
+            .field("grid", &self.grid)
+            .finish()
+    }
+}
+
+impl Ranks {
+    /// This process's rank.
+    pub fn rank(&self) -> usize {
+        self.comm.rank()
+    }
+
+    /// How many processes.
+    pub fn size(&self) -> usize {
+        self.comm.size()
+    }
+
+    /// Whether this is the process that writes what is written once (rank 0).
+    pub fn is_root(&self) -> bool {
+        self.rank() == 0
+    }
+
+    /// Every process's `words` (u64), in rank order.
+    fn gather_words(&self, words: &[u64]) -> Vec<Vec<u64>> {
+        let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+        (self.comm.all_gather(&bytes).iter())
+            .map(|b| words_of(b))
+            .collect()
+    }
+
+    /// Whether `flag` holds on any process.
+    pub fn any(&self, flag: bool) -> bool {
+        self.gather_words(&[u64::from(flag)])
+            .iter()
+            .any(|w| w[0] != 0)
+    }
+
+    /// The sum of `n` over the processes.
+    pub fn sum_u64(&self, n: u64) -> u64 {
+        self.gather_words(&[n]).iter().map(|w| w[0]).sum()
+    }
+
+    /// The exact sum of the processes' partial sums.
+    pub fn sum_exact(&self, part: &ExactSum) -> ExactSum {
+        let mut total = ExactSum::default();
+        for words in self.gather_words(&part.to_words()) {
+            total.merge(&ExactSum::from_words(&words));
+        }
+        total
+    }
+
+    /// The elementwise minimum of `lo` and maximum of `hi` (m), and the maximum of `r` and the
+    /// sum of `n` over the processes: a bounding box, the largest radius and a count.
+    pub fn extent(&self, lo: DVec3, hi: DVec3, r: f64, n: u64) -> (DVec3, DVec3, f64, u64) {
+        let mut words: Vec<u64> = (lo.to_array().into_iter())
+            .chain(hi.to_array())
+            .chain([r])
+            .map(f64::to_bits)
+            .collect();
+        words.push(n);
+        let all = self.gather_words(&words);
+        let f = |w: &[u64], k: usize| f64::from_bits(w[k]);
+        let v = |w: &[u64], k: usize| DVec3::new(f(w, k), f(w, k + 1), f(w, k + 2));
+        all.iter().fold(
+            (DVec3::INFINITY, DVec3::NEG_INFINITY, 0.0, 0),
+            |(lo, hi, r, n), w| (lo.min(v(w, 0)), hi.max(v(w, 3)), r.max(f(w, 6)), n + w[7]),
+        )
+    }
+}
+
+/// The little-endian `u64` words of `bytes` (a length not a multiple of 8 drops the rest).
+pub fn words_of(bytes: &[u8]) -> Vec<u64> {
+    bytes
+        .chunks_exact(8)
+        .map(|c| u64::from_le_bytes(c.try_into().expect("8 bytes")))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One process by itself: its reductions are its own values.
+    #[test]
+    fn alone_reduces_to_its_own_values() {
+        let r = Ranks {
+            comm: Arc::new(Alone),
+            grid: None,
+        };
+        assert!(r.is_root() && r.size() == 1);
+        assert!(r.any(true) && !r.any(false));
+        assert_eq!(r.sum_u64(7), 7);
+        let mut s = ExactSum::default();
+        s.add(0.1);
+        s.add(-3.5);
+        assert_eq!(r.sum_exact(&s).value(), s.value());
+        let (lo, hi, rm, n) = r.extent(DVec3::ONE, DVec3::splat(2.0), 0.5, 3);
+        assert_eq!((lo, hi, rm, n), (DVec3::ONE, DVec3::splat(2.0), 0.5, 3));
+    }
+}
