@@ -102,7 +102,7 @@ pub fn main(kinds: &Kinds) -> ExitCode {
     if let Some(cap) = cli.max_memory {
         grist_core::memory::set_cap(cap);
     }
-    // A decomposed run prints its error once, on rank 0.
+    // Whether this process prints the error (a decomposed run's rank 0 printed it already).
     let mut root = true;
     let result = match cli.command {
         Command::Check { scenario } => check(&scenario, kinds),
@@ -125,6 +125,15 @@ pub fn main(kinds: &Kinds) -> ExitCode {
                 None => Runner::new(loaded, t)?,
             };
             let result = run(runner, options.quiet, root);
+            if let Some(ranks) = &session.ranks {
+                // Rank 0 prints the error before any process exits: the launcher ends the
+                // job when the first process exits non-zero.
+                if let (Err(e), true) = (&result, root) {
+                    eprintln!("{e}");
+                }
+                root = false;
+                ranks.any(false);
+            }
             drop(session);
             result
         }),

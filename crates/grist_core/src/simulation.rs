@@ -187,6 +187,7 @@ impl SimulationBuilder {
         }
         sim.record_schedule();
         sim.world.run_schedule(SimStartup);
+        agree_on_status(&mut sim.world);
         sim.check_status()
     }
 }

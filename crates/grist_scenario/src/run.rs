@@ -420,6 +420,7 @@ impl Runner {
                 .contains(InitialOutput)
         {
             world.run_schedule(InitialOutput);
+            grist_core::simulation::agree_on_status(world);
         }
         if let Some(e) = &world.resource::<grist_core::SimStatus>().error {
             return Err(e.clone());

@@ -7,8 +7,8 @@
 //! build. The processes rebuild together when any of them must (a particle moved half the
 //! skin, the count changed). At a rebuild, particles whose centres left the brick move to
 //! their new owner with their components and the histories of their contacts
-//! ([`super::migrate`]), the ghosts are chosen anew, and every process builds its list in the
-//! whole bed's frame ([`Frame`]), so that its slots are in the whole bed's order and each
+//! (`contact::migrate`), the ghosts are chosen anew, and every process builds its list in the
+//! whole bed's frame (`Frame`), so that its slots are in the whole bed's order and each
 //! owned particle's forces are summed as one process sums them: the same bits on any number
 //! of processes.
 //!

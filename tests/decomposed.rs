@@ -1,0 +1,104 @@
+//! The decomposed code path on one process (`--procs 1x1x1`, the [`Alone`] transport), which
+//! needs no MPI: the same state hash and thermo as the ordinary run, and the systems and
+//! stages that do not run across processes refused by their path. The runs on 2 to 4 MPI
+//! processes are `tests/mpi/run.sh` (under mpirun, in CI).
+
+use std::{path::Path, sync::Arc};
+
+use grist::core::ranks::{Alone, Ranks};
+use grist::scenario::{RunError, Runner, Silent};
+
+fn temp_dir(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("grist_decomposed_{tag}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn alone() -> Ranks {
+    Ranks {
+        comm: Arc::new(Alone),
+        grid: Some([1, 1, 1]),
+    }
+}
+
+/// The settle bed of `tests/mpi/settle.ron`, cut to 300 steps.
+fn settle_text() -> String {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/mpi/settle.ron");
+    std::fs::read_to_string(path)
+        .unwrap()
+        .replace("Run(steps: 600)", "Run(steps: 300)")
+}
+
+fn load(text: &str, out: &Path) -> grist::scenario::Loaded {
+    let kinds = grist::scenario::Kinds::bundled();
+    grist::scenario::load_str_with(Path::new("settle.ron"), text, Some(out), &kinds).unwrap()
+}
+
+/// The kinetic energy column of a thermo.csv.
+fn energies(out: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(out.join("thermo.csv")).unwrap();
+    text.lines()
+        .map(|l| l.split(',').nth(3).unwrap().to_owned())
+        .collect()
+}
+
+#[test]
+fn the_decomposed_path_on_one_process_gives_the_ordinary_runs_bits() {
+    let text = settle_text();
+    let (a, b) = (temp_dir("one"), temp_dir("alone"));
+    let one = Runner::new(load(&text, &a), 1)
+        .unwrap()
+        .run(&mut Silent)
+        .unwrap();
+    let mut runner = Runner::with_ranks(load(&text, &b), 2, alone()).unwrap();
+    let alone = runner.run(&mut Silent).unwrap();
+    assert!(one.summary.particles > 10_000);
+    assert_eq!(alone.summary.state_hash, one.summary.state_hash);
+    assert_eq!(energies(&b), energies(&a));
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+}
+
+/// The message of a refused decomposed build.
+fn refusal(text: &str) -> String {
+    let out = temp_dir("refused");
+    match Runner::with_ranks(load(text, &out), 1, alone()) {
+        Err(e @ RunError::Invalid(_)) => {
+            assert_eq!(e.exit_code(), 2);
+            assert!(!out.exists(), "a refused run wrote {}", out.display());
+            e.to_string()
+        }
+        Err(e) => panic!("expected a refusal, got {e}"),
+        Ok(_) => panic!("a decomposed run of what cannot be decomposed was built"),
+    }
+}
+
+#[test]
+fn what_does_not_run_across_processes_is_refused_by_its_path() {
+    let text = settle_text();
+    let dump = text.replace(
+        "Gravity(g: (0.0, 0.0, -9.81)),",
+        "Gravity(g: (0.0, 0.0, -9.81)),\n        DumpParticles(every: 100),",
+    );
+    let e = refusal(&dump);
+    assert!(
+        e.contains("`DumpParticles` does not run across processes yet"),
+        "{e}"
+    );
+    assert!(e.contains("settle.ron:"), "no line:column in {e}");
+    let stage = text.replace(
+        "Run(steps: 300)",
+        "Run(steps: 10), WriteRestart(path: \"r.restart\")",
+    );
+    let e = refusal(&stage);
+    assert!(e.contains("does not run across processes yet"), "{e}");
+    let pour = text.replace(
+        "Pack(",
+        "Pour(region: Box(lo: (0.0, 0.0, 0.07), hi: (0.025, 0.025, 0.078)), rate: 1000.0, until: 0.01, radius: Constant(5e-4), material: \"bead\"),\n        Pack(",
+    );
+    let e = refusal(&pour);
+    assert!(
+        e.contains("`Pour` does not run across processes yet"),
+        "{e}"
+    );
+}
