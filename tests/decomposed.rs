@@ -76,13 +76,13 @@ fn refusal(text: &str) -> String {
 #[test]
 fn what_does_not_run_across_processes_is_refused_by_its_path() {
     let text = settle_text();
-    let dump = text.replace(
+    let inventory = text.replace(
         "Gravity(g: (0.0, 0.0, -9.81)),",
-        "Gravity(g: (0.0, 0.0, -9.81)),\n        DumpParticles(every: 100),",
+        "Gravity(g: (0.0, 0.0, -9.81)),\n        Inventory(id: \"low\", region: Box(lo: (0.0, 0.0, 0.0), hi: (0.025, 0.025, 0.01))),",
     );
-    let e = refusal(&dump);
+    let e = refusal(&inventory);
     assert!(
-        e.contains("`DumpParticles` does not run across processes yet"),
+        e.contains("`Inventory` does not run across processes yet"),
         "{e}"
     );
     assert!(e.contains("settle.ron:"), "no line:column in {e}");

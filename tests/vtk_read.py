@@ -1,5 +1,5 @@
 """Reads every dataset of a ParaView collection (.pvd) with VTK's own XML readers and prints,
-as JSON, for each file: particle dumps (.vtu) the point count, points and point-data arrays;
+as JSON, for each file: particle dumps (.vtu, or .pvtu over pieces) the point count, points and point-data arrays;
 Euler dumps (.vti) the dimensions, origin, spacing and cell-data arrays (full precision).
 
 Usage: python3 tests/vtk_read.py COLLECTION.pvd. Exit code 3 when the `vtk` package is absent.
@@ -41,7 +41,11 @@ for ds in ET.parse(pvd).getroot().iter("DataSet"):
             "arrays": arrays,
         })
         continue
-    reader = vtk.vtkXMLUnstructuredGridReader()
+    # A decomposed run's dump: a .pvtu over one piece per process.
+    if path.endswith(".pvtu"):
+        reader = vtk.vtkXMLPUnstructuredGridReader()
+    else:
+        reader = vtk.vtkXMLUnstructuredGridReader()
     reader.SetFileName(path)
     reader.Update()
     grid = reader.GetOutput()

@@ -36,6 +36,14 @@ for case in "1 -" "2 -" "3 -" "4 -" "2 2x1x1" "4 2x2x1" "3 1x1x3" "4 1x2x2"; do
     echo "$n processes ($grid): the same state hash and thermo.csv"
 done
 
+# The particle dump in pieces: rank 0's .pvtu over one .vtu per process, which VTK's reader
+# opens as one data set with the one-process dump's particles.
+dumped="$work/dumped.ron"
+sed -e 's/Gravity(g: (0.0, 0.0, -9.81)),/&\n        DumpParticles(every: 300),/' "$scenario" >"$dumped"
+"$grist" run "$dumped" --out "$work/dump1" --quiet --threads 1 2>/dev/null
+mpi 3 "$grist" run "$dumped" --out "$work/dump3" --quiet --threads 1 --procs 1x1x3 2>/dev/null
+python3 tests/mpi/same_dump.py "$work/dump1/particles.pvd" "$work/dump3/particles.pvd"
+
 # A write that fails on rank 0 only (thermo.csv is a folder): every process exits 1, the
 # message is printed once.
 out="$work/unwritable"

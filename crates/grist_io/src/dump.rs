@@ -3,7 +3,9 @@
 use std::path::{Path, PathBuf};
 
 use bevy_ecs::{prelude::*, schedule::ScheduleLabel};
-use grist_core::{SimClock, SimError, SimPlugin, SimStatus, SimStep, Simulation, StepSystems};
+use grist_core::{
+    SimClock, SimError, SimPlugin, SimStatus, SimStep, Simulation, StepSystems, ranks::Ranks,
+};
 
 use crate::{pvd::Collections, vtu::ParticleSnapshot};
 
@@ -121,7 +123,44 @@ pub fn check_folder_name(at: &str, name: &str) -> Result<(), SimError> {
     Ok(())
 }
 
+/// A decomposed run's dump: each process writes its particles as the piece
+/// `<base>_<rank>.vtu` in `folder`; once every piece is written (a collective), rank 0 writes
+/// `<base>.pvtu` over them and adds it to the collection. Every process takes part whatever its
+/// status, so that the collective is met.
+fn dump_pieces(
+    world: &mut World,
+    ranks: &Ranks,
+    collection: usize,
+    folder: &Path,
+    base: &str,
+    title: &str,
+) {
+    let piece = |r: usize| format!("{base}_{r}.vtu");
+    let mine = folder.join(piece(ranks.rank()));
+    let mut ok = world.resource::<SimStatus>().error.is_none();
+    if ok && let Err(e) = ParticleSnapshot::gather(world).write_vtu(&mine, title) {
+        world.resource_mut::<SimStatus>().fail(e);
+        ok = false;
+    }
+    if ranks.any(!ok) || !ranks.is_root() {
+        return;
+    }
+    let pieces: Vec<String> = (0..ranks.size()).map(piece).collect();
+    let file = folder.join(format!("{base}.pvtu"));
+    write_indexed(world, collection, &file, |_| {
+        crate::pvtu::write_pvtu(&file, &pieces)
+    });
+    let mut files = world.resource_mut::<OutputFiles>();
+    for p in &pieces {
+        files.record(&folder.join(p));
+    }
+}
+
 impl SimPlugin for DumpParticlesPlugin {
+    fn across_ranks(&self) -> bool {
+        true
+    }
+
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         self.validate("dump_particles")?;
         let every = self.every;
@@ -130,18 +169,26 @@ impl SimPlugin for DumpParticlesPlugin {
         let collection = add_collection(sim, self.dir.join(format!("{}.pvd", self.name)));
         let dump = move |world: &mut World| {
             let clock = *world.resource::<SimClock>();
-            if !clock.step.is_multiple_of(every) || world.resource::<SimStatus>().error.is_some() {
+            let ranks = world.get_resource::<Ranks>().cloned();
+            let failed = world.resource::<SimStatus>().error.is_some();
+            if !clock.step.is_multiple_of(every) || (failed && ranks.is_none()) {
                 return;
             }
-            let file = folder.join(format!("{name}_{}.vtu", clock.step));
             let title = format!(
                 "grist particles step {} time {:e} s",
                 clock.step,
                 clock.time()
             );
-            write_indexed(world, collection, &file, |world| {
-                ParticleSnapshot::gather(world).write_vtu(&file, &title)
-            });
+            let base = format!("{name}_{}", clock.step);
+            match ranks {
+                Some(ranks) => dump_pieces(world, &ranks, collection, &folder, &base, &title),
+                None => {
+                    let file = folder.join(format!("{base}.vtu"));
+                    write_indexed(world, collection, &file, |world| {
+                        ParticleSnapshot::gather(world).write_vtu(&file, &title)
+                    });
+                }
+            }
         };
         add_output_system(sim, dump);
         Ok(())

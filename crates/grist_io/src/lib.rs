@@ -8,6 +8,7 @@ pub mod dump;
 pub mod particles_csv;
 pub mod problem;
 pub mod pvd;
+pub mod pvtu;
 pub mod read;
 pub mod residence;
 pub mod saved;
