@@ -111,46 +111,25 @@ pub fn main(kinds: &Kinds) -> ExitCode {
             out,
             options,
         } => threads_of(options.threads).and_then(|t| {
-            let session = crate::processes::session(options.procs.as_deref()).map_err(|e| {
-                RunError::Invalid(grist_scenario::ScenarioError::single(
-                    &scenario,
-                    None,
-                    e.to_string(),
-                ))
-            })?;
+            let session = session_for(&scenario, options.procs.as_deref())?;
             root = session.ranks.as_ref().is_none_or(|r| r.is_root());
             let loaded = grist_scenario::load_with(&scenario, out.as_deref(), kinds)?;
             let runner = match session.ranks.clone() {
                 Some(ranks) => Runner::with_ranks(loaded, t, ranks)?,
                 None => Runner::new(loaded, t)?,
             };
-            let result = run(runner, options.quiet, root);
-            if let Some(ranks) = &session.ranks {
-                // Rank 0 prints the error before any process exits: the launcher ends the
-                // job when the first process exits non-zero.
-                if let (Err(e), true) = (&result, root) {
-                    eprintln!("{e}");
-                }
-                root = false;
-                ranks.any(false);
-            }
-            drop(session);
-            result
+            finish(run(runner, options.quiet, root), &session, &mut root)
         }),
         Command::Resume {
             restart,
             out,
             options,
         } => threads_of(options.threads).and_then(|t| {
-            if options.procs.is_some() {
-                return Err(RunError::Invalid(grist_scenario::ScenarioError::single(
-                    &restart,
-                    None,
-                    "`--procs`: a decomposed run does not resume from a restart file yet".into(),
-                )));
-            }
-            let runner = Runner::resume_with(&restart, out.as_deref(), t, kinds)?;
-            run(runner, options.quiet, true)
+            let session = session_for(&restart, options.procs.as_deref())?;
+            root = session.ranks.as_ref().is_none_or(|r| r.is_root());
+            let ranks = session.ranks.clone();
+            let runner = Runner::resume_on(&restart, out.as_deref(), t, kinds, ranks)?;
+            finish(run(runner, options.quiet, root), &session, &mut root)
         }),
     };
     match result {
@@ -162,6 +141,38 @@ pub fn main(kinds: &Kinds) -> ExitCode {
             ExitCode::from(e.exit_code() as u8)
         }
     }
+}
+
+/// The processes of a run of `file` (`--procs`); a bad grid is an invalid input.
+fn session_for(
+    file: &std::path::Path,
+    procs: Option<&str>,
+) -> Result<crate::processes::Session, RunError> {
+    crate::processes::session(procs).map_err(|e| {
+        RunError::Invalid(grist_scenario::ScenarioError::single(
+            file,
+            None,
+            e.to_string(),
+        ))
+    })
+}
+
+/// Ends a run: in a decomposed one, rank 0 prints the error before any process exits (the
+/// launcher ends the job when the first process exits non-zero), and `root` is cleared so
+/// that it is not printed again.
+fn finish(
+    result: Result<(), RunError>,
+    session: &crate::processes::Session,
+    root: &mut bool,
+) -> Result<(), RunError> {
+    if let Some(ranks) = &session.ranks {
+        if let (Err(e), true) = (&result, *root) {
+            eprintln!("{e}");
+        }
+        *root = false;
+        ranks.any(false);
+    }
+    result
 }
 
 fn check(file: &std::path::Path, kinds: &Kinds) -> Result<(), RunError> {

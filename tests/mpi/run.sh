@@ -44,6 +44,25 @@ sed -e 's/Gravity(g: (0.0, 0.0, -9.81)),/&\n        DumpParticles(every: 300),/'
 mpi 3 "$grist" run "$dumped" --out "$work/dump3" --quiet --threads 1 --procs 1x1x3 2>/dev/null
 python3 tests/mpi/same_dump.py "$work/dump1/particles.pvd" "$work/dump3/particles.pvd"
 
+# Restart files across process counts: written on 2 processes after the bed has reached the
+# floor (step 3,600), resumed on 1 and on 3, each equal to the uninterrupted run.
+restarting="$work/restarting.ron"
+sed -e 's/stages: \[Run(steps: 600)\]/stages: [Run(steps: 3600), WriteRestart(path: "mid.restart"), Run(steps: 400)]/' \
+    "$scenario" >"$restarting"
+grep -q "WriteRestart" "$restarting"
+"$grist" run "$restarting" --out "$work/rs1" --quiet --threads 1 2>/dev/null
+want=$(hash_of "$work/rs1")
+mpi 2 "$grist" run "$restarting" --out "$work/rs2" --quiet --threads 1 2>/dev/null
+"$grist" resume "$work/rs2/mid.restart" --out "$work/rs2to1" --quiet --threads 1 2>/dev/null
+mpi 3 "$grist" resume "$work/rs2/mid.restart" --out "$work/rs2to3" --quiet --threads 1 2>/dev/null
+for out in rs2 rs2to1 rs2to3; do
+    if [ "$(hash_of "$work/$out")" != "$want" ]; then
+        echo "FAIL: $out: $(hash_of "$work/$out"), not $want" >&2
+        exit 1
+    fi
+done
+echo "a restart file of 2 processes resumed on 1 and on 3: the uninterrupted run's state hash"
+
 # A write that fails on rank 0 only (thermo.csv is a folder): every process exits 1, the
 # message is printed once.
 out="$work/unwritable"

@@ -7,7 +7,7 @@
 use std::collections::HashMap;
 
 use bevy_ecs::{entity::Entity, world::World};
-use grist_core::{ParticleId, SaveState, SimError, saved::Unfit};
+use grist_core::{Domain, ParticleId, SaveState, SimError, Threads, ranks::Ranks, saved::Unfit};
 use serde::{Deserialize, Serialize};
 
 use crate::{
@@ -34,6 +34,52 @@ pub struct DemSaved {
     next_id: u64,
 }
 
+/// The `dem` section of a decomposed run: the whole bed's contact set (one process's, as
+/// [`crate::contact::whole_state`] gathers it) and every particle in id order with its slot
+/// there (a collective).
+fn save_whole(world: &mut World, ranks: &Ranks) -> Result<DemSaved, Unfit> {
+    let domain = *world.resource::<Domain>();
+    let threads = *world.resource::<Threads>();
+    let contacts = match world.get_resource::<ContactState>() {
+        Some(state) => {
+            let skin = world.resource::<crate::ContactConfig>().skin;
+            let whole = crate::contact::whole_state(state, ranks, &domain, skin, threads)
+                .map_err(|e| Unfit(e.to_string()))?;
+            Some(whole)
+        }
+        None => None,
+    };
+    let mut q = world.query::<(&ParticleId, &MaterialId)>();
+    let mine: Vec<u8> = (q.iter(world))
+        .flat_map(|(id, m)| [id.0, u64::from(m.0)])
+        .flat_map(u64::to_le_bytes)
+        .collect();
+    let mut slot_of: HashMap<u64, u32> = HashMap::new();
+    if let Some(c) = &contacts {
+        slot_of.extend(c.ids.iter().copied().zip(0..));
+    }
+    let mut particles: Vec<(u64, u16, u32)> = (ranks.comm.all_gather(&mine).iter())
+        .flat_map(|b| grist_core::ranks::words_of(b))
+        .collect::<Vec<u64>>()
+        .chunks_exact(2)
+        .map(|w| {
+            (
+                w[0],
+                w[1] as u16,
+                slot_of.get(&w[0]).copied().unwrap_or(ContactSlot::NEW.0),
+            )
+        })
+        .collect();
+    particles.sort_unstable_by_key(|p| p.0);
+    Ok(DemSaved {
+        particles,
+        contacts,
+        walls: world.resource::<Walls>().clone(),
+        poured: world.resource::<Insertions>().poured.clone(),
+        next_id: world.resource::<NextParticleId>().0,
+    })
+}
+
 /// The [`SaveState`] of the DEM plugin.
 pub(crate) struct DemState;
 
@@ -41,6 +87,9 @@ impl SaveState for DemState {
     type Saved = DemSaved;
 
     fn save(&self, world: &mut World) -> Result<DemSaved, Unfit> {
+        if let Some(ranks) = world.get_resource::<Ranks>().cloned() {
+            return save_whole(world, &ranks);
+        }
         let mut q = world.query::<(&ParticleId, &MaterialId, &ContactSlot)>();
         Ok(DemSaved {
             particles: q.iter(world).map(|(id, m, s)| (id.0, m.0, s.0)).collect(),
@@ -113,6 +162,8 @@ impl SaveState for DemState {
             c.set_entities(entities);
             world.insert_resource(c);
         }
+        // A decomposed run makes its own part of the restored set at its next step.
+        world.remove_resource::<crate::contact::ranked::Halo>();
         let walls = s.walls.keep_geometry_of(world.resource::<Walls>());
         world.insert_resource(walls);
         world.resource_mut::<Insertions>().poured = s.poured;

@@ -115,6 +115,10 @@ pub fn capture(world: &mut World) -> Result<WorldState, SimError> {
             group: g.0,
         })
         .collect();
+    let particles = match world.get_resource::<grist_core::ranks::Ranks>() {
+        Some(ranks) => gather_records(ranks, particles),
+        None => particles,
+    };
     Ok(WorldState {
         step: world.resource::<SimClock>().step,
         particles,
@@ -126,6 +130,50 @@ pub fn capture(world: &mut World) -> Result<WorldState, SimError> {
         warnings: world.resource::<SimStatus>().warnings.clone(),
         sections: save_sections(world)?,
     })
+}
+
+/// Every process's particle records, in id order (a collective of a decomposed run).
+fn gather_records(
+    ranks: &grist_core::ranks::Ranks,
+    mine: Vec<ParticleRecord>,
+) -> Vec<ParticleRecord> {
+    let words: Vec<u64> = (mine.iter())
+        .flat_map(|p| {
+            let vs = [p.x, p.v, p.w, p.f, p.t].map(|v| v.to_array().map(f64::to_bits));
+            (std::iter::once(p.id).chain(vs.into_iter().flatten())).chain([
+                p.r.to_bits(),
+                p.m.to_bits(),
+                u64::from(p.group),
+            ])
+        })
+        .collect();
+    let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+    let v = |w: &[u64]| {
+        DVec3::new(
+            f64::from_bits(w[0]),
+            f64::from_bits(w[1]),
+            f64::from_bits(w[2]),
+        )
+    };
+    let mut all: Vec<ParticleRecord> = (ranks.comm.all_gather(&bytes).iter())
+        .flat_map(|b| {
+            (grist_core::ranks::words_of(b).chunks_exact(19))
+                .map(|w| ParticleRecord {
+                    id: w[0],
+                    x: v(&w[1..4]),
+                    v: v(&w[4..7]),
+                    w: v(&w[7..10]),
+                    f: v(&w[10..13]),
+                    t: v(&w[13..16]),
+                    r: f64::from_bits(w[16]),
+                    m: f64::from_bits(w[17]),
+                    group: w[18] as u16,
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    all.sort_unstable_by_key(|p| p.id);
+    all
 }
 
 /// Whether the saved state `s` fits `world` (built from its scenario): every plugin's
@@ -240,6 +288,10 @@ pub struct PeriodicRestart {
 }
 
 impl grist_core::SimPlugin for PeriodicRestart {
+    fn across_ranks(&self) -> bool {
+        true
+    }
+
     fn build(&self, sim: &mut grist_core::Simulation) -> Result<(), SimError> {
         if self.every == 0 {
             return Err(SimError::config("restart.every", "must be >= 1 step"));

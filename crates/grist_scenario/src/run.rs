@@ -90,21 +90,15 @@ impl Runner {
     }
 
     /// Builds the simulation of `loaded` on `threads` threads, decomposed over the processes
-    /// of `ranks` (issue 19). The stages that write files of their own (`WriteParticles`,
-    /// `WriteRestart`, `SaveState`) are refused there for now, by their path.
+    /// of `ranks` (issue 19). The stages `WriteParticles` and `SaveState` are refused there
+    /// for now, by their path.
     pub fn with_ranks(
         loaded: Loaded,
         threads: usize,
         ranks: grist_core::ranks::Ranks,
     ) -> Result<Self, RunError> {
-        let refused = (loaded.plan.stages.iter()).position(|s| {
-            matches!(
-                s,
-                Resolved::WriteParticles(_)
-                    | Resolved::WriteRestart(_)
-                    | Resolved::SaveState { .. }
-            )
-        });
+        let refused = (loaded.plan.stages.iter())
+            .position(|s| matches!(s, Resolved::WriteParticles(_) | Resolved::SaveState { .. }));
         if let Some(k) = refused {
             let e = SimError::config(
                 format!("stages[{k}]"),
@@ -142,6 +136,18 @@ impl Runner {
         threads: usize,
         kinds: &crate::Kinds,
     ) -> Result<Self, RunError> {
+        Self::resume_on(file, out, threads, kinds, None)
+    }
+
+    /// As [`Runner::resume_with`], decomposed over the processes of `ranks` when given: a
+    /// restart file written by any number of processes resumes on any other number.
+    pub fn resume_on(
+        file: &Path,
+        out: Option<&Path>,
+        threads: usize,
+        kinds: &crate::Kinds,
+        ranks: Option<grist_core::ranks::Ranks>,
+    ) -> Result<Self, RunError> {
         let invalid = |m: String| {
             RunError::Invalid(ScenarioError::located(
                 file,
@@ -162,7 +168,11 @@ impl Runner {
             Some(&out),
             kinds,
         )?;
-        let sim = loaded.build(threads)?;
+        let mut builder = loaded.builder(threads);
+        if let Some(r) = ranks {
+            builder = builder.ranks(r);
+        }
+        let sim = builder.build().map_err(|e| loaded.locate(e))?;
         let mut runner = Self {
             loaded,
             sim,
@@ -204,7 +214,13 @@ impl Runner {
         let Some(flag) = &self.interrupt else {
             return Ok(());
         };
-        if !flag.load(std::sync::atomic::Ordering::SeqCst) {
+        let raised = flag.load(std::sync::atomic::Ordering::SeqCst);
+        // The processes of a decomposed run stop together when any of them got the signal.
+        let raised = match self.ranks() {
+            Some(r) => r.any(raised),
+            None => raised,
+        };
+        if !raised {
             return Ok(());
         }
         let world = self.sim.world();
@@ -234,7 +250,12 @@ impl Runner {
             done,
             world: restart::capture(world)?,
         };
-        grist_io::write_atomic(path, &restart::to_bytes(&saved)?)?;
+        // A decomposed run's restart file is written once, by rank 0 (every process took
+        // part in gathering it).
+        let root = (world.get_resource::<grist_core::ranks::Ranks>()).is_none_or(|r| r.is_root());
+        if root {
+            grist_io::write_atomic(path, &restart::to_bytes(&saved)?)?;
+        }
         world.resource_mut::<OutputFiles>().record(path);
         self.last_restart = Some(path.to_path_buf());
         Ok(())

@@ -10,6 +10,7 @@ mod mesh_near;
 mod migrate;
 mod neighbor;
 pub mod ranked;
+mod ranked_restart;
 pub mod state;
 pub mod virial;
 
@@ -23,6 +24,9 @@ use grist_core::{
 
 pub use law::{ContactInput, ContactModel, ContactOutput};
 pub use state::{ContactSlot, ContactState};
+
+/// The whole bed's contact state of a decomposed run, for its restart file (a collective).
+pub(crate) use ranked_restart::whole_state;
 
 use crate::{material::MaterialId, material::Materials, wall::Walls};
 

@@ -40,6 +40,22 @@ pub struct Halo {
 }
 
 impl Halo {
+    /// The halo of a run resumed from a restart file: `bricks`, the slots sent to and
+    /// received from each rank, and the owned ids (sorted).
+    pub(crate) fn restored(
+        bricks: Bricks,
+        send: Vec<Vec<u32>>,
+        recv: Vec<Vec<u32>>,
+        owned: Vec<u64>,
+    ) -> Self {
+        Self {
+            bricks: Some(bricks),
+            send,
+            recv,
+            owned,
+        }
+    }
+
     /// The number of ghosts this process holds.
     pub fn ghosts(&self) -> usize {
         self.recv.iter().map(Vec::len).sum()
@@ -57,7 +73,18 @@ impl Halo {
 pub fn update_neighbors_ranked(world: &mut World) {
     let ranks = world.resource::<Ranks>().clone();
     world.init_resource::<Halo>();
-    let first = world.resource::<Halo>().bricks.is_none();
+    let mut first = world.resource::<Halo>().bricks.is_none();
+    if first && world.resource::<ContactState>().grid.is_some() {
+        // A run resumed from a restart file: the whole bed's set, restored on every process.
+        let domain = *world.resource::<Domain>();
+        let localized = choose_bricks(&ranks, &domain)
+            .and_then(|b| super::ranked_restart::localize(world, &ranks, b));
+        if let Err(e) = localized {
+            world.resource_mut::<SimStatus>().fail(e);
+            return;
+        }
+        first = false;
+    }
     let local = first || needs_rebuild(world);
     if ranks.any(local) {
         if let Err(e) = rebuild_ranked(world, &ranks, first) {
@@ -159,11 +186,7 @@ const MIGRANT: usize = 20;
 fn rebuild_ranked(world: &mut World, ranks: &Ranks, first: bool) -> Result<(), SimError> {
     let domain = *world.resource::<Domain>();
     if first {
-        let bricks = match ranks.grid {
-            Some(g) => Bricks::with_grid(&domain, g, ranks.size(), "--procs")?,
-            None => Bricks::choose(&domain, ranks.size())?,
-        };
-        world.resource_mut::<Halo>().bricks = Some(bricks);
+        world.resource_mut::<Halo>().bricks = Some(choose_bricks(ranks, &domain)?);
     }
     let bricks = world.resource::<Halo>().bricks.expect("chosen above");
     let brought = migrate(world, ranks, &bricks, first);
@@ -273,6 +296,14 @@ fn rebuild_ranked(world: &mut World, ranks: &Ranks, first: bool) -> Result<(), S
         }
     }
     Ok(())
+}
+
+/// The bricks of `ranks` over `domain`: the grid given (`--procs`), or chosen.
+fn choose_bricks(ranks: &Ranks, domain: &Domain) -> Result<Bricks, SimError> {
+    match ranks.grid {
+        Some(g) => Bricks::with_grid(domain, g, ranks.size(), "--procs"),
+        None => Bricks::choose(domain, ranks.size()),
+    }
 }
 
 /// Each id of the last build with its slot, sorted by id.
@@ -461,13 +492,13 @@ fn read_row(w: &[u64]) -> Gathered {
     }
 }
 
-fn push_vec3s(words: &mut Vec<u64>, vs: &[DVec3]) {
+pub(crate) fn push_vec3s(words: &mut Vec<u64>, vs: &[DVec3]) {
     for v in vs {
         words.extend(v.to_array().map(f64::to_bits));
     }
 }
 
-fn vec3(w: &[u64]) -> DVec3 {
+pub(crate) fn vec3(w: &[u64]) -> DVec3 {
     DVec3::new(
         f64::from_bits(w[0]),
         f64::from_bits(w[1]),
@@ -475,6 +506,6 @@ fn vec3(w: &[u64]) -> DVec3 {
     )
 }
 
-fn bytes_of(words: &[u64]) -> Vec<u8> {
+pub(crate) fn bytes_of(words: &[u64]) -> Vec<u8> {
     words.iter().flat_map(|w| w.to_le_bytes()).collect()
 }
