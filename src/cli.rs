@@ -204,10 +204,8 @@ fn run(mut runner: Runner, quiet: bool, root: bool) -> Result<(), RunError> {
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let flag = stop.clone();
     // Without a handler a signal kills the run as before; the files stay valid either way.
-    // A decomposed run does not write restart files yet: a signal ends it as before.
-    if runner.ranks().is_none()
-        && ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::SeqCst)).is_ok()
-    {
+    // The processes of a decomposed run agree on the signal each step (mpirun forwards it).
+    if ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::SeqCst)).is_ok() {
         runner.interrupt_on(stop);
     }
     for w in runner.sim.warnings() {
