@@ -31,10 +31,7 @@ pub fn session(procs: Option<&str>) -> Result<Session, SimError> {
     #[cfg(feature = "mpi")]
     if crate::mpi_world::launched() {
         let mpi = crate::mpi_world::init();
-        let ranks = Ranks {
-            comm: Arc::new(crate::mpi_world::MpiWorld),
-            grid,
-        };
+        let ranks = Ranks::new(Arc::new(crate::mpi_world::MpiWorld), grid);
         return Ok(Session {
             ranks: Some(ranks),
             _mpi: mpi,
@@ -46,10 +43,7 @@ pub fn session(procs: Option<&str>) -> Result<Session, SimError> {
             "this grist was built without the `mpi` feature, so each process would run the whole scenario: build it with `cargo build --release --features mpi`",
         ));
     }
-    let ranks = grid.map(|grid| Ranks {
-        comm: Arc::new(grist_core::ranks::Alone),
-        grid: Some(grid),
-    });
+    let ranks = grid.map(|grid| Ranks::new(Arc::new(grist_core::ranks::Alone), Some(grid)));
     Ok(Session {
         ranks,
         #[cfg(feature = "mpi")]

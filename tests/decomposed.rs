@@ -15,10 +15,7 @@ fn temp_dir(tag: &str) -> std::path::PathBuf {
 }
 
 fn alone() -> Ranks {
-    Ranks {
-        comm: Arc::new(Alone),
-        grid: Some([1, 1, 1]),
-    }
+    Ranks::new(Arc::new(Alone), Some([1, 1, 1]))
 }
 
 /// The settle bed of `tests/mpi/settle.ron`, cut to 300 steps.

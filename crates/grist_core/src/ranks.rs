@@ -65,6 +65,32 @@ pub struct Ranks {
     pub comm: Arc<dyn Comm>,
     /// Bricks along x, y and z (`--procs`), or `None` to choose from the domain's shape.
     pub grid: Option<[usize; 3]>,
+    /// What this process has sent through [`Ranks::all_gather`] and [`Ranks::all_to_all`].
+    pub traffic: Arc<Traffic>,
+}
+
+/// Bytes and messages a process sent to the others (a message per non-empty buffer to each
+/// other rank).
+#[derive(Debug, Default)]
+pub struct Traffic {
+    /// Bytes sent.
+    pub bytes: std::sync::atomic::AtomicU64,
+    /// Messages sent.
+    pub messages: std::sync::atomic::AtomicU64,
+}
+
+impl Traffic {
+    fn add(&self, bytes: usize, messages: usize) {
+        use std::sync::atomic::Ordering::Relaxed;
+        self.bytes.fetch_add(bytes as u64, Relaxed);
+        self.messages.fetch_add(messages as u64, Relaxed);
+    }
+
+    /// `(bytes, messages)` sent so far.
+    pub fn totals(&self) -> (u64, u64) {
+        use std::sync::atomic::Ordering::Relaxed;
+        (self.bytes.load(Relaxed), self.messages.load(Relaxed))
+    }
 }
 
 impl std::fmt::Debug for Ranks {
@@ -78,6 +104,31 @@ impl std::fmt::Debug for Ranks {
 }
 
 impl Ranks {
+    /// The processes of `comm`, on the brick grid `grid` (or one chosen).
+    pub fn new(comm: Arc<dyn Comm>, grid: Option<[usize; 3]>) -> Self {
+        Self {
+            comm,
+            grid,
+            traffic: Arc::default(),
+        }
+    }
+
+    /// [`Comm::all_gather`], counted in [`Ranks::traffic`].
+    pub fn all_gather(&self, mine: &[u8]) -> Vec<Vec<u8>> {
+        let others = self.size() - 1;
+        self.traffic.add(mine.len() * others, others);
+        self.comm.all_gather(mine)
+    }
+
+    /// [`Comm::all_to_all`], counted in [`Ranks::traffic`].
+    pub fn all_to_all(&self, to: &[Vec<u8>]) -> Vec<Vec<u8>> {
+        let me = self.rank();
+        let sent = (to.iter().enumerate()).filter(|(r, b)| *r != me && !b.is_empty());
+        let (bytes, messages) = sent.fold((0, 0), |(b, m), (_, buf)| (b + buf.len(), m + 1));
+        self.traffic.add(bytes, messages);
+        self.comm.all_to_all(to)
+    }
+
     /// This process's rank.
     pub fn rank(&self) -> usize {
         self.comm.rank()
@@ -96,7 +147,7 @@ impl Ranks {
     /// Every process's `words` (u64), in rank order.
     fn gather_words(&self, words: &[u64]) -> Vec<Vec<u64>> {
         let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
-        (self.comm.all_gather(&bytes).iter())
+        (self.all_gather(&bytes).iter())
             .map(|b| words_of(b))
             .collect()
     }
@@ -156,10 +207,7 @@ mod tests {
     /// One process by itself: its reductions are its own values.
     #[test]
     fn alone_reduces_to_its_own_values() {
-        let r = Ranks {
-            comm: Arc::new(Alone),
-            grid: None,
-        };
+        let r = Ranks::new(Arc::new(Alone), None);
         assert!(r.is_root() && r.size() == 1);
         assert!(r.any(true) && !r.any(false));
         assert_eq!(r.sum_u64(7), 7);

@@ -390,9 +390,7 @@ pub fn agree_on_status(world: &mut World) {
         .error
         .as_ref()
         .map(|e| e.to_string());
-    let all = ranks
-        .comm
-        .all_gather(mine.as_deref().map_or(&[][..], str::as_bytes));
+    let all = ranks.all_gather(mine.as_deref().map_or(&[][..], str::as_bytes));
     let Some((rank, message)) = all.iter().enumerate().find(|(_, m)| !m.is_empty()) else {
         return;
     };
@@ -469,7 +467,7 @@ fn gather_rows(
             f64::from_bits(w[2]),
         )
     };
-    (ranks.comm.all_gather(&bytes).iter())
+    (ranks.all_gather(&bytes).iter())
         .flat_map(|b| {
             crate::ranks::words_of(b)
                 .chunks_exact(10)

@@ -58,7 +58,7 @@ fn save_whole(world: &mut World, ranks: &Ranks) -> Result<DemSaved, Unfit> {
     if let Some(c) = &contacts {
         slot_of.extend(c.ids.iter().copied().zip(0..));
     }
-    let mut particles: Vec<(u64, u16, u32)> = (ranks.comm.all_gather(&mine).iter())
+    let mut particles: Vec<(u64, u16, u32)> = (ranks.all_gather(&mine).iter())
         .flat_map(|b| grist_core::ranks::words_of(b))
         .collect::<Vec<u64>>()
         .chunks_exact(2)

@@ -35,6 +35,23 @@ pub struct Summary {
     pub files: Vec<String>,
     /// Warnings of the build and the run.
     pub warnings: Vec<String>,
+    /// Of a decomposed run, each process's load and traffic, in rank order (absent for one
+    /// process).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub processes: Vec<ProcessLoad>,
+}
+
+/// One process of a decomposed run, at its end.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq, Eq)]
+pub struct ProcessLoad {
+    /// Particles it owns.
+    pub particles: u64,
+    /// Ghost copies it holds.
+    pub ghosts: u64,
+    /// Bytes it sent to the other processes over the run.
+    pub bytes_sent: u64,
+    /// Messages it sent to the other processes over the run.
+    pub messages_sent: u64,
 }
 
 impl Summary {

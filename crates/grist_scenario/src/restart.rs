@@ -155,7 +155,7 @@ fn gather_records(
             f64::from_bits(w[2]),
         )
     };
-    let mut all: Vec<ParticleRecord> = (ranks.comm.all_gather(&bytes).iter())
+    let mut all: Vec<ParticleRecord> = (ranks.all_gather(&bytes).iter())
         .flat_map(|b| {
             (grist_core::ranks::words_of(b).chunks_exact(19))
                 .map(|w| ParticleRecord {

@@ -612,6 +612,7 @@ impl Runner {
     }
 
     fn summary(&mut self, status: String, wall: f64, steps_before: u64) -> Summary {
+        let processes = self.process_loads();
         let s = &self.loaded.plan.scenario;
         let clock = self.sim.clock();
         let particles = self.sim.particle_count();
@@ -643,6 +644,35 @@ impl Runner {
             global_scalars,
             files,
             warnings,
+            processes,
         }
+    }
+
+    /// Each process's particles, ghosts and traffic, in rank order (a collective of a
+    /// decomposed run; empty for one process).
+    fn process_loads(&mut self) -> Vec<grist_io::summary::ProcessLoad> {
+        let world = self.sim.world_mut();
+        let Some(ranks) = world.get_resource::<grist_core::ranks::Ranks>().cloned() else {
+            return Vec::new();
+        };
+        let ghosts = (world.get_resource::<grist_dem::contact::ranked::Halo>())
+            .map_or(0, |h| h.ghosts() as u64);
+        let particles = world.query::<&grist_core::ParticleId>().iter(world).count() as u64;
+        let (bytes, messages) = ranks.traffic.totals();
+        let mine: Vec<u8> = [particles, ghosts, bytes, messages]
+            .iter()
+            .flat_map(|w| w.to_le_bytes())
+            .collect();
+        (ranks.all_gather(&mine).iter())
+            .map(|b| {
+                let w = grist_core::ranks::words_of(b);
+                grist_io::summary::ProcessLoad {
+                    particles: w[0],
+                    ghosts: w[1],
+                    bytes_sent: w[2],
+                    messages_sent: w[3],
+                }
+            })
+            .collect()
     }
 }

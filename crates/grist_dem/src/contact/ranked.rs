@@ -152,7 +152,7 @@ fn exchange_ghosts(world: &mut World, ranks: &Ranks) {
                 bytes_of(&words)
             })
             .collect();
-        let got = ranks.comm.all_to_all(&out);
+        let got = ranks.all_to_all(&out);
         for (slots, bytes) in halo.recv.iter().zip(got) {
             let words = words_of(&bytes);
             for (&s, w) in slots.iter().zip(words.chunks_exact(9)) {
@@ -234,9 +234,7 @@ fn rebuild_ranked(world: &mut World, ranks: &Ranks, first: bool) -> Result<(), S
             sent[r].push(k);
         }
     }
-    let got = ranks
-        .comm
-        .all_to_all(&out.iter().map(|w| bytes_of(w)).collect::<Vec<_>>());
+    let got = ranks.all_to_all(&out.iter().map(|w| bytes_of(w)).collect::<Vec<_>>());
     let mut from: Vec<std::ops::Range<usize>> = Vec::with_capacity(ranks.size());
     for bytes in &got {
         let start = rows.len();
@@ -384,9 +382,7 @@ fn migrate(world: &mut World, ranks: &Ranks, bricks: &Bricks, first: bool) -> Br
     for (.., e) in leaving {
         world.despawn(e);
     }
-    let got = ranks
-        .comm
-        .all_to_all(&out.iter().map(|w| bytes_of(w)).collect::<Vec<_>>());
+    let got = ranks.all_to_all(&out.iter().map(|w| bytes_of(w)).collect::<Vec<_>>());
     let nw = world.resource::<ContactState>().n_walls;
     let mut brought = Brought::default();
     for bytes in got {

@@ -56,7 +56,7 @@ pub(crate) fn whole_state(
     let mut walls: HashMap<u64, Vec<DVec3>> = HashMap::new();
     let mut pairs: HashMap<(u64, u64), DVec3> = HashMap::new();
     let mut builds = 0;
-    for bytes in ranks.comm.all_gather(&bytes_of(&words)) {
+    for bytes in ranks.all_gather(&bytes_of(&words)) {
         let w = words_of(&bytes);
         let n = w[0] as usize;
         let width = SLOT + 3 * nw;
