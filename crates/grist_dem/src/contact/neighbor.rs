@@ -106,6 +106,23 @@ pub(crate) fn rebuild_in(
     threads: Threads,
     frame: Frame,
 ) -> Result<Vec<u32>, SimError> {
+    rebuild_with_ghosts(state, rows, &[], domain, skin, n_walls, threads, frame)
+}
+
+/// [`rebuild_in`] of a process's part of a bed: `ghost[k]` says that row `k` is a ghost copy
+/// of another process's particle (empty: none is). The list leaves out the pairs of two
+/// ghosts, which no owned particle feels (a ghost that becomes owned brings its histories),
+/// and [`ContactState::ghost`] marks the ghosts' slots.
+pub(crate) fn rebuild_with_ghosts(
+    state: &mut ContactState,
+    rows: &[Gathered],
+    ghost: &[bool],
+    domain: &Domain,
+    skin: f64,
+    n_walls: usize,
+    threads: Threads,
+    frame: Frame,
+) -> Result<Vec<u32>, SimError> {
     let n = rows.len();
     check_range(domain, frame.r_max, skin, frame.count)?;
     let bins = Bins::of(rows, domain, &frame, skin);
@@ -117,7 +134,15 @@ pub(crate) fn rebuild_in(
         n_walls: state.n_walls,
     };
     let (slot_of_row, old_slot) = fill_slots(state, rows, &bins.order, old.len());
+    state.ghost.clear();
+    if !ghost.is_empty() {
+        state.ghost.resize(n, false);
+        for (k, &s) in slot_of_row.iter().enumerate() {
+            state.ghost[s as usize] = ghost[k];
+        }
+    }
     let search = Search {
+        ghost: &state.ghost,
         b: &state.bodies,
         coords: &bins.coords,
         order: &bins.order,
@@ -276,6 +301,8 @@ fn fill_slots(
 
 /// What the pair search reads.
 struct Search<'a> {
+    /// Whether each slot is a ghost (empty: none is).
+    ghost: &'a [bool],
     b: &'a [Body],
     coords: &'a [[i64; 3]],
     order: &'a [u32],
@@ -342,12 +369,14 @@ impl Search<'_> {
                 cell = Some(c);
             }
             let start = out.nbr.len();
+            // A ghost lists no other ghost.
+            let ghosts_only = self.ghost.get(s).copied().unwrap_or(false);
             for &q in &stencil[..count] {
                 let (c0, c1) = (self.cell_start[q] as usize, self.cell_start[q + 1] as usize);
                 for t in c0.max(s + 1)..c1 {
                     let d = self.image.apply(xs - self.b[t].x);
                     let cut = rs + self.b[t].r;
-                    if d.length_squared() < cut * cut {
+                    if d.length_squared() < cut * cut && !(ghosts_only && self.ghost[t]) {
                         out.nbr.push(t as u32);
                     }
                 }

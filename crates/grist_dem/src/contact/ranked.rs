@@ -22,7 +22,7 @@ use grist_core::{
 };
 
 use super::migrate::{Brought, PairHistory, export, import};
-use super::neighbor::{Frame, Gathered, rebuild_in};
+use super::neighbor::{Frame, Gathered, rebuild_with_ghosts};
 use super::{ContactConfig, ContactSlot, ContactState};
 use crate::{material::MaterialId, wall::Walls};
 
@@ -248,9 +248,11 @@ fn rebuild_ranked(world: &mut World, ranks: &Ranks, first: bool) -> Result<(), S
     let walls = world.resource::<Walls>().columns();
     let threads = *world.resource::<Threads>();
     let mut state = world.resource_mut::<ContactState>();
-    let slots = rebuild_in(
+    let ghost: Vec<bool> = (0..rows.len()).map(|k| k >= owned_n).collect();
+    let slots = rebuild_with_ghosts(
         &mut state,
         &rows,
+        &ghost,
         &domain,
         config.skin,
         walls,
@@ -266,11 +268,6 @@ fn rebuild_ranked(world: &mut World, ranks: &Ranks, first: bool) -> Result<(), S
     import(&mut state, &brought, |a, b| {
         !first && !was(a) && !was(b) && (owns(a) || owns(b))
     });
-    let mut ghost = vec![true; rows.len()];
-    for &s in &slots[..owned_n] {
-        ghost[s as usize] = false;
-    }
-    state.ghost = ghost;
     let mut halo = world.resource_mut::<Halo>();
     halo.send = sent
         .iter()

@@ -17,7 +17,7 @@ use bevy_ecs::prelude::*;
 use glam::DVec3;
 use grist_core::{Domain, ParticleId, SimError, Threads, bricks::Bricks, ranks::Ranks};
 
-use super::neighbor::{Frame, Gathered, rebuild_in};
+use super::neighbor::{Frame, Gathered, rebuild_in, rebuild_with_ghosts};
 use super::ranked::{Halo, bytes_of, push_vec3s, vec3};
 use super::{ContactConfig, ContactSlot, ContactState};
 use grist_core::ranks::words_of;
@@ -186,9 +186,14 @@ pub(crate) fn localize(world: &mut World, ranks: &Ranks, bricks: Bricks) -> Resu
         rows.push(g);
     }
     let mut state = ContactState::default();
-    let slots = rebuild_in(
+    let ghost: Vec<bool> = rows
+        .iter()
+        .map(|g| g.entity == Entity::PLACEHOLDER)
+        .collect();
+    let slots = rebuild_with_ghosts(
         &mut state,
         &rows,
+        &ghost,
         &domain,
         skin,
         whole.n_walls,
@@ -203,18 +208,15 @@ pub(crate) fn localize(world: &mut World, ranks: &Ranks, bricks: Bricks) -> Resu
             (whole.ids[s], (b.x, b.v, b.w))
         })
         .collect();
-    let mut ghost = vec![true; rows.len()];
     for s in 0..state.len() {
         let b = &mut state.bodies[s];
         (b.x, b.v, b.w) = now[&state.ids[s]];
     }
     for (k, g) in rows.iter().enumerate() {
         if g.entity != Entity::PLACEHOLDER {
-            ghost[slots[k] as usize] = false;
             world.entity_mut(g.entity).insert(ContactSlot(slots[k]));
         }
     }
-    state.ghost = ghost;
     state.builds = whole.builds;
     let mut owned: Vec<u64> = rows
         .iter()
