@@ -225,16 +225,8 @@ fn rebuild_list(
 ) {
     let rows: Vec<neighbor::Gathered> = all
         .iter()
-        .map(|(e, id, x, v, w, r, m, mat, slot)| neighbor::Gathered {
-            entity: e,
-            id: id.0,
-            x: x.0,
-            v: v.0,
-            w: w.0,
-            r: r.0,
-            m: m.0,
-            mat: mat.0,
-            old_slot: slot.0,
+        .map(|(e, id, x, v, w, r, m, mat, slot)| {
+            neighbor::Gathered::of((e, id, x, v, w, r, m, mat), slot.0)
         })
         .collect();
     match neighbor::rebuild(state, &rows, domain, config.skin, walls.columns(), threads) {

@@ -22,6 +22,35 @@ pub(crate) struct Gathered {
     pub old_slot: u32,
 }
 
+/// The components of one particle entity a neighbour build reads.
+pub(crate) type Parts<'a> = (
+    bevy_ecs::entity::Entity,
+    &'a grist_core::ParticleId,
+    &'a grist_core::Position,
+    &'a grist_core::Velocity,
+    &'a grist_core::Omega,
+    &'a grist_core::Radius,
+    &'a grist_core::Mass,
+    &'a crate::MaterialId,
+);
+
+impl Gathered {
+    /// The row of a particle's components, with its slot before this build.
+    pub(crate) fn of((entity, id, x, v, w, r, m, mat): Parts, old_slot: u32) -> Self {
+        Self {
+            entity,
+            id: id.0,
+            x: x.0,
+            v: v.0,
+            w: w.0,
+            r: r.0,
+            m: m.0,
+            mat: mat.0,
+            old_slot,
+        }
+    }
+}
+
 /// Rebuilds `state` from `rows` (any order). Returns, per row, its new slot.
 pub(crate) fn rebuild(
     state: &mut ContactState,

@@ -206,17 +206,7 @@ fn rebuild_ranked(world: &mut World, ranks: &Ranks, first: bool) -> Result<(), S
         &MaterialId,
     )>();
     let mut rows: Vec<Gathered> = (q.iter(world))
-        .map(|(e, id, x, v, w, r, m, mat)| Gathered {
-            entity: e,
-            id: id.0,
-            x: x.0,
-            v: v.0,
-            w: w.0,
-            r: r.0,
-            m: m.0,
-            mat: mat.0,
-            old_slot: old(id.0),
-        })
+        .map(|parts| Gathered::of(parts, old(parts.1.0)))
         .collect();
     let owned_n = rows.len();
     let frame = whole_frame(ranks, &rows);
