@@ -85,7 +85,7 @@ fn what_does_not_run_across_processes_is_refused_by_its_path() {
     assert!(e.contains("settle.ron:"), "no line:column in {e}");
     let stage = text.replace(
         "Run(steps: 300)",
-        "Run(steps: 10), WriteRestart(path: \"r.restart\")",
+        "Run(steps: 10), WriteParticles(path: \"bed.csv\")",
     );
     let e = refusal(&stage);
     assert!(e.contains("does not run across processes yet"), "{e}");
