@@ -90,7 +90,12 @@ impl SaveState for ThermoState {
         };
         t.rows = rows;
         t.last_step = crate::thermo::last_row_step(&text);
-        write_atomic(&t.path, text.as_bytes())
+        let path = t.path.clone();
+        // A decomposed run's table is rank 0's to write.
+        if (world.get_resource::<grist_core::ranks::Ranks>()).is_some_and(|r| !r.is_root()) {
+            return Ok(());
+        }
+        write_atomic(&path, text.as_bytes())
     }
 }
 

@@ -199,7 +199,16 @@ impl Runner {
         std::fs::create_dir_all(&out).map_err(|e| grist_io::atomic::output_error(&out, e))?;
         let world = runner.sim.world_mut();
         world.resource_mut::<OutputFiles>().root = out;
-        restart::apply(world, &saved.world, restored)?;
+        let applied = restart::apply(world, &saved.world, restored);
+        // The processes of a decomposed run go on only if every one restored its state.
+        if let Some(ranks) = world.get_resource::<grist_core::ranks::Ranks>()
+            && ranks.any(applied.is_err())
+            && applied.is_ok()
+        {
+            let m = "another process could not restore the restart file";
+            return Err(SimError::config("restart", m).into());
+        }
+        applied?;
         Ok(runner)
     }
 
