@@ -41,7 +41,10 @@ fn energies(out: &Path) -> Vec<String> {
 
 #[test]
 fn the_decomposed_path_on_one_process_gives_the_ordinary_runs_bits() {
-    let text = settle_text();
+    let text = settle_text().replace(
+        "Run(steps: 300)",
+        "Run(steps: 300), WriteParticles(path: \"bed.csv\")",
+    );
     let (a, b) = (temp_dir("one"), temp_dir("alone"));
     let one = Runner::new(load(&text, &a), 1)
         .unwrap()
@@ -52,6 +55,8 @@ fn the_decomposed_path_on_one_process_gives_the_ordinary_runs_bits() {
     assert!(one.summary.particles > 10_000);
     assert_eq!(alone.summary.state_hash, one.summary.state_hash);
     assert_eq!(energies(&b), energies(&a));
+    let bed = |d: &Path| std::fs::read(d.join("bed.csv")).unwrap();
+    assert_eq!(bed(&b), bed(&a));
     let _ = std::fs::remove_dir_all(&a);
     let _ = std::fs::remove_dir_all(&b);
 }
@@ -83,12 +88,6 @@ fn what_does_not_run_across_processes_is_refused_by_its_path() {
         "{e}"
     );
     assert!(e.contains("settle.ron:"), "no line:column in {e}");
-    let stage = text.replace(
-        "Run(steps: 300)",
-        "Run(steps: 10), WriteParticles(path: \"bed.csv\")",
-    );
-    let e = refusal(&stage);
-    assert!(e.contains("does not run across processes yet"), "{e}");
     let pour = text.replace(
         "Pack(",
         "Pour(region: Box(lo: (0.0, 0.0, 0.07), hi: (0.025, 0.025, 0.078)), rate: 1000.0, until: 0.01, radius: Constant(5e-4), material: \"bead\"),\n        Pack(",
@@ -98,4 +97,31 @@ fn what_does_not_run_across_processes_is_refused_by_its_path() {
         e.contains("`Pour` does not run across processes yet"),
         "{e}"
     );
+}
+
+/// The correlated walk's fluctuations would not move with their particles between processes
+/// next to contacts: the build is refused, naming `random_walk` with its line:column, and
+/// writes nothing.
+#[test]
+fn a_correlated_walk_next_to_contacts_is_refused_across_processes() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/mpi/drum_extrapolate.ron");
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("dt: 7e-3,", "dt: 1e-5,")
+        .replace(
+            "        AddForceSteadyState(",
+            "        Contacts(model: HertzMindlin, skin: 4e-4),\n        AddForceSteadyState(",
+        );
+    let out = temp_dir("correlated");
+    let kinds = grist::scenario::Kinds::bundled();
+    let loaded = grist::scenario::load_str_with(&path, &text, Some(&out), &kinds).unwrap();
+    let e = match Runner::with_ranks(loaded, 1, alone()) {
+        Err(e @ RunError::Invalid(_)) => e.to_string(),
+        Err(e) => panic!("expected a refusal, got {e}"),
+        Ok(_) => panic!("a correlated walk next to contacts was built across processes"),
+    };
+    assert!(e.contains("systems[1].random_walk"), "{e}");
+    assert!(e.contains("next to `Contacts`"), "{e}");
+    assert!(e.contains("drum_extrapolate.ron:"), "no line:column in {e}");
+    assert!(!out.exists(), "a refused run wrote {}", out.display());
 }

@@ -2,6 +2,10 @@
 # The decomposed run under mpirun (issue 19): builds `grist` with the `mpi` feature and checks
 #  - the settle bed (tests/mpi/settle.ron) on 1, 2, 3 and 4 processes, on chosen and given
 #    brick grids (periodic x and y split too), gives the one-process state hash and thermo.csv;
+#  - so do the shortened drum pipeline (tests/mpi/drum_sample.ron, drum_extrapolate.ron) and
+#    the settle bed without contacts, with the same state file, bed CSV and Euler dumps;
+#  - restart files written on 2 processes (settle, drum, extrapolation) resume on 1 and on 3
+#    to the uninterrupted run;
 #  - a failed write on rank 0 stops every process with exit code 1 and one message;
 #  - a process that dies makes mpirun end the others non-zero within 10 s.
 # Needs an MPI library and libclang (Debian: libopenmpi-dev openmpi-bin libclang-dev); CI
@@ -36,6 +40,46 @@ for case in "1 -" "2 -" "3 -" "4 -" "2 2x1x1" "4 2x2x1" "3 1x1x3" "4 1x2x2"; do
     echo "$n processes ($grid): the same state hash and thermo.csv"
 done
 
+# Everything above the DEM core: the rotating drum sampled until its steady state converges
+# (Euler averaging, steady-state detection, RunUntil, SaveState, WriteParticles, both dumps),
+# and the extrapolation through a stored steady state (no contacts: the correlated walk, the
+# boundary force, the density correction, the own averaging, Mixing), and the settle bed
+# without contacts. Each on 1 to 4 processes gives the one-process state hash, thermo.csv
+# (every column but the wall time) and, where written, the same state file, bed and Euler
+# dumps to the byte.
+nowall() { sed 's/,[^,]*$//' "$1/thermo.csv"; }
+same_run() {
+    local name=$1 want=$2 got=$3
+    shift 3
+    if [ "$(hash_of "$want")" != "$(hash_of "$got")" ] || ! diff -q <(nowall "$want") <(nowall "$got") >/dev/null; then
+        echo "FAIL: $name: $(hash_of "$got") against $(hash_of "$want"), thermo:" >&2
+        diff <(nowall "$want") <(nowall "$got") >&2 || true
+        exit 1
+    fi
+    for file in "$@"; do
+        if ! diff -rq "$want/$file" "$got/$file" >&2; then
+            echo "FAIL: $name: $file differs" >&2
+            exit 1
+        fi
+    done
+}
+contact_free="$work/contact_free.ron"
+grep -v "Contacts(" "$scenario" >"$contact_free"
+for fixture in drum_sample drum_extrapolate contact_free; do
+    ron="$PWD/tests/mpi/$fixture.ron"
+    [ "$fixture" = contact_free ] && ron="$contact_free"
+    files=()
+    [ "$fixture" = drum_sample ] && files=(drum_steady.state drum_bed.csv euler)
+    "$grist" run "$ron" --out "$work/$fixture-one" --quiet --threads 1 2>/dev/null
+    for n in 1 2 3 4; do
+        mpi "$n" "$grist" run "$ron" --out "$work/$fixture-np$n" --quiet --threads 1 2>/dev/null
+        same_run "$fixture on $n processes" "$work/$fixture-one" "$work/$fixture-np$n" "${files[@]}"
+    done
+    echo "$fixture on 1 to 4 processes: the same state hash, thermo.csv ${files[*]}"
+done
+# The drum's particle dump on 3 processes, one of which holds no particle at the end.
+python3 tests/mpi/same_dump.py "$work/drum_sample-one/particles.pvd" "$work/drum_sample-np3/particles.pvd"
+
 # The particle dump in pieces: rank 0's .pvtu over one .vtu per process, which VTK's reader
 # opens as one data set with the one-process dump's particles.
 dumped="$work/dumped.ron"
@@ -62,6 +106,23 @@ for out in rs2 rs2to1 rs2to3; do
     fi
 done
 echo "a restart file of 2 processes resumed on 1 and on 3: the uninterrupted run's state hash"
+# The same with the averages, the steady-state test and the saved state (the drum), and with
+# the correlated walk's fluctuations and the density correction (the extrapolation).
+restart_case() {
+    local name=$1 edit=$2 ron="$work/$1-restarting.ron"
+    sed -e "$edit" -e "s|\"\.\./\.\./assets|\"$PWD/assets|g" "tests/mpi/$name.ron" >"$ron"
+    grep -q "WriteRestart" "$ron"
+    "$grist" run "$ron" --out "$work/$name-rs1" --quiet --threads 1 2>/dev/null
+    mpi 2 "$grist" run "$ron" --out "$work/$name-rs2" --quiet --threads 1 2>/dev/null
+    "$grist" resume "$work/$name-rs2/mid.restart" --out "$work/$name-rs2to1" --quiet --threads 1 2>/dev/null
+    mpi 3 "$grist" resume "$work/$name-rs2/mid.restart" --out "$work/$name-rs2to3" --quiet --threads 1 2>/dev/null
+    for out in rs2 rs2to1 rs2to3; do
+        same_run "$name restarted ($out)" "$work/$name-rs1" "$work/$name-$out"
+    done
+    echo "$name: a restart file of 2 processes resumed on 1 and on 3: the uninterrupted run"
+}
+restart_case drum_sample 's|Run(time: 0.03),|Run(time: 0.03), Run(steps: 2000), WriteRestart(path: "mid.restart"),|'
+restart_case drum_extrapolate 's|Run(time: 1.4), // 200 steps|Run(steps: 100), WriteRestart(path: "mid.restart"), Run(steps: 100)|'
 
 # A write that fails on rank 0 only (thermo.csv is a folder): every process exits 1, the
 # message is printed once.

@@ -145,7 +145,7 @@ impl Ranks {
     }
 
     /// Every process's `words` (u64), in rank order.
-    fn gather_words(&self, words: &[u64]) -> Vec<Vec<u64>> {
+    pub fn gather_words(&self, words: &[u64]) -> Vec<Vec<u64>> {
         let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
         (self.all_gather(&bytes).iter())
             .map(|b| words_of(b))
@@ -171,6 +171,18 @@ impl Ranks {
             total.merge(&ExactSum::from_words(&words));
         }
         total
+    }
+
+    /// The elementwise sum of every process's `counts` (of equal length): integer, so the
+    /// same on any number of processes.
+    pub fn sum_counts(&self, counts: &mut [u64]) {
+        let all = self.gather_words(counts);
+        counts.fill(0);
+        for words in &all {
+            for (c, w) in counts.iter_mut().zip(words) {
+                *c = c.wrapping_add(*w);
+            }
+        }
     }
 
     /// The elementwise minimum of `lo` and maximum of `hi` (m), and the maximum of `r` and the
@@ -211,6 +223,9 @@ mod tests {
         assert!(r.is_root() && r.size() == 1);
         assert!(r.any(true) && !r.any(false));
         assert_eq!(r.sum_u64(7), 7);
+        let mut counts = [3, 0, 5];
+        r.sum_counts(&mut counts);
+        assert_eq!(counts, [3, 0, 5]);
         let mut s = ExactSum::default();
         s.add(0.1);
         s.add(-3.5);

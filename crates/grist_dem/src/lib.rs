@@ -12,6 +12,7 @@ pub mod measure;
 pub mod mesh;
 pub mod remove;
 pub mod saved;
+pub mod share;
 pub mod timestep;
 pub mod wall;
 
@@ -73,7 +74,8 @@ pub struct DemPlugin {
 
 impl SimPlugin for DemPlugin {
     /// Across processes, every process inserts the same particles at startup and keeps its
-    /// own at the first neighbour build; `Pour` and mesh walls are refused there for now.
+    /// own: by brick at the first neighbour build with contacts, by id without
+    /// ([`share`]); `Pour` and mesh walls are refused there for now.
     fn across_ranks(&self) -> bool {
         true
     }
@@ -129,13 +131,21 @@ impl SimPlugin for DemPlugin {
             StepSystems::PostIntegrate,
             (integrate::wrap_periodic, wall::move_walls).chain(),
         )
-        .add_systems_in(SimStep, NeighborSystems::Insert, insert::pour_particles)
+        .add_systems_in(
+            SimStep,
+            NeighborSystems::Insert,
+            (share::keep_own_share, insert::pour_particles).chain(),
+        )
         .add_systems_in(
             SimStep,
             StepSystems::FinalIntegrate,
             integrate::final_integrate,
         )
-        .add_systems_in(SimStartup, StartupSystems::Insert, insert::insert_initial)
+        .add_systems_in(
+            SimStartup,
+            StartupSystems::Insert,
+            (insert::insert_initial, share::keep_own_share).chain(),
+        )
         .add_systems_in(SimStartup, StartupSystems::Finish, timestep::check_timestep);
         Ok(())
     }

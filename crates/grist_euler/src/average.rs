@@ -125,6 +125,12 @@ fn region_fractions(grid: &EulerGrid, region: &Region) -> Vec<f64> {
 }
 
 impl SimPlugin for EulerPlugin {
+    /// Across processes, every process averages the samples of all (`grist_euler::gathered`), so
+    /// that the cells, time averages and steady-state decisions are the same everywhere.
+    fn across_ranks(&self) -> bool {
+        true
+    }
+
     fn label(&self) -> PluginLabel {
         PluginLabel::of::<Self>().with_id(&self.0.id)
     }
@@ -289,6 +295,7 @@ pub fn average_cells(
     mut cells: Query<CellValues>,
     mut scalars: ResMut<GlobalScalars>,
     contacts: Contacts,
+    ranks: Option<Res<grist_core::ranks::Ranks>>,
 ) {
     let Ok((mut field, published)) = fields.get_mut(owner) else {
         return;
@@ -321,9 +328,15 @@ pub fn average_cells(
             _ => f.slot_virials.clear(),
         }
     }
-    evaluate(&mut field, &particles, kernel_virials);
+    match ranks.as_deref() {
+        Some(ranks) => evaluate_gathered(&mut field, &particles, kernel_virials, ranks),
+        None => evaluate(&mut field, &particles, kernel_virials),
+    }
     if field.tracks.is_some() {
-        crate::diffusivity::follow_windows(&mut field, &particles, clock.time(), &contacts.domain);
+        if ranks.is_none() {
+            crate::diffusivity::see_particles(&mut field, &particles);
+        }
+        crate::diffusivity::follow_windows(&mut field, clock.time(), &contacts.domain);
     }
     add_to_time_average(&mut field);
     field.last_step = Some(clock.step);
@@ -398,25 +411,75 @@ fn evaluate(
         f.accumulator
             .finish(to, &f.fraction, &f.layout, &mut f.current);
     } else {
-        f.samples.clear();
-        f.virials.clear();
-        for item in particles {
-            if inside(item.1) {
-                let (p, virial) = sample(item, slot_virials);
-                f.samples.push(p);
-                f.virials.push(virial);
-            }
-        }
-        f.accumulator.average(
-            &f.grid,
-            &f.samples,
-            &f.virials,
-            f.config.deposition,
-            &f.fraction,
-            &f.layout,
-            &mut f.current,
-        );
+        collect_samples(f, particles, kernel_virials);
+        average_samples(f);
     }
+    keep_masses(f);
+}
+
+/// A decomposed run's evaluation: this process's samples, gathered from every process
+/// ([`crate::gathered`]) and averaged in id order as one process does; the gathered samples
+/// are also what `Diffusivity` follows.
+fn evaluate_gathered(
+    field: &mut EulerField,
+    particles: &Query<Particle>,
+    kernel_virials: Option<&[[f64; 6]]>,
+    ranks: &grist_core::ranks::Ranks,
+) {
+    let f = &mut *field;
+    collect_samples(f, particles, kernel_virials);
+    let stress = f.layout.needs_stress();
+    crate::gathered::gather(ranks, &mut f.samples, &mut f.virials, stress);
+    average_samples(f);
+    keep_masses(f);
+    if f.tracks.is_some() {
+        f.seen.clear();
+        (f.seen).extend(f.samples.iter().map(|p| Seen {
+            id: p.id,
+            x: p.x,
+            v: p.v,
+            m: p.m,
+        }));
+        f.seen.sort_unstable_by_key(|p| p.id);
+    }
+}
+
+/// This process's particles inside the region, into `f.samples` (and their contact virials,
+/// J, into `f.virials`: the kernel's per slot, else `f.slot_virials`).
+fn collect_samples(
+    f: &mut EulerField,
+    particles: &Query<Particle>,
+    kernel_virials: Option<&[[f64; 6]]>,
+) {
+    let slot_virials = kernel_virials.unwrap_or(&f.slot_virials);
+    let stress = f.layout.needs_stress();
+    let region = f.config.region.as_ref();
+    f.samples.clear();
+    f.virials.clear();
+    for item in particles {
+        if region.is_none_or(|reg| reg.contains(item.1.0)) {
+            let (p, virial) = sample_of(item, stress, slot_virials);
+            f.samples.push(p);
+            f.virials.push(virial);
+        }
+    }
+}
+
+/// Averages `f.samples` (any order) into the current rows.
+fn average_samples(f: &mut EulerField) {
+    f.accumulator.average(
+        &f.grid,
+        &f.samples,
+        &f.virials,
+        f.config.deposition,
+        &f.fraction,
+        &f.layout,
+        &mut f.current,
+    );
+}
+
+/// Copies the evaluation's cell masses and counts out of the accumulator.
+fn keep_masses(f: &mut EulerField) {
     for (c, (m, n)) in f
         .current_mass
         .iter_mut()

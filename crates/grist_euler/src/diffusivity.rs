@@ -176,16 +176,9 @@ impl Tracks {
     }
 }
 
-/// `Diffusivity`: advances the particle windows to this evaluation at `time` (s), relative
-/// to the mean flow (the time means up to the previous evaluation for a temporal system,
-/// this evaluation's cell means otherwise), and writes the windows that ended into the
-/// current rows and window masses.
-pub(crate) fn follow_windows(
-    f: &mut EulerField,
-    particles: &Query<Particle>,
-    time: f64,
-    domain: &Domain,
-) {
+/// `Diffusivity`: the particles of this process inside the region, in ascending id, into
+/// `f.seen` (a decomposed run sees the gathered samples instead).
+pub(crate) fn see_particles(f: &mut EulerField, particles: &Query<Particle>) {
     let region = f.config.region.as_ref();
     f.seen.clear();
     for (id, x, v, _, _, m, _) in particles {
@@ -201,6 +194,13 @@ pub(crate) fn follow_windows(
     if !f.seen.is_sorted_by_key(|p| p.id) {
         f.seen.sort_unstable_by_key(|p| p.id);
     }
+}
+
+/// `Diffusivity`: advances the particle windows of `f.seen` to this evaluation at `time` (s),
+/// relative to the mean flow (the time means up to the previous evaluation for a temporal
+/// system, this evaluation's cell means otherwise), and writes the windows that ended into
+/// the current rows and window masses.
+pub(crate) fn follow_windows(f: &mut EulerField, time: f64, domain: &Domain) {
     let (Some(o_vel), Some(o_d)) = (
         f.layout.offset(Property::Vel),
         f.layout.offset(Property::Diffusivity),

@@ -8,6 +8,7 @@ pub mod average;
 pub mod cells;
 pub mod config;
 pub mod diffusivity;
+mod gathered;
 pub mod grid;
 pub mod mixing;
 pub mod property;

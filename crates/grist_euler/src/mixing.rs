@@ -125,6 +125,12 @@ pub fn lacey(counts: &[[u32; 2]], min_count: u32) -> f64 {
 pub struct MixingPlugin(pub MixingConfig);
 
 impl SimPlugin for MixingPlugin {
+    /// Across processes, the group counts per cell are summed over the processes (integers,
+    /// so the index has the same bits on any number of them).
+    fn across_ranks(&self) -> bool {
+        true
+    }
+
     fn label(&self) -> PluginLabel {
         PluginLabel::of::<Self>().with_id(&self.0.id)
     }
@@ -173,6 +179,7 @@ pub fn measure_mixing(
     particles: Query<(&Position, Option<&Group>)>,
     mut systems: Query<&mut MixingIndex>,
     mut scalars: ResMut<GlobalScalars>,
+    ranks: Option<Res<grist_core::ranks::Ranks>>,
 ) {
     let Ok(mut m) = systems.get_mut(owner) else {
         return;
@@ -197,6 +204,13 @@ pub fn measure_mixing(
         }
         if let Some(k) = m.grid.cell_of(x.0) {
             m.counts[k][slot] += 1;
+        }
+    }
+    if let Some(ranks) = ranks {
+        let mut all: Vec<u64> = m.counts.iter().flatten().map(|&n| u64::from(n)).collect();
+        ranks.sum_counts(&mut all);
+        for (c, n) in m.counts.iter_mut().zip(all.chunks_exact(2)) {
+            *c = [n[0] as u32, n[1] as u32];
         }
     }
     m.lacey = lacey(&m.counts, m.config.min_count);

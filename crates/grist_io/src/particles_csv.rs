@@ -6,14 +6,18 @@
 use std::{fmt::Write, path::Path};
 
 use bevy_ecs::world::World;
-use grist_core::SimError;
+use grist_core::{SimError, ranks::Ranks};
 
 use crate::{atomic::write_atomic, vtu::ParticleSnapshot};
 
-/// The CSV text of every particle of `world`, in id order; `groups[k - 1]` names `Group(k)`
-/// (the group "all" is an empty field).
+/// The CSV text of every particle of `world` (of every process in a decomposed run: a
+/// collective), in id order; `groups[k - 1]` names `Group(k)` (the group "all" is an empty
+/// field).
 pub fn particles_csv(world: &mut World, groups: &[String]) -> String {
-    let s = ParticleSnapshot::gather(world);
+    let s = match world.get_resource::<Ranks>().cloned() {
+        Some(ranks) => ParticleSnapshot::gather_whole(world, &ranks),
+        None => ParticleSnapshot::gather(world),
+    };
     let mut out = String::from("id,x,y,z,vx,vy,vz,omega_x,omega_y,omega_z,radius,group\n");
     for (k, id) in s.id.iter().enumerate() {
         let v3 = |a: &[f64]| (a[3 * k], a[3 * k + 1], a[3 * k + 2]);
@@ -34,11 +38,15 @@ pub fn particles_csv(world: &mut World, groups: &[String]) -> String {
     out
 }
 
-/// Writes [`particles_csv`] to `path` atomically.
+/// Writes [`particles_csv`] to `path` atomically (by rank 0 alone in a decomposed run).
 pub fn write_particles_csv(
     world: &mut World,
     groups: &[String],
     path: &Path,
 ) -> Result<(), SimError> {
-    write_atomic(path, particles_csv(world, groups).as_bytes())
+    let text = particles_csv(world, groups);
+    if world.get_resource::<Ranks>().is_some_and(|r| !r.is_root()) {
+        return Ok(());
+    }
+    write_atomic(path, text.as_bytes())
 }

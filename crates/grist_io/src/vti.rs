@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use bevy_ecs::prelude::*;
-use grist_core::{SimClock, SimError, SimPlugin, SimStatus, Simulation};
+use grist_core::{SimClock, SimError, SimPlugin, SimStatus, Simulation, ranks::Ranks};
 use grist_euler::{EulerField, Property};
 use vtkio::model::{
     Attribute, Attributes, ByteOrder, DataSet, Extent, ImageDataPiece, Piece, Version, Vtk,
@@ -102,6 +102,11 @@ impl DumpEulerPlugin {
 }
 
 impl SimPlugin for DumpEulerPlugin {
+    /// Across processes, every process holds the same cells; rank 0 writes them.
+    fn across_ranks(&self) -> bool {
+        true
+    }
+
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         self.validate("dump_euler")?;
         let (every, source) = (self.every, self.source.clone());
@@ -110,6 +115,9 @@ impl SimPlugin for DumpEulerPlugin {
         add_output_system(sim, move |world: &mut World| {
             let clock = *world.resource::<SimClock>();
             if !clock.step.is_multiple_of(every) || world.resource::<SimStatus>().error.is_some() {
+                return;
+            }
+            if world.get_resource::<Ranks>().is_some_and(|r| !r.is_root()) {
                 return;
             }
             let file = folder.join(format!("{source}_{}.vti", clock.step));

@@ -77,6 +77,41 @@ impl ParticleSnapshot {
         s
     }
 
+    /// Reads every particle of every process of a decomposed run onto every process, in id
+    /// order (a collective; 16 words a particle): the one-process snapshot.
+    pub fn gather_whole(world: &mut World, ranks: &grist_core::ranks::Ranks) -> Self {
+        let mine = Self::gather(world);
+        let mut words = Vec::with_capacity(mine.id.len() * 16);
+        for (k, id) in mine.id.iter().enumerate() {
+            words.push(*id);
+            let three = |a: &[f64]| [a[3 * k], a[3 * k + 1], a[3 * k + 2]];
+            let reals = (three(&mine.position).into_iter())
+                .chain([mine.radius[k], mine.mass[k]])
+                .chain(three(&mine.velocity))
+                .chain(three(&mine.omega))
+                .chain(three(&mine.force));
+            words.extend(reals.map(f64::to_bits));
+            words.push(u64::from(mine.group[k]));
+        }
+        let mut rows: Vec<Vec<u64>> = (ranks.gather_words(&words).iter())
+            .flat_map(|w| w.chunks_exact(16).map(<[u64]>::to_vec).collect::<Vec<_>>())
+            .collect();
+        rows.sort_unstable_by_key(|w| w[0]);
+        let mut s = Self::default();
+        for w in rows {
+            let f = |k: usize| f64::from_bits(w[k]);
+            s.id.push(w[0]);
+            s.position.extend([f(1), f(2), f(3)]);
+            s.radius.push(f(4));
+            s.mass.push(f(5));
+            s.velocity.extend([f(6), f(7), f(8)]);
+            s.omega.extend([f(9), f(10), f(11)]);
+            s.force.extend([f(12), f(13), f(14)]);
+            s.group.push(w[15] as u16);
+        }
+        s
+    }
+
     /// Number of particles.
     pub fn len(&self) -> usize {
         self.id.len()
@@ -127,6 +162,48 @@ impl ParticleSnapshot {
         self.to_vtk(title)
             .write_xml(&mut bytes)
             .map_err(|e| output_error(path, e))?;
+        if self.is_empty() {
+            bytes = with_zero_counts(&bytes);
+        }
         write_atomic(path, &bytes)
+    }
+}
+
+/// An empty piece with its counts: vtkio leaves out `NumberOfPoints="0"` and
+/// `NumberOfCells="0"`, and VTK's reader refuses a piece without them (a process whose brick
+/// holds no particle writes such a piece, as does a run whose particles have all left).
+fn with_zero_counts(xml: &[u8]) -> Vec<u8> {
+    let text = String::from_utf8_lossy(xml);
+    text.replacen(
+        "<Piece>",
+        r#"<Piece NumberOfPoints="0" NumberOfCells="0">"#,
+        1,
+    )
+    .into_bytes()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_empty_dump_states_its_zero_counts() {
+        let dir = std::env::temp_dir().join(format!("grist_vtu_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("empty.vtu");
+        ParticleSnapshot::default()
+            .write_vtu(&path, "empty")
+            .unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(
+            text.contains(r#"<Piece NumberOfPoints="0" NumberOfCells="0">"#),
+            "{text}"
+        );
+        let back = Vtk::import(&path).unwrap();
+        let DataSet::UnstructuredGrid { pieces, .. } = back.data else {
+            panic!("not an unstructured grid");
+        };
+        assert_eq!(pieces.len(), 1);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

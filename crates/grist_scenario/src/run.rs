@@ -7,7 +7,9 @@ use grist_io::{InitialOutput, OutputFiles, Summary, ThermoTable};
 
 use std::path::Path;
 
-use crate::{Loaded, ScenarioError, restart, stage::Resolved};
+use crate::{Loaded, ScenarioError, stage::Resolved};
+
+mod restarts;
 
 /// Why a run stopped early.
 #[derive(Debug, thiserror::Error)]
@@ -90,22 +92,12 @@ impl Runner {
     }
 
     /// Builds the simulation of `loaded` on `threads` threads, decomposed over the processes
-    /// of `ranks` (issue 19). The stages `WriteParticles` and `SaveState` are refused there
-    /// for now, by their path.
+    /// of `ranks` (issue 19).
     pub fn with_ranks(
         loaded: Loaded,
         threads: usize,
         ranks: grist_core::ranks::Ranks,
     ) -> Result<Self, RunError> {
-        let refused = (loaded.plan.stages.iter())
-            .position(|s| matches!(s, Resolved::WriteParticles(_) | Resolved::SaveState { .. }));
-        if let Some(k) = refused {
-            let e = SimError::config(
-                format!("stages[{k}]"),
-                "this stage does not run across processes yet (run it without mpirun, or on one process)",
-            );
-            return Err(loaded.locate(e).into());
-        }
         let sim = (loaded.builder(threads).ranks(ranks).build()).map_err(|e| loaded.locate(e))?;
         Self::of(loaded, sim, threads)
     }
@@ -120,260 +112,6 @@ impl Runner {
             last_restart: None,
             stop_at: None,
         })
-    }
-
-    /// The run saved in the restart file `file`, rebuilt from its scenario on `threads`
-    /// threads and set to the saved state; it writes into `out` (default: the folder the
-    /// original run wrote into), where it first rewrites the CSVs as they were.
-    pub fn resume(file: &Path, out: Option<&Path>, threads: usize) -> Result<Self, RunError> {
-        Self::resume_with(file, out, threads, &crate::Kinds::bundled())
-    }
-
-    /// As [`Runner::resume`], the saved scenario read with the system kinds `kinds`.
-    pub fn resume_with(
-        file: &Path,
-        out: Option<&Path>,
-        threads: usize,
-        kinds: &crate::Kinds,
-    ) -> Result<Self, RunError> {
-        Self::resume_on(file, out, threads, kinds, None)
-    }
-
-    /// As [`Runner::resume_with`], decomposed over the processes of `ranks` when given: a
-    /// restart file written by any number of processes resumes on any other number.
-    pub fn resume_on(
-        file: &Path,
-        out: Option<&Path>,
-        threads: usize,
-        kinds: &crate::Kinds,
-        ranks: Option<grist_core::ranks::Ranks>,
-    ) -> Result<Self, RunError> {
-        let invalid = |m: String| {
-            RunError::Invalid(ScenarioError::located(
-                file,
-                &crate::locate::Locator::default(),
-                vec![crate::compile::Problem {
-                    file: Some(file.to_path_buf()),
-                    path: None,
-                    position: None,
-                    message: m,
-                }],
-            ))
-        };
-        let saved = restart::read(file).map_err(|e| invalid(e.to_string()))?;
-        let out = out.map_or_else(|| saved.out_dir.clone(), Path::to_path_buf);
-        let loaded = crate::load_str_with(
-            &saved.scenario_file,
-            &saved.scenario_text,
-            Some(&out),
-            kinds,
-        )?;
-        let mut builder = loaded.builder(threads);
-        if let Some(r) = ranks {
-            builder = builder.ranks(r);
-        }
-        let sim = builder.build().map_err(|e| loaded.locate(e))?;
-        let mut runner = Self {
-            loaded,
-            sim,
-            start: Some((saved.stage, saved.done)),
-            interrupt: None,
-            threads,
-            last_restart: Some(file.to_path_buf()),
-            stop_at: None,
-        };
-        if saved.stage > runner.loaded.plan.stages.len() {
-            return Err(invalid(format!(
-                "restart file `{}` continues at stage {} of a scenario with {}",
-                file.display(),
-                saved.stage,
-                runner.loaded.plan.stages.len()
-            )));
-        }
-        let restored = restart::check(runner.sim.world_mut(), &saved.world).map_err(|m| {
-            invalid(format!(
-                "restart file `{}` does not fit its scenario: {m}",
-                file.display()
-            ))
-        })?;
-        std::fs::create_dir_all(&out).map_err(|e| grist_io::atomic::output_error(&out, e))?;
-        let world = runner.sim.world_mut();
-        world.resource_mut::<OutputFiles>().root = out;
-        let applied = restart::apply(world, &saved.world, restored);
-        // The processes of a decomposed run go on only if every one restored its state.
-        if let Some(ranks) = world.get_resource::<grist_core::ranks::Ranks>()
-            && ranks.any(applied.is_err())
-            && applied.is_ok()
-        {
-            let m = "another process could not restore the restart file";
-            return Err(SimError::config("restart", m).into());
-        }
-        applied?;
-        Ok(runner)
-    }
-
-    /// Stops the run after the step during which `flag` becomes true, writing a restart file
-    /// first (the `Restart` system's, or `interrupted.restart` in the output folder).
-    pub fn interrupt_on(&mut self, flag: std::sync::Arc<std::sync::atomic::AtomicBool>) {
-        self.interrupt = Some(flag);
-    }
-
-    /// After a step: the interrupted run's restart file and error, if the flag is set.
-    fn check_interrupt(&mut self, stage: usize, done: u64) -> Result<(), SimError> {
-        let Some(flag) = &self.interrupt else {
-            return Ok(());
-        };
-        let raised = flag.load(std::sync::atomic::Ordering::SeqCst);
-        // The processes of a decomposed run stop together when any of them got the signal.
-        let raised = match self.ranks() {
-            Some(r) => r.any(raised),
-            None => raised,
-        };
-        if !raised {
-            return Ok(());
-        }
-        let world = self.sim.world();
-        let path = world
-            .get_resource::<restart::PeriodicRestart>()
-            .map_or_else(
-                || self.loaded.plan.out_dir.join("interrupted.restart"),
-                |p| p.path.clone(),
-            );
-        let step = world.resource::<grist_core::SimClock>().step;
-        self.write_restart(&path, stage, done)?;
-        Err(SimError::Interrupted {
-            step,
-            restart: path.display().to_string(),
-        })
-    }
-
-    /// Writes a restart file at `path` that continues at stage `stage` with `done` of its
-    /// steps done.
-    fn write_restart(&mut self, path: &Path, stage: usize, done: u64) -> Result<(), SimError> {
-        let world = self.sim.world_mut();
-        let saved = restart::Restart {
-            scenario_file: self.loaded.file.clone(),
-            scenario_text: self.loaded.text.clone(),
-            out_dir: self.loaded.plan.out_dir.clone(),
-            stage,
-            done,
-            world: restart::capture(world)?,
-        };
-        // A decomposed run's restart file is written once, by rank 0 (every process took
-        // part in gathering it).
-        let root = (world.get_resource::<grist_core::ranks::Ranks>()).is_none_or(|r| r.is_root());
-        if root {
-            grist_io::write_atomic(path, &restart::to_bytes(&saved)?)?;
-        }
-        world.resource_mut::<OutputFiles>().record(path);
-        self.last_restart = Some(path.to_path_buf());
-        Ok(())
-    }
-
-    /// After the step that left the run at stage `stage` with `done` of its steps done:
-    /// writes the periodic restart, ends a replay at its step, stops on a signal. `Ok(true)`
-    /// ends the run.
-    fn after_step(&mut self, stage: usize, done: u64) -> Result<bool, SimError> {
-        self.periodic_restart(stage, done)?;
-        if self.replay_done(stage, done)? {
-            return Ok(true);
-        }
-        self.check_interrupt(stage, done)?;
-        Ok(false)
-    }
-
-    /// A replay that has reached its step writes its restart file; `Ok(true)` ends it.
-    fn replay_done(&mut self, stage: usize, done: u64) -> Result<bool, SimError> {
-        let Some((step, path)) = self.stop_at.clone() else {
-            return Ok(false);
-        };
-        if self.sim.clock().step != step {
-            return Ok(false);
-        }
-        self.write_restart(&path, stage, done)?;
-        Ok(true)
-    }
-
-    /// After `cause` (a non-finite value at step `n`): rebuilds the run from its newest
-    /// restart file, or from the start, replays it to step `n − 1` in a scratch folder and
-    /// writes [`LAST_GOOD_RESTART`] of that step into the output folder. A run is
-    /// deterministic, so the replay reproduces the good steps to the bit; it costs the steps
-    /// since the newest restart file (a `Restart` system bounds it). If the replay fails, the
-    /// run's error is returned with the reason as a warning.
-    fn save_last_good(&mut self, cause: SimError) -> SimError {
-        let SimError::NonFinite { step, .. } = cause else {
-            return cause;
-        };
-        if self.ranks().is_some() {
-            return cause;
-        }
-        let out = self.loaded.plan.out_dir.clone();
-        let path = out.join(LAST_GOOD_RESTART);
-        match self.replay_to(step - 1, &path) {
-            Ok(()) => {
-                self.sim
-                    .world_mut()
-                    .resource_mut::<OutputFiles>()
-                    .record(&path);
-                SimError::Saved {
-                    cause: Box::new(cause),
-                    step: step - 1,
-                    restart: path.display().to_string(),
-                }
-            }
-            Err(e) => {
-                self.sim
-                    .world_mut()
-                    .resource_mut::<grist_core::SimStatus>()
-                    .warnings
-                    .push(format!("the last good step was not saved: {e}"));
-                cause
-            }
-        }
-    }
-
-    /// Replays this run to `step` in a scratch folder and writes the restart file `path`.
-    fn replay_to(&mut self, step: u64, path: &Path) -> Result<(), RunError> {
-        let out = self.loaded.plan.out_dir.clone();
-        let scratch = out.join(".replay");
-        let _ = std::fs::remove_dir_all(&scratch);
-        let mut replay = match &self.last_restart {
-            Some(file) => {
-                Self::resume_with(file, Some(&scratch), self.threads, &self.loaded.kinds)?
-            }
-            None => {
-                let loaded = crate::load_str_with(
-                    &self.loaded.file,
-                    &self.loaded.text,
-                    Some(&scratch),
-                    &self.loaded.kinds,
-                )?;
-                let mut replay = Self::new(loaded, self.threads)?;
-                std::fs::create_dir_all(&scratch)
-                    .map_err(|e| grist_io::atomic::output_error(&scratch, e))?;
-                replay.sim.world_mut().resource_mut::<OutputFiles>().root = scratch.clone();
-                replay
-            }
-        };
-        // The restart file continues in this run's folder, not the scratch one.
-        replay.loaded.plan.out_dir = out;
-        replay.stop_at = Some((step, path.to_path_buf()));
-        let result = replay.stages(&mut Silent);
-        let _ = std::fs::remove_dir_all(&scratch);
-        result?;
-        // The last good step has its row in this run's table.
-        grist_io::thermo::append_row_of(replay.sim.world_mut(), self.sim.world_mut());
-        if replay.sim.clock().step != step {
-            return Err(SimError::config(
-                "restart",
-                format!(
-                    "the replay ended at step {} before step {step}",
-                    replay.sim.clock().step
-                ),
-            )
-            .into());
-        }
-        Ok(())
     }
 
     /// Creates the output folder, writes the step-0 output, runs every stage in order and
@@ -471,12 +209,19 @@ impl Runner {
                     let limit = (system.as_str(), *max_steps);
                     self.run_until(index, skip, limit, &mut tally, progress)?
                 }
-                Resolved::SaveState { source, path } => self.save_state(source, path)?,
+                Resolved::SaveState { source, path } => {
+                    let saved = self.save_state(source, path);
+                    self.agreed(saved)?
+                }
                 Resolved::WriteParticles(path) => {
                     let groups = &self.loaded.plan.groups;
                     let world = self.sim.world_mut();
-                    grist_io::particles_csv::write_particles_csv(world, groups, path)?;
-                    world.resource_mut::<OutputFiles>().record(path);
+                    let written = grist_io::particles_csv::write_particles_csv(world, groups, path);
+                    self.agreed(written)?;
+                    self.sim
+                        .world_mut()
+                        .resource_mut::<OutputFiles>()
+                        .record(path);
                     false
                 }
                 Resolved::WriteRestart(path) => {
@@ -555,17 +300,41 @@ impl Runner {
         Ok(false)
     }
 
-    /// The `SaveState` stage: the time averages of `source` to `path`.
+    /// The `SaveState` stage: the time averages of `source` to `path` (every process of a
+    /// decomposed run holds the same averages; rank 0 writes them).
     fn save_state(&mut self, source: &str, path: &Path) -> Result<bool, SimError> {
         let world = self.sim.world_mut();
+        let root = (world.get_resource::<grist_core::ranks::Ranks>()).is_none_or(|r| r.is_root());
         let mut q = world.query::<&grist_euler::EulerField>();
         let field = q
             .iter(world)
             .find(|f| f.config.id == *source)
             .ok_or_else(|| SimError::config("stages.source", format!("no system `{source}`")))?;
-        grist_io::state::save_state(field, path)?;
+        if root {
+            grist_io::state::save_state(field, path)?;
+        }
         world.resource_mut::<OutputFiles>().record(path);
         Ok(false)
+    }
+
+    /// `result` of a stage, agreed by the processes of a decomposed run (a collective): an
+    /// error on any process (a write on rank 0) becomes every process's, so that none steps on
+    /// alone. One process: `result` itself.
+    fn agreed<T>(&mut self, result: Result<T, SimError>) -> Result<T, SimError> {
+        let world = self.sim.world_mut();
+        if !world.contains_resource::<grist_core::ranks::Ranks>() {
+            return result;
+        }
+        if let Err(e) = &result {
+            world
+                .resource_mut::<grist_core::SimStatus>()
+                .fail(e.clone());
+        }
+        grist_core::simulation::agree_on_status(world);
+        match &world.resource::<grist_core::SimStatus>().error {
+            Some(e) => Err(e.clone()),
+            None => result,
+        }
     }
 
     /// The `SetGroup` stage: every particle in `region` joins `group`.
@@ -581,24 +350,6 @@ impl Runner {
             }
         }
         false
-    }
-
-    /// Writes the periodic restart file (a `Restart` system) when its interval divides the
-    /// step just taken; `stage` and `done` say where a resumed run continues.
-    fn periodic_restart(&mut self, stage: usize, done: u64) -> Result<(), SimError> {
-        let world = self.sim.world();
-        let Some(p) = world.get_resource::<restart::PeriodicRestart>() else {
-            return Ok(());
-        };
-        if !world
-            .resource::<grist_core::SimClock>()
-            .step
-            .is_multiple_of(p.every)
-        {
-            return Ok(());
-        }
-        let path = p.path.clone();
-        self.write_restart(&path, stage, done)
     }
 
     fn one_step(

@@ -23,6 +23,7 @@
 //! (at the book's 7 ms and 0.1 s, a fourteenth of it).
 
 use glam::DVec3;
+use grist_core::ranks::Ranks;
 use grist_euler::{EulerGrid, grid::CellFinder};
 
 use crate::target::TargetField;
@@ -149,14 +150,16 @@ impl DensityField {
     }
 
     /// Readies the correction for a step on `field`: sized to its grid, counted from
-    /// `particles` (`(position, radius)`, m) when there is no count of the step before
-    /// ([`DensityField::has_count`]), then updated ([`DensityField::update`]).
+    /// `particles` (`(position, radius)`, m; those of every process of `ranks`) when there is
+    /// no count of the step before ([`DensityField::has_count`]), then updated
+    /// ([`DensityField::update`]).
     pub fn prepare<I: Iterator<Item = (DVec3, f64)>>(
         &mut self,
         field: &TargetField,
         c: DensityCorrection,
         dt: f64,
         particles: impl FnOnce() -> I,
+        ranks: Option<&Ranks>,
     ) {
         if self.vf.len() != field.grid.len() {
             *self = DensityField::new(&field.grid);
@@ -164,6 +167,9 @@ impl DensityField {
         if !self.has_count() {
             let scale = DensityField::scale(field.grid.cell_volume());
             self.recount(&field.grid.finder(), scale, particles());
+            if let Some(ranks) = ranks {
+                ranks.sum_counts(&mut self.volume);
+            }
         }
         self.update(&field.grid, &field.filled, &field.vf, c, dt);
     }

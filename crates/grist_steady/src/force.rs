@@ -12,8 +12,9 @@ use bevy_ecs::prelude::*;
 use glam::{BVec3, DVec3};
 use grist_core::{
     Domain, Force, GlobalScalars, Group, Mass, ParticleId, Position, Radius, RngStream, SimClock,
-    SimError, SimPlugin, SimSeed, SimStatus, SimStep, Simulation, StateRegistry, StepKey,
-    StepSystems, Threads, Velocity, parallel::one_batch_per_thread,
+    SimError, SimPlugin, SimSeed, SimStartup, SimStatus, SimStep, Simulation, StartupSystems,
+    StateRegistry, StepKey, StepSystems, Threads, Velocity, parallel::one_batch_per_thread,
+    ranks::Ranks,
 };
 use grist_core::{PluginLabel, Region};
 use grist_euler::{
@@ -210,6 +211,13 @@ impl SteadyTarget {
 pub struct AddForcePlugin(pub AddForceConfig);
 
 impl SimPlugin for AddForcePlugin {
+    /// Across processes: each particle's force is its own, the density correction's count
+    /// is summed over the processes, the averaging gathers every process's samples. The
+    /// correlated walk is refused next to contacts there (`refuse_moving_fluctuations`).
+    fn across_ranks(&self) -> bool {
+        true
+    }
+
     fn label(&self) -> PluginLabel {
         PluginLabel::of::<Self>().with_id(&self.0.id)
     }
@@ -254,6 +262,12 @@ impl SimPlugin for AddForcePlugin {
                 StepSystems::PostForce,
                 (attach_fluctuations, force).chain(),
             );
+            let at = format!("{at}.random_walk");
+            sim.add_systems_in(
+                SimStartup,
+                StartupSystems::Finish,
+                move |world: &mut World| refuse_moving_fluctuations(world, &at),
+            );
         } else {
             sim.add_systems_in(SimStep, StepSystems::PostForce, force);
         }
@@ -270,6 +284,20 @@ impl SimPlugin for AddForcePlugin {
             );
         }
         Ok(())
+    }
+}
+
+/// A decomposed run with contacts moves particles between processes with their DEM
+/// components only, so a correlated walk's [`Fluctuation`] would be lost on the way: refused
+/// there, naming `at` (`…random_walk`). Without contacts particles never move between
+/// processes (`grist_dem::share`).
+fn refuse_moving_fluctuations(world: &mut World, at: &str) {
+    let ranked = world.contains_resource::<Ranks>();
+    if ranked && world.contains_resource::<grist_dem::ContactState>() {
+        world.resource_mut::<SimStatus>().fail(SimError::config(
+            at,
+            "`Correlated` does not run across processes next to `Contacts` yet (run it without mpirun, or without contacts)",
+        ));
     }
 }
 
@@ -361,8 +389,9 @@ pub fn apply_steady_force(
     mut targets: Query<&mut SteadyTarget>,
     fields: Query<&EulerField>,
     mut status: ResMut<SimStatus>,
-    (threads, domain): (Res<Threads>, Res<Domain>),
+    (threads, domain, ranks): (Res<Threads>, Res<Domain>, Option<Res<Ranks>>),
 ) {
+    let ranks = ranks.as_deref();
     let Ok(mut target) = targets.get_mut(owner) else {
         return;
     };
@@ -396,7 +425,7 @@ pub fn apply_steady_force(
     };
     let density = &mut target.density;
     if let Some(d) = c.density {
-        density.prepare(field, d, dt, counted);
+        density.prepare(field, d, dt, counted, ranks);
     }
     let (drift, mut count) = density.drift_and_count(scale);
     let mut shared = StepForce::new(field, c, (seed.0, clock.step), dt);
@@ -419,6 +448,10 @@ pub fn apply_steady_force(
     if force_pass(&mut particles, parallel, force, counting) {
         // The same count as the serial pass's, in fixed point.
         count.all(&finder, counted());
+    }
+    if let (Some(ranks), Some(_)) = (ranks, c.density) {
+        // Every process's particles, so that the count of the step before is the whole bed's.
+        ranks.sum_counts(&mut target.density.volume);
     }
 }
 

@@ -7,7 +7,7 @@ use std::collections::HashMap;
 
 use bevy_ecs::{entity::Entity, world::World};
 use glam::DVec3;
-use grist_core::{ParticleId, SaveState, SimError, saved::Unfit};
+use grist_core::{ParticleId, SaveState, SimError, ranks::Ranks, saved::Unfit};
 use grist_euler::{Convergence, EulerField, EulerGrid};
 use serde::{Deserialize, Serialize};
 
@@ -115,7 +115,8 @@ fn fits(f: &TargetField) -> bool {
         })
 }
 
-/// The [`SaveState`] of the particles' [`Fluctuation`]s: `(particle id, η)`, in table order.
+/// The [`SaveState`] of the particles' [`Fluctuation`]s: `(particle id, η)`, in id order,
+/// every process's in a decomposed run.
 pub(crate) struct FluctuationState;
 
 impl SaveState for FluctuationState {
@@ -123,7 +124,12 @@ impl SaveState for FluctuationState {
 
     fn save(&self, world: &mut World) -> Result<Self::Saved, Unfit> {
         let mut q = world.query::<(&ParticleId, &Fluctuation)>();
-        Ok(q.iter(world).map(|(id, eta)| (id.0, eta.0)).collect())
+        let mut mine: Vec<(u64, DVec3)> = q.iter(world).map(|(id, eta)| (id.0, eta.0)).collect();
+        if let Some(ranks) = world.get_resource::<Ranks>() {
+            mine = gather_fluctuations(ranks, &mine);
+        }
+        mine.sort_unstable_by_key(|&(id, _)| id);
+        Ok(mine)
     }
 
     fn restore(&self, world: &mut World, saved: Self::Saved) -> Result<(), SimError> {
@@ -139,4 +145,16 @@ impl SaveState for FluctuationState {
         }
         Ok(())
     }
+}
+
+/// Every process's `(id, η)` (a collective): 4 words a particle.
+fn gather_fluctuations(ranks: &Ranks, mine: &[(u64, DVec3)]) -> Vec<(u64, DVec3)> {
+    let words: Vec<u64> = (mine.iter())
+        .flat_map(|(id, eta)| std::iter::once(*id).chain(eta.to_array().map(f64::to_bits)))
+        .collect();
+    let all = ranks.gather_words(&words);
+    let eta = |w: &[u64]| DVec3::from_array([w[1], w[2], w[3]].map(f64::from_bits));
+    (all.iter().flat_map(|w| w.chunks_exact(4)))
+        .map(|w| (w[0], eta(w)))
+        .collect()
 }
