@@ -2,6 +2,7 @@
 # The decomposed run under mpirun (issue 19): builds `grist` with the `mpi` feature and checks
 #  - the settle bed (tests/mpi/settle.ron) on 1, 2, 3 and 4 processes, on chosen and given
 #    brick grids (periodic x and y split too), gives the one-process state hash and thermo.csv;
+#  - so does the periodic chute (tests/mpi/chute.ron), its flow crossing the periodic boundary;
 #  - so do the shortened drum pipeline (tests/mpi/drum_sample.ron, drum_extrapolate.ron) and
 #    the settle bed without contacts, with the same state file, bed CSV and Euler dumps;
 #  - restart files written on 2 processes (settle, drum, extrapolation) resume on 1 and on 3
@@ -40,13 +41,30 @@ for case in "1 -" "2 -" "3 -" "4 -" "2 2x1x1" "4 2x2x1" "3 1x1x3" "4 1x2x2"; do
     echo "$n processes ($grid): the same state hash and thermo.csv"
 done
 
+# The periodic chute (tests/mpi/chute.ron): the flowing bed crosses the periodic boundary in
+# x from the last brick into the first, on bricks along x and on a 2x2 grid.
+chute="$PWD/tests/mpi/chute.ron"
+"$grist" run "$chute" --out "$work/chute-one" --quiet --threads 1 2>/dev/null
+for case in "2 2x1x1" "3 3x1x1" "4 2x2x1" "4 -"; do
+    read -r n grid <<<"$case"
+    procs=()
+    [ "$grid" != "-" ] && procs=(--procs "$grid")
+    out="$work/chute-np$n-$grid"
+    mpi "$n" "$grist" run "$chute" --out "$out" --quiet --threads 1 "${procs[@]}" 2>/dev/null
+    if [ "$(hash_of "$out")" != "$(hash_of "$work/chute-one")" ] || ! diff -q <(thermo_of "$work/chute-one") <(thermo_of "$out") >/dev/null; then
+        echo "FAIL: the chute on $n processes ($grid): $(hash_of "$out")" >&2
+        exit 1
+    fi
+done
+echo "the chute on 2 to 4 processes (2x1x1 3x1x1 2x2x1 chosen): the same state hash and thermo.csv"
+
 # Everything above the DEM core: the rotating drum sampled until its steady state converges
 # (Euler averaging, steady-state detection, RunUntil, SaveState, WriteParticles, both dumps),
 # and the extrapolation through a stored steady state (no contacts: the correlated walk, the
-# boundary force, the density correction, the own averaging, Mixing), and the settle bed
+# boundary force, the density correction, the own averaging, Mixing, Residence), and the settle bed
 # without contacts. Each on 1 to 4 processes gives the one-process state hash, thermo.csv
-# (every column but the wall time) and, where written, the same state file, bed and Euler
-# dumps to the byte.
+# (every column but the wall time) and, where written, the same state file, bed, Euler
+# dumps and residence CSV to the byte.
 nowall() { sed 's/,[^,]*$//' "$1/thermo.csv"; }
 same_run() {
     local name=$1 want=$2 got=$3
@@ -70,6 +88,7 @@ for fixture in drum_sample drum_extrapolate contact_free; do
     [ "$fixture" = contact_free ] && ron="$contact_free"
     files=()
     [ "$fixture" = drum_sample ] && files=(drum_steady.state drum_bed.csv euler)
+    [ "$fixture" = drum_extrapolate ] && files=(residence.csv)
     "$grist" run "$ron" --out "$work/$fixture-one" --quiet --threads 1 2>/dev/null
     for n in 1 2 3 4; do
         mpi "$n" "$grist" run "$ron" --out "$work/$fixture-np$n" --quiet --threads 1 2>/dev/null
@@ -110,6 +129,7 @@ echo "a restart file of 2 processes resumed on 1 and on 3: the uninterrupted run
 # the correlated walk's fluctuations and the density correction (the extrapolation).
 restart_case() {
     local name=$1 edit=$2 ron="$work/$1-restarting.ron"
+    shift 2
     sed -e "$edit" -e "s|\"\.\./\.\./assets|\"$PWD/assets|g" "tests/mpi/$name.ron" >"$ron"
     grep -q "WriteRestart" "$ron"
     "$grist" run "$ron" --out "$work/$name-rs1" --quiet --threads 1 2>/dev/null
@@ -117,12 +137,12 @@ restart_case() {
     "$grist" resume "$work/$name-rs2/mid.restart" --out "$work/$name-rs2to1" --quiet --threads 1 2>/dev/null
     mpi 3 "$grist" resume "$work/$name-rs2/mid.restart" --out "$work/$name-rs2to3" --quiet --threads 1 2>/dev/null
     for out in rs2 rs2to1 rs2to3; do
-        same_run "$name restarted ($out)" "$work/$name-rs1" "$work/$name-$out"
+        same_run "$name restarted ($out)" "$work/$name-rs1" "$work/$name-$out" "$@"
     done
     echo "$name: a restart file of 2 processes resumed on 1 and on 3: the uninterrupted run"
 }
 restart_case drum_sample 's|Run(time: 0.03),|Run(time: 0.03), Run(steps: 2000), WriteRestart(path: "mid.restart"),|'
-restart_case drum_extrapolate 's|Run(time: 1.4), // 200 steps|Run(steps: 100), WriteRestart(path: "mid.restart"), Run(steps: 100)|'
+restart_case drum_extrapolate 's|Run(time: 1.4), // 200 steps|Run(steps: 100), WriteRestart(path: "mid.restart"), Run(steps: 100)|' residence.csv
 
 # A write that fails on rank 0 only (thermo.csv is a folder): every process exits 1, the
 # message is printed once.

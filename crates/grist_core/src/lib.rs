@@ -10,6 +10,7 @@ pub mod exact_sum;
 pub mod memory;
 pub mod normal;
 pub mod parallel;
+pub mod phase_times;
 pub mod ranks;
 pub mod region;
 pub mod report;

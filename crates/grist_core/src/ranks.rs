@@ -65,18 +65,21 @@ pub struct Ranks {
     pub comm: Arc<dyn Comm>,
     /// Bricks along x, y and z (`--procs`), or `None` to choose from the domain's shape.
     pub grid: Option<[usize; 3]>,
-    /// What this process has sent through [`Ranks::all_gather`] and [`Ranks::all_to_all`].
+    /// What this process has sent through [`Ranks::all_gather`] and [`Ranks::all_to_all`],
+    /// and the time it spent in them.
     pub traffic: Arc<Traffic>,
 }
 
 /// Bytes and messages a process sent to the others (a message per non-empty buffer to each
-/// other rank).
+/// other rank), and the wall time it spent in the collectives.
 #[derive(Debug, Default)]
 pub struct Traffic {
     /// Bytes sent.
     pub bytes: std::sync::atomic::AtomicU64,
     /// Messages sent.
     pub messages: std::sync::atomic::AtomicU64,
+    /// Wall time inside the collectives, transfer and waiting for the others, ns.
+    pub nanos: std::sync::atomic::AtomicU64,
 }
 
 impl Traffic {
@@ -86,10 +89,25 @@ impl Traffic {
         self.messages.fetch_add(messages as u64, Relaxed);
     }
 
+    /// Runs the collective `f`, adding its wall time to [`Traffic::nanos`].
+    fn timed<T>(&self, f: impl FnOnce() -> T) -> T {
+        let start = std::time::Instant::now();
+        let out = f();
+        let nanos = u64::try_from(start.elapsed().as_nanos()).unwrap_or(u64::MAX);
+        self.nanos
+            .fetch_add(nanos, std::sync::atomic::Ordering::Relaxed);
+        out
+    }
+
     /// `(bytes, messages)` sent so far.
     pub fn totals(&self) -> (u64, u64) {
         use std::sync::atomic::Ordering::Relaxed;
         (self.bytes.load(Relaxed), self.messages.load(Relaxed))
+    }
+
+    /// Wall seconds spent in the collectives so far, s.
+    pub fn seconds(&self) -> f64 {
+        self.nanos.load(std::sync::atomic::Ordering::Relaxed) as f64 * 1e-9
     }
 }
 
@@ -117,7 +135,7 @@ impl Ranks {
     pub fn all_gather(&self, mine: &[u8]) -> Vec<Vec<u8>> {
         let others = self.size() - 1;
         self.traffic.add(mine.len() * others, others);
-        self.comm.all_gather(mine)
+        self.traffic.timed(|| self.comm.all_gather(mine))
     }
 
     /// [`Comm::all_to_all`], counted in [`Ranks::traffic`].
@@ -126,7 +144,7 @@ impl Ranks {
         let sent = (to.iter().enumerate()).filter(|(r, b)| *r != me && !b.is_empty());
         let (bytes, messages) = sent.fold((0, 0), |(b, m), (_, buf)| (b + buf.len(), m + 1));
         self.traffic.add(bytes, messages);
-        self.comm.all_to_all(to)
+        self.traffic.timed(|| self.comm.all_to_all(to))
     }
 
     /// This process's rank.

@@ -118,14 +118,16 @@ impl StepSystems {
     ];
 }
 
-/// A new [`SimStep`] schedule: single-threaded executor, ambiguity detection as an error, and
-/// the [`StepSystems`] chained.
+/// A new [`SimStep`] schedule: single-threaded executor, ambiguity detection as an error, the
+/// [`StepSystems`] chained, and the marks that time each phase
+/// ([`crate::phase_times::PhaseTimes`], a resource the world must hold).
 pub fn new_step_schedule() -> Schedule {
     let mut schedule = Schedule::new(SimStep);
     schedule.set_executor(SingleThreadedExecutor::new());
     schedule.set_build_settings(strict_settings());
     let [a, b, c, d, e, f, g, h, i, j] = StepSystems::ALL;
     schedule.configure_sets((a, b, c, d, e, f, g, h, i, j).chain());
+    crate::phase_times::add_phase_marks(&mut schedule);
     schedule
 }
 

@@ -150,6 +150,7 @@ impl SimulationBuilder {
         world.insert_resource(threads);
         world.init_resource::<SimStatus>();
         world.init_resource::<GlobalScalars>();
+        world.init_resource::<crate::phase_times::PhaseTimes>();
         if let Some(ranks) = self.ranks {
             world.insert_resource(ranks);
         }
@@ -439,9 +440,14 @@ pub fn state_hash(world: &mut World) -> u64 {
     h
 }
 
+/// The number of particles in `world`, of this process only in a decomposed run.
+pub fn local_particle_count(world: &mut World) -> usize {
+    world.query::<&ParticleId>().iter(world).count()
+}
+
 /// The number of particles in `world`, of every process in a decomposed run (a collective).
 pub fn particle_count(world: &mut World) -> usize {
-    let n = world.query::<&ParticleId>().iter(world).count();
+    let n = local_particle_count(world);
     match world.get_resource::<Ranks>() {
         Some(ranks) => ranks.sum_u64(n as u64) as usize,
         None => n,

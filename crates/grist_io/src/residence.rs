@@ -11,7 +11,7 @@ use grist_core::{
     GlobalScalars, Group, ParticleId, Position, SimClock, SimError, SimPlugin, SimStatus, SimStep,
     Simulation, StepSystems,
 };
-use grist_core::{PluginLabel, Region};
+use grist_core::{PluginLabel, Region, ranks::Ranks};
 
 use crate::{
     atomic::append_whole,
@@ -75,6 +75,12 @@ pub struct ResidenceRecorder {
 pub struct ResidencePlugin(pub ResidenceConfig);
 
 impl SimPlugin for ResidencePlugin {
+    /// Across processes: every process applies every process's tags and exits
+    /// ([`record_residence`]); rank 0 writes the CSV.
+    fn across_ranks(&self) -> bool {
+        true
+    }
+
     fn label(&self) -> PluginLabel {
         PluginLabel::of::<Self>().with_id(&self.0.id)
     }
@@ -114,40 +120,33 @@ impl SimPlugin for ResidencePlugin {
     }
 }
 
-/// The tagging and timing of the recorder `owner`.
+/// The tagging and timing of the recorder `owner`. In a decomposed run every process finds
+/// the events of its own particles, and every process applies every process's events, so
+/// the tagged set, the exits and their sums are the same everywhere, as on one process.
 pub fn record_residence(
     In(owner): In<Entity>,
     clock: Res<SimClock>,
     particles: Query<(&ParticleId, &Position, Option<&Group>)>,
     mut recorders: Query<&mut ResidenceRecorder>,
     mut scalars: ResMut<GlobalScalars>,
+    ranks: Option<Res<Ranks>>,
 ) {
     let Ok(mut r) = recorders.get_mut(owner) else {
         return;
     };
     let r = &mut *r;
+    let (mut tags, mut exits) = events(r, &particles);
+    if let Some(ranks) = ranks {
+        (tags, exits) = gather_events(&ranks, &tags, &exits);
+    }
     let t = clock.time();
+    for id in tags {
+        r.tagged.insert(id, t);
+    }
     let start = r.pending.len();
-    for (id, x, g) in &particles {
-        if r.config
-            .group
-            .is_some_and(|want| g.copied().unwrap_or_default() != want)
-        {
-            continue;
-        }
-        match r.tagged.get(&id.0) {
-            Some(&t_in) if r.config.outlet.contains(x.0) => {
-                r.tagged.remove(&id.0);
-                r.pending.push(Exit {
-                    id: id.0,
-                    t_in,
-                    t_out: t,
-                });
-            }
-            None if r.config.inlet.contains(x.0) => {
-                r.tagged.insert(id.0, t);
-            }
-            _ => {}
+    for id in exits {
+        if let Some(t_in) = r.tagged.remove(&id) {
+            r.pending.push(Exit { id, t_in, t_out: t });
         }
     }
     // Rows of one step in id order, whatever the order of the query.
@@ -162,15 +161,60 @@ pub fn record_residence(
     }
 }
 
+/// The ids of the particles of `particles` that `r` tags this step (untagged, in the inlet)
+/// and that exit (tagged, in the outlet).
+fn events(
+    r: &ResidenceRecorder,
+    particles: &Query<(&ParticleId, &Position, Option<&Group>)>,
+) -> (Vec<u64>, Vec<u64>) {
+    let (mut tags, mut exits) = (Vec::new(), Vec::new());
+    for (id, x, g) in particles {
+        if r.config
+            .group
+            .is_some_and(|want| g.copied().unwrap_or_default() != want)
+        {
+            continue;
+        }
+        match r.tagged.contains_key(&id.0) {
+            true if r.config.outlet.contains(x.0) => exits.push(id.0),
+            false if r.config.inlet.contains(x.0) => tags.push(id.0),
+            _ => {}
+        }
+    }
+    (tags, exits)
+}
+
+/// Every process's tags and exits (a collective): `[tag count, tags.., exits..]` from each.
+fn gather_events(ranks: &Ranks, tags: &[u64], exits: &[u64]) -> (Vec<u64>, Vec<u64>) {
+    let mut mine = Vec::with_capacity(1 + tags.len() + exits.len());
+    mine.push(tags.len() as u64);
+    mine.extend_from_slice(tags);
+    mine.extend_from_slice(exits);
+    let (mut all_tags, mut all_exits) = (Vec::new(), Vec::new());
+    for w in ranks.gather_words(&mine) {
+        let n = 1 + w[0] as usize;
+        all_tags.extend_from_slice(&w[1..n]);
+        all_exits.extend_from_slice(&w[n..]);
+    }
+    (all_tags, all_exits)
+}
+
 /// Appends the pending exits of `owner` (and, the first time, the header) with one write.
 fn write_exits(world: &mut World, owner: Entity) {
     if world.resource::<SimStatus>().error.is_some() {
         return;
     }
+    let root = (world.get_resource::<Ranks>()).is_none_or(|r| r.is_root());
     let Some(mut r) = world.get_mut::<ResidenceRecorder>(owner) else {
         return;
     };
     if r.rows_written && r.pending.is_empty() {
+        return;
+    }
+    if !root {
+        // Rank 0 writes every process's exits.
+        r.pending.clear();
+        r.rows_written = true;
         return;
     }
     let mut text = String::new();

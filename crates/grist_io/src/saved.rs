@@ -67,7 +67,12 @@ impl SaveState for ResidenceState {
         r.exits = s.exits;
         r.total_time = s.total_time;
         r.rows_written = s.rows_written;
-        write_atomic(&r.config.path, s.text.as_bytes())
+        let path = r.config.path.clone();
+        // A decomposed run's CSV is rank 0's to write.
+        if (world.get_resource::<grist_core::ranks::Ranks>()).is_some_and(|r| !r.is_root()) {
+            return Ok(());
+        }
+        write_atomic(&path, s.text.as_bytes())
     }
 }
 

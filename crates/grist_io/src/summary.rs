@@ -42,7 +42,7 @@ pub struct Summary {
 }
 
 /// One process of a decomposed run, at its end.
-#[derive(Clone, Copy, Debug, Serialize, PartialEq, Eq)]
+#[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct ProcessLoad {
     /// Particles it owns.
     pub particles: u64,
@@ -52,6 +52,26 @@ pub struct ProcessLoad {
     pub bytes_sent: u64,
     /// Messages it sent to the other processes over the run.
     pub messages_sent: u64,
+    /// Wall time it spent in each phase of the step (`Force`, ...), in timestep order, s.
+    pub phase_seconds: PhaseSeconds,
+    /// Wall time it spent in the collectives (sending, receiving and waiting for the other
+    /// processes), of any phase or between the steps, s.
+    pub communication_seconds: f64,
+}
+
+/// Seconds per phase, serialised as a JSON object in timestep order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PhaseSeconds(pub Vec<(String, f64)>);
+
+impl Serialize for PhaseSeconds {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = s.serialize_map(Some(self.0.len()))?;
+        for (phase, seconds) in &self.0 {
+            map.serialize_entry(phase, seconds)?;
+        }
+        map.end()
+    }
 }
 
 impl Summary {

@@ -139,7 +139,15 @@ impl Runner {
             })
             .sum();
         let steps_before = self.sim.clock().step;
-        progress.start(total, self.sim.particle_count());
+        // A decomposed run resumed holds the whole restored bed on every process until its
+        // first step makes each process's part.
+        let particles = match (self.start, self.ranks()) {
+            (Some(_), Some(_)) => {
+                grist_core::simulation::local_particle_count(self.sim.world_mut())
+            }
+            _ => self.sim.particle_count(),
+        };
+        progress.start(total, particles);
         let result = self.stages(progress).map_err(|e| {
             // The last completed step has its row; a step that met a non-finite value did
             // not complete (its state is in `last_good.restart`).
@@ -408,8 +416,8 @@ impl Runner {
         }
     }
 
-    /// Each process's particles, ghosts and traffic, in rank order (a collective of a
-    /// decomposed run; empty for one process).
+    /// Each process's particles, ghosts, traffic and phase times, in rank order (a collective
+    /// of a decomposed run; empty for one process).
     fn process_loads(&mut self) -> Vec<grist_io::summary::ProcessLoad> {
         let world = self.sim.world_mut();
         let Some(ranks) = world.get_resource::<grist_core::ranks::Ranks>().cloned() else {
@@ -417,21 +425,25 @@ impl Runner {
         };
         let ghosts = (world.get_resource::<grist_dem::contact::ranked::Halo>())
             .map_or(0, |h| h.ghosts() as u64);
-        let particles = world.query::<&grist_core::ParticleId>().iter(world).count() as u64;
+        let particles = grist_core::simulation::local_particle_count(world) as u64;
         let (bytes, messages) = ranks.traffic.totals();
-        let mine: Vec<u8> = [particles, ghosts, bytes, messages]
-            .iter()
-            .flat_map(|w| w.to_le_bytes())
-            .collect();
-        (ranks.all_gather(&mine).iter())
-            .map(|b| {
-                let w = grist_core::ranks::words_of(b);
-                grist_io::summary::ProcessLoad {
-                    particles: w[0],
-                    ghosts: w[1],
-                    bytes_sent: w[2],
-                    messages_sent: w[3],
-                }
+        let times = world.resource::<grist_core::phase_times::PhaseTimes>();
+        let mut mine = vec![particles, ghosts, bytes, messages];
+        mine.push(ranks.traffic.seconds().to_bits());
+        mine.extend(times.seconds.map(f64::to_bits));
+        let names: Vec<String> = times.named().map(|(name, _)| name).collect();
+        (ranks.gather_words(&mine).iter())
+            .map(|w| grist_io::summary::ProcessLoad {
+                particles: w[0],
+                ghosts: w[1],
+                bytes_sent: w[2],
+                messages_sent: w[3],
+                communication_seconds: f64::from_bits(w[4]),
+                phase_seconds: grist_io::summary::PhaseSeconds(
+                    (names.iter().cloned())
+                        .zip(w[5..].iter().map(|&b| f64::from_bits(b)))
+                        .collect(),
+                ),
             })
             .collect()
     }
