@@ -88,15 +88,33 @@ fn what_does_not_run_across_processes_is_refused_by_its_path() {
         "{e}"
     );
     assert!(e.contains("settle.ron:"), "no line:column in {e}");
-    let pour = text.replace(
-        "Pack(",
-        "Pour(region: Box(lo: (0.0, 0.0, 0.07), hi: (0.025, 0.025, 0.078)), rate: 1000.0, until: 0.01, radius: Constant(5e-4), material: \"bead\"),\n        Pack(",
+}
+
+/// A `Pour` on the decomposed path (tests/mpi/pour.ron: into a region that reaches into the
+/// packed bed) places the particles of the ordinary run, with their ids: the same bits.
+#[test]
+fn a_pour_on_the_decomposed_path_places_the_ordinary_runs_particles() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/mpi/pour.ron");
+    let text = std::fs::read_to_string(path).unwrap().replace(
+        "Run(steps: 600)",
+        "Run(steps: 200), WriteParticles(path: \"bed.csv\")",
     );
-    let e = refusal(&pour);
-    assert!(
-        e.contains("`Pour` does not run across processes yet"),
-        "{e}"
+    let (a, b) = (temp_dir("pour_one"), temp_dir("pour_alone"));
+    let one = Runner::new(load(&text, &a), 1)
+        .unwrap()
+        .run(&mut Silent)
+        .unwrap();
+    let mut runner = Runner::with_ranks(load(&text, &b), 1, alone()).unwrap();
+    let alone = runner.run(&mut Silent).unwrap();
+    assert_eq!(
+        one.summary.global_scalars["insert[1].inserted"],
+        Some(200.0)
     );
+    assert_eq!(alone.summary.state_hash, one.summary.state_hash);
+    let bed = |d: &Path| std::fs::read(d.join("bed.csv")).unwrap();
+    assert_eq!(bed(&b), bed(&a));
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
 }
 
 /// The correlated walk's fluctuations would not move with their particles between processes
@@ -124,4 +142,61 @@ fn a_correlated_walk_next_to_contacts_is_refused_across_processes() {
     assert!(e.contains("next to `Contacts`"), "{e}");
     assert!(e.contains("drum_extrapolate.ron:"), "no line:column in {e}");
     assert!(!out.exists(), "a refused run wrote {}", out.display());
+}
+
+/// A non-finite value in a decomposed run leaves `last_good.restart` of the step before,
+/// replayed on the same processes (from the start, and from a periodic restart file), and
+/// the file resumes, decomposed or not, to the run that never failed.
+#[test]
+fn a_non_finite_value_in_a_decomposed_run_leaves_the_last_good_step() {
+    let periodic = settle_text().replace(
+        "Gravity(g: (0.0, 0.0, -9.81)),",
+        "Gravity(g: (0.0, 0.0, -9.81)),\n        Restart(every: 100, path: \"periodic.restart\"),",
+    );
+    let whole = temp_dir("nan_whole");
+    let want = Runner::new(load(&periodic, &whole), 1)
+        .unwrap()
+        .run(&mut Silent)
+        .unwrap()
+        .summary
+        .state_hash;
+    for at in [60u64, 170] {
+        let out = temp_dir(&format!("nan{at}"));
+        let mut runner = Runner::with_ranks(load(&periodic, &out), 1, alone()).unwrap();
+        runner.sim.add_systems_in(
+            grist::core::SimStep,
+            grist::core::StepSystems::PostForce,
+            move |clock: bevy_ecs::system::Res<grist::core::SimClock>,
+                  mut q: bevy_ecs::system::Query<(
+                &grist::core::ParticleId,
+                &mut grist::core::Velocity,
+            )>| {
+                if clock.step == at {
+                    for (id, mut v) in &mut q {
+                        if id.0 == 5 {
+                            v.0.y = f64::NAN;
+                        }
+                    }
+                }
+            },
+        );
+        let e = runner.run(&mut Silent).unwrap_err();
+        let message = e.to_string();
+        assert!(
+            message.contains(&format!("non-finite at step {at}"))
+                && message.contains(&format!("last good step {} is saved in", at - 1)),
+            "{message}"
+        );
+        let file = out.join(grist::scenario::LAST_GOOD_RESTART);
+        assert!(!out.join(".replay").exists(), "scratch folder left behind");
+        let kinds = grist::scenario::Kinds::bundled();
+        for ranks in [None, Some(alone())] {
+            let resumed = out.join("resumed");
+            let mut again = Runner::resume_on(&file, Some(&resumed), 1, &kinds, ranks).unwrap();
+            let got = again.run(&mut Silent).unwrap().summary.state_hash;
+            assert_eq!(got, want, "fault at {at}");
+        }
+        let _ = std::fs::remove_dir_all(&out);
+    }
+    let _ = std::fs::remove_dir_all(&whole);
 }

@@ -2,12 +2,14 @@
 # The decomposed run under mpirun (issue 19): builds `grist` with the `mpi` feature and checks
 #  - the settle bed (tests/mpi/settle.ron) on 1, 2, 3 and 4 processes, on chosen and given
 #    brick grids (periodic x and y split too), gives the one-process state hash and thermo.csv;
-#  - so does the periodic chute (tests/mpi/chute.ron), its flow crossing the periodic boundary;
+#  - so do the periodic chute (tests/mpi/chute.ron), its flow crossing the periodic boundary,
+#    and a pour into a packed bed (tests/mpi/pour.ron);
 #  - so do the shortened drum pipeline (tests/mpi/drum_sample.ron, drum_extrapolate.ron) and
 #    the settle bed without contacts, with the same state file, bed CSV and Euler dumps;
-#  - restart files written on 2 processes (settle, drum, extrapolation) resume on 1 and on 3
+#  - restart files written on 2 processes (settle, drum, pour, extrapolation) resume on 1 and 3
 #    to the uninterrupted run;
 #  - a failed write on rank 0 stops every process with exit code 1 and one message;
+#  - a non-finite value on one process stops every process and leaves last_good.restart;
 #  - a process that dies makes mpirun end the others non-zero within 10 s.
 # Needs an MPI library and libclang (Debian: libopenmpi-dev openmpi-bin libclang-dev); CI
 # installs them (.ci/run). Run from the repository root: bash tests/mpi/run.sh
@@ -42,21 +44,26 @@ for case in "1 -" "2 -" "3 -" "4 -" "2 2x1x1" "4 2x2x1" "3 1x1x3" "4 1x2x2"; do
 done
 
 # The periodic chute (tests/mpi/chute.ron): the flowing bed crosses the periodic boundary in
-# x from the last brick into the first, on bricks along x and on a 2x2 grid.
-chute="$PWD/tests/mpi/chute.ron"
-"$grist" run "$chute" --out "$work/chute-one" --quiet --threads 1 2>/dev/null
-for case in "2 2x1x1" "3 3x1x1" "4 2x2x1" "4 -"; do
-    read -r n grid <<<"$case"
-    procs=()
-    [ "$grid" != "-" ] && procs=(--procs "$grid")
-    out="$work/chute-np$n-$grid"
-    mpi "$n" "$grist" run "$chute" --out "$out" --quiet --threads 1 "${procs[@]}" 2>/dev/null
-    if [ "$(hash_of "$out")" != "$(hash_of "$work/chute-one")" ] || ! diff -q <(thermo_of "$work/chute-one") <(thermo_of "$out") >/dev/null; then
-        echo "FAIL: the chute on $n processes ($grid): $(hash_of "$out")" >&2
-        exit 1
-    fi
+# x from the last brick into the first, on bricks along x and on a 2x2 grid. The pour
+# (tests/mpi/pour.ron): each pour's overlap test sees the beads of every process near its
+# region, and the poured beads take the one-process ids and places.
+grids() { [ "$1" = chute ] && echo "2:2x1x1 3:3x1x1 4:2x2x1 4:-" || echo "2:- 3:1x1x3 4:2x2x1 4:1x2x2"; }
+for fixture in chute pour; do
+    ron="$PWD/tests/mpi/$fixture.ron"
+    "$grist" run "$ron" --out "$work/$fixture-one" --quiet --threads 1 2>/dev/null
+    for case in $(grids $fixture); do
+        n=${case%%:*} grid=${case#*:}
+        procs=()
+        [ "$grid" != "-" ] && procs=(--procs "$grid")
+        out="$work/$fixture-np$n-$grid"
+        mpi "$n" "$grist" run "$ron" --out "$out" --quiet --threads 1 "${procs[@]}" 2>/dev/null
+        if [ "$(hash_of "$out")" != "$(hash_of "$work/$fixture-one")" ] || ! diff -q <(thermo_of "$work/$fixture-one") <(thermo_of "$out") >/dev/null; then
+            echo "FAIL: $fixture on $n processes ($grid): $(hash_of "$out")" >&2
+            exit 1
+        fi
+    done
+    echo "$fixture on 2 to 4 processes ($(grids $fixture)): the same state hash and thermo.csv"
 done
-echo "the chute on 2 to 4 processes (2x1x1 3x1x1 2x2x1 chosen): the same state hash and thermo.csv"
 
 # Everything above the DEM core: the rotating drum sampled until its steady state converges
 # (Euler averaging, steady-state detection, RunUntil, SaveState, WriteParticles, both dumps),
@@ -64,7 +71,8 @@ echo "the chute on 2 to 4 processes (2x1x1 3x1x1 2x2x1 chosen): the same state h
 # boundary force, the density correction, the own averaging, Mixing, Residence), and the settle bed
 # without contacts. Each on 1 to 4 processes gives the one-process state hash, thermo.csv
 # (every column but the wall time) and, where written, the same state file, bed, Euler
-# dumps and residence CSV to the byte.
+# dumps and residence CSV to the byte. Without contacts, a pour's beads go to the owners of
+# their ids.
 nowall() { sed 's/,[^,]*$//' "$1/thermo.csv"; }
 same_run() {
     local name=$1 want=$2 got=$3
@@ -83,9 +91,12 @@ same_run() {
 }
 contact_free="$work/contact_free.ron"
 grep -v "Contacts(" "$scenario" >"$contact_free"
-for fixture in drum_sample drum_extrapolate contact_free; do
+pour_free="$work/pour_free.ron"
+grep -v "Contacts(" tests/mpi/pour.ron >"$pour_free"
+for fixture in drum_sample drum_extrapolate contact_free pour_free; do
     ron="$PWD/tests/mpi/$fixture.ron"
     [ "$fixture" = contact_free ] && ron="$contact_free"
+    [ "$fixture" = pour_free ] && ron="$pour_free"
     files=()
     [ "$fixture" = drum_sample ] && files=(drum_steady.state drum_bed.csv euler)
     [ "$fixture" = drum_extrapolate ] && files=(residence.csv)
@@ -142,7 +153,42 @@ restart_case() {
     echo "$name: a restart file of 2 processes resumed on 1 and on 3: the uninterrupted run"
 }
 restart_case drum_sample 's|Run(time: 0.03),|Run(time: 0.03), Run(steps: 2000), WriteRestart(path: "mid.restart"),|'
+restart_case pour 's|Run(steps: 600)|Run(steps: 300), WriteRestart(path: "mid.restart"), Run(steps: 300)|'
 restart_case drum_extrapolate 's|Run(time: 1.4), // 200 steps|Run(steps: 100), WriteRestart(path: "mid.restart"), Run(steps: 100)|' residence.csv
+
+# A non-finite value on the one process that owns particle 5 (examples/nan_on_one_process.rs),
+# before any restart file (the replay starts from the scenario) and after a periodic one (the
+# replay resumes it): every process stops with exit 1, the message is printed once, and
+# last_good.restart, replayed on the same processes, resumes on 1 and on 3 processes to the
+# run that never failed.
+cargo build --profile test --features mpi --example nan_on_one_process
+nan="$PWD/target/debug/examples/nan_on_one_process"
+periodic="$work/periodic.ron"
+sed -e 's/Gravity(g: (0.0, 0.0, -9.81)),/&\n        Restart(every: 200, path: "periodic.restart"),/' "$scenario" >"$periodic"
+grep -q "Restart(every" "$periodic"
+for case in "$scenario 150" "$periodic 350"; do
+    read -r ron at <<<"$case"
+    out="$work/nan$at"
+    set +e
+    mpi 2 "$nan" "$ron" "$out" "$at" 2>"$work/nan_err"
+    code=$?
+    set -e
+    messages=$(grep -c "non-finite at step $at" "$work/nan_err" || true)
+    if [ "$code" -ne 1 ] || [ "$messages" -ne 1 ] || ! [ -f "$out/last_good.restart" ]; then
+        echo "FAIL: a non-finite value at step $at gave exit $code and $messages messages:" >&2
+        cat "$work/nan_err" >&2
+        exit 1
+    fi
+    "$grist" resume "$out/last_good.restart" --out "$out-to1" --quiet --threads 1 2>/dev/null
+    mpi 3 "$grist" resume "$out/last_good.restart" --out "$out-to3" --quiet --threads 1 2>/dev/null
+    for got in "$out-to1" "$out-to3"; do
+        if [ "$(hash_of "$got")" != "$(hash_of "$work/one")" ]; then
+            echo "FAIL: last_good.restart of step $((at - 1)) resumed: $(hash_of "$got")" >&2
+            exit 1
+        fi
+    done
+done
+echo "a non-finite value on one of 2 processes: exit 1, one message, last_good.restart resumes on 1 and 3"
 
 # A write that fails on rank 0 only (thermo.csv is a folder): every process exits 1, the
 # message is printed once.

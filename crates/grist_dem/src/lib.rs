@@ -29,15 +29,9 @@ pub use material::{Material, MaterialId, Materials};
 pub use remove::RemovePlugin;
 pub use wall::{Axis, Oscillation, Wall, WallShape, Walls};
 
-/// The parts of the DEM that do not run across processes yet: `Pour` (its overlap test sees
-/// only one process's particles) and mesh walls (their loads are not reduced yet).
-fn refuse_across_ranks(insert: &[Insert], walls: &[Wall]) -> Result<(), SimError> {
-    if let Some(k) = insert.iter().position(|i| matches!(i, Insert::Pour { .. })) {
-        return Err(SimError::config(
-            format!("insert[{k}]"),
-            "`Pour` does not run across processes yet (run it without mpirun, or on one process)",
-        ));
-    }
+/// The part of the DEM that does not run across processes yet: mesh walls (their loads are
+/// not reduced yet).
+fn refuse_across_ranks(walls: &[Wall]) -> Result<(), SimError> {
     if let Some(w) = walls
         .iter()
         .find(|w| matches!(w.shape, WallShape::Mesh { .. }))
@@ -75,7 +69,8 @@ pub struct DemPlugin {
 impl SimPlugin for DemPlugin {
     /// Across processes, every process inserts the same particles at startup and keeps its
     /// own: by brick at the first neighbour build with contacts, by id without
-    /// ([`share`]); `Pour` and mesh walls are refused there for now.
+    /// ([`share`]); a `Pour` draws the same particles everywhere and each process spawns its
+    /// own; mesh walls are refused there for now.
     fn across_ranks(&self) -> bool {
         true
     }
@@ -83,7 +78,7 @@ impl SimPlugin for DemPlugin {
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         self.materials.validate()?;
         if sim.world().contains_resource::<grist_core::ranks::Ranks>() {
-            refuse_across_ranks(&self.insert, &self.walls)?;
+            refuse_across_ranks(&self.walls)?;
         }
         let domain = *sim.world().resource::<grist_core::Domain>();
         for w in &self.walls {

@@ -151,10 +151,11 @@ impl Runner {
         let result = self.stages(progress).map_err(|e| {
             // The last completed step has its row; a step that met a non-finite value did
             // not complete (its state is in `last_good.restart`).
-            if !matches!(e, SimError::NonFinite { .. }) {
+            let non_finite = self.non_finite_step(&e);
+            if non_finite.is_none() {
                 grist_io::thermo::finish_row(self.sim.world_mut());
             }
-            self.save_last_good(e)
+            self.save_last_good(e, non_finite)
         });
         progress.finish();
         let time = self.sim.clock().time();

@@ -174,7 +174,7 @@ pub fn update_neighbors(
         || state.grid.is_none()
         || particles.p0().iter().len() != state.len();
     if !rebuild {
-        rebuild = gather(state, &particles.p0(), &domain, config.skin);
+        rebuild = gather(state, particles.p0(), &domain, config.skin);
     }
     if rebuild {
         rebuild_list(
@@ -243,9 +243,9 @@ fn rebuild_list(
 /// slot; returns whether any particle moved more than half the skin since the last build (or
 /// has no valid slot). Serial, in entity order: random-access `Query::get` by slot costs more
 /// than the scattered writes.
-fn gather(
+pub(crate) fn gather<'a>(
     state: &mut ContactState,
-    particles: &Query<(&ContactSlot, &Position, &Velocity, &Omega)>,
+    particles: impl IntoIterator<Item = (&'a ContactSlot, &'a Position, &'a Velocity, &'a Omega)>,
     domain: &Domain,
     skin: f64,
 ) -> bool {

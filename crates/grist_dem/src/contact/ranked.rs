@@ -111,30 +111,16 @@ pub fn update_neighbors_ranked(world: &mut World) {
 fn needs_rebuild(world: &mut World) -> bool {
     let skin = world.resource::<ContactConfig>().skin;
     let columns = world.resource::<Walls>().columns();
-    let image = world.resource::<Domain>().image();
+    let domain = *world.resource::<Domain>();
     let owned = world.resource::<Halo>().owned.len();
     let mut q = world.query::<(&ContactSlot, &Position, &Velocity, &Omega)>();
-    let count = q.iter(world).len();
-    let rows: Vec<(u32, DVec3, DVec3, DVec3)> = (q.iter(world))
-        .map(|(s, x, v, w)| (s.0, x.0, v.0, w.0))
-        .collect();
-    let mut state = world.resource_mut::<ContactState>();
-    if columns != state.n_walls || state.grid.is_none() || count != owned {
-        return true;
-    }
-    let n = state.len();
-    let half_skin_sq = 0.25 * skin * skin;
-    let mut moved = false;
-    for (s, x, v, w) in rows {
-        let s = s as usize;
-        if s >= n {
+    world.resource_scope(|world, mut state: Mut<ContactState>| {
+        let rows = q.iter(world);
+        if columns != state.n_walls || state.grid.is_none() || rows.len() != owned {
             return true;
         }
-        let b = &mut state.bodies[s];
-        (b.x, b.v, b.w) = (x, v, w);
-        moved |= image.apply(x - state.x_build[s]).length_squared() > half_skin_sq;
-    }
-    moved
+        super::gather(&mut state, rows, &domain, skin)
+    })
 }
 
 /// Sends the positions and velocities of the owned particles that are ghosts elsewhere and
@@ -281,6 +267,26 @@ fn rebuild_ranked(world: &mut World, ranks: &Ranks, first: bool) -> Result<(), S
         }
     }
     Ok(())
+}
+
+/// Whether this process keeps a particle that every process creates alike during the run
+/// (a pour) at `x` (m) with id `id`: on one process always; without contacts, the owner of
+/// its id ([`crate::share`]); with contacts, the owner of its brick (the bricks a resumed
+/// run has not localised yet are the ones it will choose).
+pub(crate) fn keeps_new(world: &World, x: DVec3, id: u64) -> bool {
+    let Some(ranks) = world.get_resource::<Ranks>() else {
+        return true;
+    };
+    if !world.contains_resource::<ContactState>() {
+        return crate::share::owns(id, ranks.rank(), ranks.size());
+    }
+    let domain = world.resource::<Domain>();
+    let chosen = world.get_resource::<Halo>().and_then(|h| h.bricks);
+    match chosen.map_or_else(|| choose_bricks(ranks, domain), Ok) {
+        Ok(bricks) => bricks.owner(domain.wrap(x)) == ranks.rank(),
+        // The neighbour phase fails on the same bricks; one process keeps the particle.
+        Err(_) => ranks.is_root(),
+    }
 }
 
 /// The bricks of `ranks` over `domain`: the grid given (`--procs`), or chosen.

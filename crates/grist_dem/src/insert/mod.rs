@@ -5,6 +5,7 @@ mod covered;
 pub mod memory;
 mod order;
 mod overlap;
+mod pour;
 pub mod radius;
 mod validate;
 
@@ -12,7 +13,7 @@ use bevy_ecs::prelude::*;
 use glam::DVec3;
 use grist_core::{
     CounterRng, Domain, Force, GlobalScalars, Group, Mass, Omega, ParticleId, Position, Radius,
-    RngStream, SimClock, SimError, SimSeed, SimStatus, Torque, Velocity,
+    RngStream, SimError, SimSeed, SimStatus, Torque, Velocity,
 };
 
 use crate::{
@@ -21,6 +22,7 @@ use crate::{
 };
 pub use grist_core::Region;
 use overlap::OverlapIndex;
+pub use pour::pour_particles;
 pub use radius::RadiusDistribution;
 
 /// One particle to create.
@@ -248,41 +250,50 @@ pub fn spawn_particle(world: &mut World, p: &ParticleSpec) -> Entity {
 /// than the bitmap costs to mark (which changes no answer either way).
 const COVER_FROM: u64 = 64;
 
-/// The particles already in the world, indexed for new spheres of `radius` drawn with centres
-/// in `region` (with the bitmap of covered centres when `cover`).
-fn existing_index<'d>(
-    world: &mut World,
+/// The centre and radius (m) of every particle of this process.
+fn particle_rows(world: &mut World) -> Vec<(DVec3, f64)> {
+    let mut q = world.query::<(&Position, &Radius)>();
+    q.iter(world).map(|(x, r)| (x.0, r.0)).collect()
+}
+
+/// Whether a particle at `x` of radius `r` may touch a new sphere of radius up to `reach`
+/// (m) with its centre in `region`: a new sphere's centre lies in the region's box, so a
+/// particle further from the box than `r + reach` cannot overlap one (along a periodic
+/// axis, every particle may).
+fn may_touch(domain: &Domain, region: &Region, reach: f64) -> impl Fn(DVec3, f64) -> bool {
+    let (lo, hi) = region.bounds();
+    let periodic = domain.periodic;
+    move |x, r| {
+        (0..3).all(|a| periodic[a] || (x[a] > lo[a] - r - reach && x[a] < hi[a] + r + reach))
+    }
+}
+
+/// The particles `rows` indexed for new spheres of `radius` drawn with centres in `region`
+/// (with the bitmap of covered centres when `cover`).
+fn index_of<'d>(
+    rows: Vec<(DVec3, f64)>,
     domain: &'d Domain,
     region: &Region,
     radius: &RadiusDistribution,
     cover: bool,
 ) -> OverlapIndex<'d> {
-    let mut q = world.query::<(&Position, &Radius)>();
-    let rows: Vec<(DVec3, f64)> = q.iter(world).map(|(x, r)| (x.0, r.0)).collect();
     let r_max = rows.iter().map(|p| p.1).fold(radius.max(), f64::max);
     let (lo, hi) = region.bounds();
     let mut index = OverlapIndex::new(domain, r_max);
     if cover {
         index = index.with_cover(lo, hi, radius.min());
     }
-    // A new sphere's centre lies in the region's box: a particle further from the box than
-    // its radius plus the largest new radius cannot overlap one (along a periodic axis,
-    // every particle is kept).
-    let reach = radius.max();
-    let may_touch = |x: DVec3, r: f64| {
-        (0..3).all(|a| domain.periodic[a] || (x[a] > lo[a] - r - reach && x[a] < hi[a] + r + reach))
-    };
-    for (x, r) in rows.into_iter().filter(|&(x, r)| may_touch(x, r)) {
+    let near = may_touch(domain, region, radius.max());
+    for (x, r) in rows.into_iter().filter(|&(x, r)| near(x, r)) {
         index.add(x, r);
     }
     index
 }
 
-/// Places up to `count` (or up to `volume` m³) particles from `template` in `region` by random
-/// sequential addition: each particle draws random centres until one does not overlap; the
-/// whole insertion may use `max_attempts` draws per requested particle (as LIGGGHTS
-/// `insert/pack maxattempt`). The particles are spawned (and numbered) in the order of
-/// their position, not of their placement. Returns how many were placed and their volume (m³).
+/// Places up to `count` (or up to `volume` m³) particles from `template` in `region`, clear
+/// of the particles already in the world, by random sequential addition ([`draw_random`]).
+/// The particles are spawned (and numbered) in the order of their position, not of their
+/// placement. Returns how many were placed and their volume (m³).
 fn place_random(
     world: &mut World,
     rng: &mut CounterRng,
@@ -293,10 +304,49 @@ fn place_random(
     max_attempts: usize,
 ) -> (u64, f64) {
     let domain = *world.resource::<Domain>();
+    let rows = particle_rows(world);
+    let want = Wanted {
+        count,
+        volume,
+        max_attempts,
+    };
+    let (spots, placed_volume) = draw_random(rows, &domain, rng, region, template, want);
+    for &(x, r) in &spots {
+        spawn_particle(world, &template.particle(x, r));
+    }
+    (spots.len() as u64, placed_volume)
+}
+
+/// How many particles an insertion asks for: up to `count`, or up to `volume` (m³), in at
+/// most `max_attempts` draws per requested particle.
+#[derive(Clone, Copy, Debug)]
+struct Wanted {
+    count: Option<u64>,
+    volume: Option<f64>,
+    max_attempts: usize,
+}
+
+/// Random sequential addition in `region`, clear of the spheres `existing`: each particle
+/// draws random centres until one does not overlap; the whole insertion may use
+/// `max_attempts` draws per requested particle (as LIGGGHTS `insert/pack maxattempt`).
+/// Returns the centres and radii (m) in the order of their position, and their volume (m³).
+fn draw_random(
+    existing: Vec<(DVec3, f64)>,
+    domain: &Domain,
+    rng: &mut CounterRng,
+    region: &Region,
+    template: &Template,
+    want: Wanted,
+) -> (Vec<(DVec3, f64)>, f64) {
+    let Wanted {
+        count,
+        volume,
+        max_attempts,
+    } = want;
     let requested = count
         .unwrap_or_else(|| (volume.unwrap_or(0.0) / template.radius.mean_volume()).ceil() as u64);
     let cover = requested >= COVER_FROM;
-    let mut index = existing_index(world, &domain, region, &template.radius, cover);
+    let mut index = index_of(existing, domain, region, &template.radius, cover);
     let mut budget = requested.saturating_mul(max_attempts as u64);
     let (mut placed, mut placed_volume) = (0u64, 0.0);
     let mut spots = Vec::new();
@@ -320,10 +370,7 @@ fn place_random(
         placed_volume += 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
     }
     order::sort_by_bin(&mut spots, region.bounds().0, 2.0 * template.radius.max());
-    for (x, r) in spots {
-        spawn_particle(world, &template.particle(x, r));
-    }
-    (placed, placed_volume)
+    (spots, placed_volume)
 }
 
 /// Startup insertion: runs every non-pour command in order. The first that fails stops the
@@ -464,43 +511,4 @@ fn insert_list(world: &mut World, k: usize, list: &[ParticleSpec]) -> Result<(),
         spawn_particle(world, p);
     }
     Ok(())
-}
-
-/// Pours the particles due by now for every `Pour` command (neighbour phase, before the
-/// neighbour update).
-pub fn pour_particles(world: &mut World) {
-    let clock = *world.resource::<SimClock>();
-    let seed = world.resource::<SimSeed>().0;
-    let commands = world.resource::<Insertions>().commands.len();
-    for k in 0..commands {
-        // Only a pour that is due is copied out (the list may hold a whole packing).
-        let (region, template, wanted, scalar) = {
-            let ins = world.resource::<Insertions>();
-            let Insert::Pour {
-                region,
-                rate,
-                until,
-                template,
-            } = &ins.commands[k]
-            else {
-                continue;
-            };
-            let due = (rate * clock.time().min(*until)).floor() as u64;
-            let done = ins.poured[k];
-            if due <= done {
-                continue;
-            }
-            (region.clone(), template.clone(), due - done, ins.scalars[k])
-        };
-        let mut rng = CounterRng::new(seed, k as u64, clock.step, RngStream::Pour);
-        let (placed, _) = place_random(world, &mut rng, &region, &template, Some(wanted), None, 50);
-        let total = {
-            let mut ins = world.resource_mut::<Insertions>();
-            ins.poured[k] += placed;
-            ins.poured[k]
-        };
-        if let Some(h) = scalar {
-            world.resource_mut::<GlobalScalars>().set(h, total as f64);
-        }
-    }
 }

@@ -190,19 +190,34 @@ impl Runner {
         Ok(true)
     }
 
-    /// After `cause` (a non-finite value at step `n`): rebuilds the run from its newest
-    /// restart file, or from the start, replays it to step `n − 1` in a scratch folder and
-    /// writes [`LAST_GOOD_RESTART`] of that step into the output folder. A run is
-    /// deterministic, so the replay reproduces the good steps to the bit; it costs the steps
-    /// since the newest restart file (a `Restart` system bounds it). If the replay fails, the
-    /// run's error is returned with the reason as a warning.
-    pub(super) fn save_last_good(&mut self, cause: SimError) -> SimError {
-        let SimError::NonFinite { step, .. } = cause else {
+    /// The step at which a non-finite value stopped the run, if one did: of this process's
+    /// error, or in a decomposed run of any process's (a collective: every process of a
+    /// decomposed run stops at the same step, with the error agreed).
+    pub(super) fn non_finite_step(&self, cause: &SimError) -> Option<u64> {
+        let mine = match cause {
+            SimError::NonFinite { step, .. } => Some(*step),
+            _ => None,
+        };
+        let Some(ranks) = self.ranks() else {
+            return mine;
+        };
+        // 0 for none, the step + 1 for a non-finite value.
+        let all = ranks.gather_words(&[mine.map_or(0, |s| s + 1)]);
+        all.iter().map(|w| w[0]).find(|&w| w > 0).map(|w| w - 1)
+    }
+
+    /// After `cause`, a non-finite value at step `n` (`non_finite`, on this process or, in a
+    /// decomposed run, on another): rebuilds the run from its newest restart file, or from
+    /// the start, replays it to step `n − 1` in a scratch folder and writes
+    /// [`LAST_GOOD_RESTART`] of that step into the output folder. A run is deterministic, so
+    /// the replay reproduces the good steps to the bit; it costs the steps since the newest
+    /// restart file (a `Restart` system bounds it). A decomposed run replays on the same
+    /// processes. If the replay fails, the run's error is returned with the reason as a
+    /// warning.
+    pub(super) fn save_last_good(&mut self, cause: SimError, non_finite: Option<u64>) -> SimError {
+        let Some(step) = non_finite else {
             return cause;
         };
-        if self.ranks().is_some() {
-            return cause;
-        }
         let out = self.loaded.plan.out_dir.clone();
         let path = out.join(LAST_GOOD_RESTART);
         match self.replay_to(step - 1, &path) {
@@ -228,35 +243,56 @@ impl Runner {
         }
     }
 
-    /// Replays this run to `step` in a scratch folder and writes the restart file `path`.
+    /// Replays this run to `step` in a scratch folder and writes the restart file `path`
+    /// (on the same processes, in a decomposed run).
     pub(super) fn replay_to(&mut self, step: u64, path: &Path) -> Result<(), RunError> {
         let out = self.loaded.plan.out_dir.clone();
         let scratch = out.join(".replay");
-        let _ = std::fs::remove_dir_all(&scratch);
+        let ranks = self.ranks().cloned();
+        // One process clears the scratch folder, before any writes into it.
+        let root = ranks.as_ref().is_none_or(|r| r.is_root());
+        if root {
+            let _ = std::fs::remove_dir_all(&scratch);
+        }
+        let together = || ranks.as_ref().map(|r| r.any(false));
+        together();
+        let result = self.replay_in(&scratch, step, path);
+        together();
+        if root {
+            let _ = std::fs::remove_dir_all(&scratch);
+        }
+        result
+    }
+
+    /// The replay of [`Runner::replay_to`], writing its outputs into `scratch`.
+    fn replay_in(&mut self, scratch: &Path, step: u64, path: &Path) -> Result<(), RunError> {
+        let out = self.loaded.plan.out_dir.clone();
+        let ranks = self.ranks().cloned();
         let mut replay = match &self.last_restart {
             Some(file) => {
-                Self::resume_with(file, Some(&scratch), self.threads, &self.loaded.kinds)?
+                Self::resume_on(file, Some(scratch), self.threads, &self.loaded.kinds, ranks)?
             }
             None => {
                 let loaded = crate::load_str_with(
                     &self.loaded.file,
                     &self.loaded.text,
-                    Some(&scratch),
+                    Some(scratch),
                     &self.loaded.kinds,
                 )?;
-                let mut replay = Self::new(loaded, self.threads)?;
-                std::fs::create_dir_all(&scratch)
-                    .map_err(|e| grist_io::atomic::output_error(&scratch, e))?;
-                replay.sim.world_mut().resource_mut::<OutputFiles>().root = scratch.clone();
+                let mut replay = match ranks {
+                    Some(r) => Self::with_ranks(loaded, self.threads, r)?,
+                    None => Self::new(loaded, self.threads)?,
+                };
+                std::fs::create_dir_all(scratch)
+                    .map_err(|e| grist_io::atomic::output_error(scratch, e))?;
+                replay.sim.world_mut().resource_mut::<OutputFiles>().root = scratch.to_path_buf();
                 replay
             }
         };
         // The restart file continues in this run's folder, not the scratch one.
         replay.loaded.plan.out_dir = out;
         replay.stop_at = Some((step, path.to_path_buf()));
-        let result = replay.stages(&mut Silent);
-        let _ = std::fs::remove_dir_all(&scratch);
-        result?;
+        replay.stages(&mut Silent)?;
         // The last good step has its row in this run's table.
         grist_io::thermo::append_row_of(replay.sim.world_mut(), self.sim.world_mut());
         if replay.sim.clock().step != step {
