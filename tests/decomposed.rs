@@ -78,20 +78,21 @@ fn refusal(text: &str) -> String {
 #[test]
 fn what_does_not_run_across_processes_is_refused_by_its_path() {
     let text = settle_text();
-    let inventory = text.replace(
+    let mesh_dump = text.replace(
         "Gravity(g: (0.0, 0.0, -9.81)),",
-        "Gravity(g: (0.0, 0.0, -9.81)),\n        Inventory(id: \"low\", region: Box(lo: (0.0, 0.0, 0.0), hi: (0.025, 0.025, 0.01))),",
+        "Gravity(g: (0.0, 0.0, -9.81)),\n        DumpMesh(every: 100),",
     );
-    let e = refusal(&inventory);
+    let e = refusal(&mesh_dump);
     assert!(
-        e.contains("`Inventory` does not run across processes yet"),
+        e.contains("`DumpMesh` does not run across processes yet"),
         "{e}"
     );
     assert!(e.contains("settle.ron:"), "no line:column in {e}");
 }
 
 /// A `Pour` on the decomposed path (tests/mpi/pour.ron: into a region that reaches into the
-/// packed bed) places the particles of the ordinary run, with their ids: the same bits.
+/// packed bed, next to an outlet and an inventory) places the particles of the ordinary run,
+/// with their ids, and removes and counts the same ones: the same bits and scalars.
 #[test]
 fn a_pour_on_the_decomposed_path_places_the_ordinary_runs_particles() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/mpi/pour.ron");
@@ -106,10 +107,17 @@ fn a_pour_on_the_decomposed_path_places_the_ordinary_runs_particles() {
         .unwrap();
     let mut runner = Runner::with_ranks(load(&text, &b), 1, alone()).unwrap();
     let alone = runner.run(&mut Silent).unwrap();
-    assert_eq!(
-        one.summary.global_scalars["insert[1].inserted"],
-        Some(200.0)
+    let scalars = &one.summary.global_scalars;
+    assert_eq!(scalars["insert[1].inserted"], Some(200.0));
+    assert!(
+        scalars["top.count"].is_some_and(|n| n > 10.0),
+        "{scalars:?}"
     );
+    assert!(
+        scalars["upper.count"].is_some_and(|n| n > 50.0),
+        "{scalars:?}"
+    );
+    assert_eq!(&alone.summary.global_scalars, scalars);
     assert_eq!(alone.summary.state_hash, one.summary.state_hash);
     let bed = |d: &Path| std::fs::read(d.join("bed.csv")).unwrap();
     assert_eq!(bed(&b), bed(&a));

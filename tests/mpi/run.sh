@@ -3,7 +3,7 @@
 #  - the settle bed (tests/mpi/settle.ron) on 1, 2, 3 and 4 processes, on chosen and given
 #    brick grids (periodic x and y split too), gives the one-process state hash and thermo.csv;
 #  - so do the periodic chute (tests/mpi/chute.ron), its flow crossing the periodic boundary,
-#    and a pour into a packed bed (tests/mpi/pour.ron);
+#    and a pour into a packed bed with an outlet and an inventory (tests/mpi/pour.ron);
 #  - so do the shortened drum pipeline (tests/mpi/drum_sample.ron, drum_extrapolate.ron) and
 #    the settle bed without contacts, with the same state file, bed CSV and Euler dumps;
 #  - restart files written on 2 processes (settle, drum, pour, extrapolation) resume on 1 and 3
@@ -22,8 +22,10 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 mpi() { timeout 600 mpirun --allow-run-as-root --oversubscribe -np "$@"; }
 hash_of() { grep -o '"state_hash": "[0-9a-f]*"' "$1/summary.json"; }
-# Every column but the wall time.
+# The first four columns (step, time, particles, kinetic energy), and every column but the
+# wall time.
 thermo_of() { cut -d, -f1-4 "$1/thermo.csv"; }
+nowall() { sed 's/,[^,]*$//' "$1/thermo.csv"; }
 
 "$grist" run "$scenario" --out "$work/one" --quiet --threads 1 2>/dev/null
 want=$(hash_of "$work/one")
@@ -46,7 +48,8 @@ done
 # The periodic chute (tests/mpi/chute.ron): the flowing bed crosses the periodic boundary in
 # x from the last brick into the first, on bricks along x and on a 2x2 grid. The pour
 # (tests/mpi/pour.ron): each pour's overlap test sees the beads of every process near its
-# region, and the poured beads take the one-process ids and places.
+# region, the poured beads take the one-process ids and places, and the outlet and the
+# inventory give the one-process scalars (thermo.csv's every column but the wall time).
 grids() { [ "$1" = chute ] && echo "2:2x1x1 3:3x1x1 4:2x2x1 4:-" || echo "2:- 3:1x1x3 4:2x2x1 4:1x2x2"; }
 for fixture in chute pour; do
     ron="$PWD/tests/mpi/$fixture.ron"
@@ -57,7 +60,7 @@ for fixture in chute pour; do
         [ "$grid" != "-" ] && procs=(--procs "$grid")
         out="$work/$fixture-np$n-$grid"
         mpi "$n" "$grist" run "$ron" --out "$out" --quiet --threads 1 "${procs[@]}" 2>/dev/null
-        if [ "$(hash_of "$out")" != "$(hash_of "$work/$fixture-one")" ] || ! diff -q <(thermo_of "$work/$fixture-one") <(thermo_of "$out") >/dev/null; then
+        if [ "$(hash_of "$out")" != "$(hash_of "$work/$fixture-one")" ] || ! diff -q <(nowall "$work/$fixture-one") <(nowall "$out") >/dev/null; then
             echo "FAIL: $fixture on $n processes ($grid): $(hash_of "$out")" >&2
             exit 1
         fi
@@ -73,7 +76,6 @@ done
 # (every column but the wall time) and, where written, the same state file, bed, Euler
 # dumps and residence CSV to the byte. Without contacts, a pour's beads go to the owners of
 # their ids.
-nowall() { sed 's/,[^,]*$//' "$1/thermo.csv"; }
 same_run() {
     local name=$1 want=$2 got=$3
     shift 3
@@ -153,7 +155,9 @@ restart_case() {
     echo "$name: a restart file of 2 processes resumed on 1 and on 3: the uninterrupted run"
 }
 restart_case drum_sample 's|Run(time: 0.03),|Run(time: 0.03), Run(steps: 2000), WriteRestart(path: "mid.restart"),|'
-restart_case pour 's|Run(steps: 600)|Run(steps: 300), WriteRestart(path: "mid.restart"), Run(steps: 300)|'
+# The pour resumed at step 304, whose outlet deletes a bead while every process still holds
+# the whole restored bed: it is counted once.
+restart_case pour 's|Run(steps: 600)|Run(steps: 303), WriteRestart(path: "mid.restart"), Run(steps: 297)|'
 restart_case drum_extrapolate 's|Run(time: 1.4), // 200 steps|Run(steps: 100), WriteRestart(path: "mid.restart"), Run(steps: 100)|' residence.csv
 
 # A non-finite value on the one process that owns particle 5 (examples/nan_on_one_process.rs),

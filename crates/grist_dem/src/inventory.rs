@@ -3,12 +3,15 @@
 //! still inside a silo, LIGGGHTS `region` + `compute reduce`).
 //!
 //! The mass is summed exactly ([`ExactSum`]), so it has the same bits whatever order the
-//! particles are visited in: on any number of threads, processes and after a restart.
+//! particles are visited in: on any number of threads, processes and after a restart. In a
+//! decomposed run each process counts its own particles and the counts and exact sums are
+//! combined over the processes (one all-gather a step).
 
 use bevy_ecs::prelude::*;
 use grist_core::exact_sum::ExactSum;
 use grist_core::{
     GlobalScalars, Mass, Position, Region, SimError, SimPlugin, SimStep, Simulation, StepSystems,
+    ranks::Ranks,
 };
 
 /// Publishes the count and the mass of the particles in `region` (`Measure` phase).
@@ -21,6 +24,11 @@ pub struct InventoryPlugin {
 }
 
 impl SimPlugin for InventoryPlugin {
+    /// Across processes: the counts and exact mass sums of every process, combined.
+    fn across_ranks(&self) -> bool {
+        true
+    }
+
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         self.region.validate(&format!("{}.region", sim.at()))?;
         let mut scalars = sim.world_mut().resource_mut::<GlobalScalars>();
@@ -29,7 +37,9 @@ impl SimPlugin for InventoryPlugin {
             scalars.register(format!("{}.mass", self.id)),
         ];
         let region = self.region.clone();
-        let measure = move |q: Query<(&Position, &Mass)>, mut scalars: ResMut<GlobalScalars>| {
+        let measure = move |q: Query<(&Position, &Mass)>,
+                            mut scalars: ResMut<GlobalScalars>,
+                            ranks: Option<Res<Ranks>>| {
             let (mut count, mut mass) = (0u64, ExactSum::default());
             for (x, m) in &q {
                 if region.contains(x.0) {
@@ -37,10 +47,25 @@ impl SimPlugin for InventoryPlugin {
                     mass.add(m.0);
                 }
             }
+            if let Some(ranks) = ranks {
+                (count, mass) = combined(&ranks, count, &mass);
+            }
             scalars.set(ids[0], count as f64);
             scalars.set(ids[1], mass.value());
         };
         sim.add_systems_in(SimStep, StepSystems::Measure, measure);
         Ok(())
     }
+}
+
+/// The sum over the processes of each one's `count` and exact `mass` (a collective).
+fn combined(ranks: &Ranks, count: u64, mass: &ExactSum) -> (u64, ExactSum) {
+    let mut mine = vec![count];
+    mine.extend(mass.to_words());
+    let (mut count, mut mass) = (0, ExactSum::default());
+    for w in ranks.gather_words(&mine) {
+        count += w[0];
+        mass.merge(&ExactSum::from_words(&w[1..]));
+    }
+    (count, mass)
 }

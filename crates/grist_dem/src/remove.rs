@@ -5,12 +5,15 @@
 //! the changed count asks for happens in the same step. The count (`<id>.count`) and the mass
 //! (`<id>.mass`, kg) removed so far are global scalars for `thermo.csv`, and a restart file
 //! keeps them. The mass is summed in particle-id order: the same bits on any number of threads
-//! and after a restart.
+//! and after a restart. In a decomposed run each process deletes its own particles and every
+//! process adds every process's removals, gathered, in id order: the same tally everywhere
+//! and on any number of processes.
 
 use bevy_ecs::prelude::*;
+use glam::DVec3;
 use grist_core::{
     GlobalScalars, Mass, ParticleId, Position, Region, SaveState, SimError, SimPlugin, SimStep,
-    Simulation, saved::Unfit,
+    Simulation, ranks::Ranks, saved::Unfit,
 };
 
 use crate::NeighborSystems;
@@ -38,6 +41,11 @@ pub struct Removed {
 struct Outlets(Vec<(Region, Removed, [usize; 2])>);
 
 impl SimPlugin for RemovePlugin {
+    /// Across processes: each deletes its own, every one adds all removals in id order.
+    fn across_ranks(&self) -> bool {
+        true
+    }
+
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         let at = sim.at();
         self.region.validate(&format!("{at}.region"))?;
@@ -68,17 +76,26 @@ impl SimPlugin for RemovePlugin {
 fn remove_in(world: &mut World, k: usize) {
     let region = world.resource::<Outlets>().0[k].0.clone();
     let mut q = world.query::<(Entity, &ParticleId, &Position, &Mass)>();
-    let mut gone: Vec<(u64, Entity, f64)> = (q.iter(world))
+    let mut in_region: Vec<(Entity, u64, DVec3, f64)> = (q.iter(world))
         .filter(|(.., x, _)| region.contains(x.0))
-        .map(|(e, id, _, m)| (id.0, e, m.0))
+        .map(|(e, id, x, m)| (e, id.0, x.0, m.0))
         .collect();
-    gone.sort_unstable_by_key(|g| g.0);
-    for &(_, e, _) in &gone {
+    // Deleted in id order, whatever the order of the query.
+    in_region.sort_unstable_by_key(|g| g.1);
+    let mut gone: Vec<(u64, f64)> = (in_region.iter())
+        .filter(|&&(_, id, x, _)| crate::contact::ranked::answers_for(world, x, id))
+        .map(|&(_, id, _, m)| (id, m))
+        .collect();
+    for &(e, ..) in &in_region {
         world.despawn(e);
     }
+    if let Some(ranks) = world.get_resource::<Ranks>() {
+        gone = every_process(ranks, &gone);
+    }
+    gone.sort_unstable_by_key(|g| g.0);
     let mut outlets = world.resource_mut::<Outlets>();
     let (_, tally, ids) = &mut outlets.0[k];
-    for &(.., m) in &gone {
+    for &(_, m) in &gone {
         tally.count += 1;
         tally.mass += m;
     }
@@ -86,6 +103,14 @@ fn remove_in(world: &mut World, k: usize) {
     let mut scalars = world.resource_mut::<GlobalScalars>();
     scalars.set(ids[0], tally.count as f64);
     scalars.set(ids[1], tally.mass);
+}
+
+/// Every process's removals `(id, mass in kg)` (a collective).
+fn every_process(ranks: &Ranks, mine: &[(u64, f64)]) -> Vec<(u64, f64)> {
+    let words: Vec<u64> = mine.iter().flat_map(|&(id, m)| [id, m.to_bits()]).collect();
+    (ranks.gather_words(&words).iter())
+        .flat_map(|w| w.chunks_exact(2).map(|c| (c[0], f64::from_bits(c[1]))))
+        .collect()
 }
 
 /// The [`SaveState`] of outlet `k`: its tally.

@@ -269,6 +269,21 @@ fn rebuild_ranked(world: &mut World, ranks: &Ranks, first: bool) -> Result<(), S
     Ok(())
 }
 
+/// Whether every process still holds the whole bed: a decomposed run with contacts resumed
+/// from a restart file, before its first neighbour list makes each process's part.
+pub(crate) fn holds_whole_bed(world: &World) -> bool {
+    world.contains_resource::<Ranks>()
+        && world.contains_resource::<ContactState>()
+        && (world.get_resource::<Halo>()).is_none_or(|h| h.bricks.is_none())
+}
+
+/// Whether this process answers for the particle it holds at `x` (m) with id `id`: always,
+/// but while every process holds the whole bed ([`holds_whole_bed`]) only the one that will
+/// own it.
+pub(crate) fn answers_for(world: &World, x: DVec3, id: u64) -> bool {
+    !holds_whole_bed(world) || keeps_new(world, x, id)
+}
+
 /// Whether this process keeps a particle that every process creates alike during the run
 /// (a pour) at `x` (m) with id `id`: on one process always; without contacts, the owner of
 /// its id ([`crate::share`]); with contacts, the owner of its brick (the bricks a resumed
