@@ -125,31 +125,32 @@ fn a_pour_on_the_decomposed_path_places_the_ordinary_runs_particles() {
     let _ = std::fs::remove_dir_all(&b);
 }
 
-/// The correlated walk's fluctuations would not move with their particles between processes
-/// next to contacts: the build is refused, naming `random_walk` with its line:column, and
-/// writes nothing.
+/// The correlated walk next to contacts on the decomposed path (the extrapolation at a DEM
+/// time step): the ordinary run's bits. On 2 to 4 processes, where beads move between them
+/// with their fluctuations, `tests/mpi/run.sh` checks the same.
 #[test]
-fn a_correlated_walk_next_to_contacts_is_refused_across_processes() {
+fn a_correlated_walk_next_to_contacts_runs_on_the_decomposed_path() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/mpi/drum_extrapolate.ron");
     let text = std::fs::read_to_string(&path)
         .unwrap()
         .replace("dt: 7e-3,", "dt: 1e-5,")
+        .replace("Run(time: 1.4), // 200 steps", "Run(steps: 100),")
         .replace(
             "        AddForceSteadyState(",
             "        Contacts(model: HertzMindlin, skin: 4e-4),\n        AddForceSteadyState(",
         );
-    let out = temp_dir("correlated");
     let kinds = grist::scenario::Kinds::bundled();
-    let loaded = grist::scenario::load_str_with(&path, &text, Some(&out), &kinds).unwrap();
-    let e = match Runner::with_ranks(loaded, 1, alone()) {
-        Err(e @ RunError::Invalid(_)) => e.to_string(),
-        Err(e) => panic!("expected a refusal, got {e}"),
-        Ok(_) => panic!("a correlated walk next to contacts was built across processes"),
-    };
-    assert!(e.contains("systems[1].random_walk"), "{e}");
-    assert!(e.contains("next to `Contacts`"), "{e}");
-    assert!(e.contains("drum_extrapolate.ron:"), "no line:column in {e}");
-    assert!(!out.exists(), "a refused run wrote {}", out.display());
+    let load =
+        |out: &Path| grist::scenario::load_str_with(&path, &text, Some(out), &kinds).unwrap();
+    let (a, b) = (temp_dir("walk_one"), temp_dir("walk_alone"));
+    let one = Runner::new(load(&a), 1).unwrap().run(&mut Silent).unwrap();
+    let mut runner = Runner::with_ranks(load(&b), 1, alone()).unwrap();
+    let alone = runner.run(&mut Silent).unwrap();
+    assert_eq!(one.summary.steps, 100);
+    assert_eq!(alone.summary.state_hash, one.summary.state_hash);
+    assert_eq!(alone.summary.global_scalars, one.summary.global_scalars);
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
 }
 
 /// A non-finite value in a decomposed run leaves `last_good.restart` of the step before,

@@ -5,8 +5,10 @@
 #  - so do the periodic chute (tests/mpi/chute.ron), its flow crossing the periodic boundary,
 #    and a pour into a packed bed with an outlet and an inventory (tests/mpi/pour.ron);
 #  - so do the shortened drum pipeline (tests/mpi/drum_sample.ron, drum_extrapolate.ron) and
-#    the settle bed without contacts, with the same state file, bed CSV and Euler dumps;
-#  - restart files written on 2 processes (settle, drum, pour, extrapolation) resume on 1 and 3
+#    the settle bed without contacts, and the extrapolation's correlated walk next to
+#    contacts, with the same state file, bed CSV, Euler dumps and residence CSV;
+#  - restart files written on 2 processes (settle, drum, pour, extrapolation, the walk next
+#    to contacts) resume on 1 and 3
 #    to the uninterrupted run;
 #  - a failed write on rank 0 stops every process with exit code 1 and one message;
 #  - a non-finite value on one process stops every process and leaves last_good.restart;
@@ -95,13 +97,22 @@ contact_free="$work/contact_free.ron"
 grep -v "Contacts(" "$scenario" >"$contact_free"
 pour_free="$work/pour_free.ron"
 grep -v "Contacts(" tests/mpi/pour.ron >"$pour_free"
-for fixture in drum_sample drum_extrapolate contact_free pour_free; do
+# The extrapolation's correlated walk next to contacts, at a DEM time step for 1,000 steps:
+# a bead that moves to another process takes its fluctuation along.
+sed -e 's/dt: 7e-3,/dt: 1e-5,/' \
+    -e 's|        AddForceSteadyState(|        Contacts(model: HertzMindlin, skin: 4e-4),\n&|' \
+    -e 's|Run(time: 1.4), // 200 steps|Run(steps: 1000),|' \
+    -e "s|\"\.\./\.\./assets|\"$PWD/assets|g" tests/mpi/drum_extrapolate.ron >"$work/walk_contacts.ron"
+grep -q "Contacts(" "$work/walk_contacts.ron"
+for fixture in drum_sample drum_extrapolate contact_free pour_free walk_contacts; do
     ron="$PWD/tests/mpi/$fixture.ron"
     [ "$fixture" = contact_free ] && ron="$contact_free"
     [ "$fixture" = pour_free ] && ron="$pour_free"
+    [ "$fixture" = walk_contacts ] && ron="$work/walk_contacts.ron"
     files=()
     [ "$fixture" = drum_sample ] && files=(drum_steady.state drum_bed.csv euler)
     [ "$fixture" = drum_extrapolate ] && files=(residence.csv)
+    [ "$fixture" = walk_contacts ] && files=(residence.csv)
     "$grist" run "$ron" --out "$work/$fixture-one" --quiet --threads 1 2>/dev/null
     for n in 1 2 3 4; do
         mpi "$n" "$grist" run "$ron" --out "$work/$fixture-np$n" --quiet --threads 1 2>/dev/null
@@ -141,9 +152,10 @@ echo "a restart file of 2 processes resumed on 1 and on 3: the uninterrupted run
 # The same with the averages, the steady-state test and the saved state (the drum), and with
 # the correlated walk's fluctuations and the density correction (the extrapolation).
 restart_case() {
-    local name=$1 edit=$2 ron="$work/$1-restarting.ron"
+    local name=$1 edit=$2 ron="$work/$1-restarting.ron" src="tests/mpi/$1.ron"
     shift 2
-    sed -e "$edit" -e "s|\"\.\./\.\./assets|\"$PWD/assets|g" "tests/mpi/$name.ron" >"$ron"
+    [ -f "$work/$name.ron" ] && src="$work/$name.ron"
+    sed -e "$edit" -e "s|\"\.\./\.\./assets|\"$PWD/assets|g" "$src" >"$ron"
     grep -q "WriteRestart" "$ron"
     "$grist" run "$ron" --out "$work/$name-rs1" --quiet --threads 1 2>/dev/null
     mpi 2 "$grist" run "$ron" --out "$work/$name-rs2" --quiet --threads 1 2>/dev/null
@@ -158,6 +170,7 @@ restart_case drum_sample 's|Run(time: 0.03),|Run(time: 0.03), Run(steps: 2000), 
 # The pour resumed at step 304, whose outlet deletes a bead while every process still holds
 # the whole restored bed: it is counted once.
 restart_case pour 's|Run(steps: 600)|Run(steps: 303), WriteRestart(path: "mid.restart"), Run(steps: 297)|'
+restart_case walk_contacts 's|Run(steps: 1000),|Run(steps: 500), WriteRestart(path: "mid.restart"), Run(steps: 500),|' residence.csv
 restart_case drum_extrapolate 's|Run(time: 1.4), // 200 steps|Run(steps: 100), WriteRestart(path: "mid.restart"), Run(steps: 100)|' residence.csv
 
 # A non-finite value on the one process that owns particle 5 (examples/nan_on_one_process.rs),

@@ -12,9 +12,8 @@ use bevy_ecs::prelude::*;
 use glam::{BVec3, DVec3};
 use grist_core::{
     Domain, Force, GlobalScalars, Group, Mass, ParticleId, Position, Radius, RngStream, SimClock,
-    SimError, SimPlugin, SimSeed, SimStartup, SimStatus, SimStep, Simulation, StartupSystems,
-    StateRegistry, StepKey, StepSystems, Threads, Velocity, parallel::one_batch_per_thread,
-    ranks::Ranks,
+    SimError, SimPlugin, SimSeed, SimStatus, SimStep, Simulation, StateRegistry, StepKey,
+    StepSystems, Threads, Velocity, parallel::one_batch_per_thread, ranks::Ranks,
 };
 use grist_core::{PluginLabel, Region};
 use grist_euler::{
@@ -212,8 +211,8 @@ pub struct AddForcePlugin(pub AddForceConfig);
 
 impl SimPlugin for AddForcePlugin {
     /// Across processes: each particle's force is its own, the density correction's count
-    /// is summed over the processes, the averaging gathers every process's samples. The
-    /// correlated walk is refused next to contacts there (`refuse_moving_fluctuations`).
+    /// is summed over the processes, the averaging gathers every process's samples, and a
+    /// correlated walk's fluctuation travels with its particle between processes.
     fn across_ranks(&self) -> bool {
         true
     }
@@ -262,11 +261,10 @@ impl SimPlugin for AddForcePlugin {
                 StepSystems::PostForce,
                 (attach_fluctuations, force).chain(),
             );
-            let at = format!("{at}.random_walk");
-            sim.add_systems_in(
-                SimStartup,
-                StartupSystems::Finish,
-                move |world: &mut World| refuse_moving_fluctuations(world, &at),
+            // A particle that moves to another process takes its fluctuation along.
+            grist_dem::contact::travel::Travelling::register(
+                sim.world_mut(),
+                crate::walk::FLUCTUATION_TRAVELS,
             );
         } else {
             sim.add_systems_in(SimStep, StepSystems::PostForce, force);
@@ -284,20 +282,6 @@ impl SimPlugin for AddForcePlugin {
             );
         }
         Ok(())
-    }
-}
-
-/// A decomposed run with contacts moves particles between processes with their DEM
-/// components only, so a correlated walk's [`Fluctuation`] would be lost on the way: refused
-/// there, naming `at` (`…random_walk`). Without contacts particles never move between
-/// processes (`grist_dem::share`).
-fn refuse_moving_fluctuations(world: &mut World, at: &str) {
-    let ranked = world.contains_resource::<Ranks>();
-    if ranked && world.contains_resource::<grist_dem::ContactState>() {
-        world.resource_mut::<SimStatus>().fail(SimError::config(
-            at,
-            "`Correlated` does not run across processes next to `Contacts` yet (run it without mpirun, or without contacts)",
-        ));
     }
 }
 

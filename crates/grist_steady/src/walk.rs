@@ -51,6 +51,26 @@ impl RandomWalk {
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Fluctuation(pub DVec3);
 
+/// How a [`Fluctuation`] travels with its particle to another process: a flag word (1 when
+/// the particle has one), then its three components by their bits.
+pub const FLUCTUATION_TRAVELS: grist_dem::contact::travel::Traveller =
+    grist_dem::contact::travel::Traveller {
+        name: "fluctuation",
+        words: 4,
+        write: |e, words| {
+            let f = e.get::<Fluctuation>();
+            words.push(u64::from(f.is_some()));
+            let v = f.map_or(DVec3::ZERO, |f| f.0);
+            words.extend([v.x, v.y, v.z].map(f64::to_bits));
+        },
+        read: |e, w| {
+            if w[0] == 1 {
+                let f = |k: usize| f64::from_bits(w[k]);
+                e.insert(Fluctuation(DVec3::new(f(1), f(2), f(3))));
+            }
+        },
+    };
+
 /// Three independent standard normal deviates (two draws of the ziggurat of
 /// [`grist_core::normal`], the fourth deviate unused).
 #[inline]

@@ -12,6 +12,7 @@ mod neighbor;
 pub mod ranked;
 mod ranked_restart;
 pub mod state;
+pub mod travel;
 pub mod virial;
 
 use bevy_ecs::prelude::*;

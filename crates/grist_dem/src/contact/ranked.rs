@@ -23,6 +23,7 @@ use grist_core::{
 
 use super::migrate::{Brought, PairHistory, export, import};
 use super::neighbor::{Frame, Gathered, rebuild_with_ghosts};
+use super::travel::Travelling;
 use super::{ContactConfig, ContactSlot, ContactState};
 use crate::{material::MaterialId, wall::Walls};
 
@@ -346,9 +347,15 @@ fn migrate(world: &mut World, ranks: &Ranks, bricks: &Bricks, first: bool) -> Br
         }
         return Brought::default();
     }
+    let travelling = world
+        .get_resource::<Travelling>()
+        .cloned()
+        .unwrap_or_default();
     let mut out = vec![Vec::new(); ranks.size()];
     for &(_, to, e) in &leaving {
-        push_migrant(&mut out[to], world.entity(e));
+        let e = world.entity(e);
+        push_migrant(&mut out[to], e);
+        travelling.write(&e, &mut out[to]);
     }
     let ids: Vec<u64> = leaving.iter().map(|p| p.0).collect();
     let dest = |id: u64| ids.binary_search(&id).ok().map(|k| leaving[k].1);
@@ -394,7 +401,7 @@ fn migrate(world: &mut World, ranks: &Ranks, bricks: &Bricks, first: bool) -> Br
     let nw = world.resource::<ContactState>().n_walls;
     let mut brought = Brought::default();
     for bytes in got {
-        read_migrants(world, &words_of(&bytes), nw, &mut brought);
+        read_migrants(world, &words_of(&bytes), nw, &travelling, &mut brought);
     }
     brought
 }
@@ -429,9 +436,16 @@ fn push_migrant(words: &mut Vec<u64>, e: EntityRef) {
 }
 
 /// Spawns the migrants of one rank's message and adds the histories it brings. The message
-/// is a migrant count and the migrants ([`MIGRANT`] words each), a pair count and the pair
-/// histories (from, to, shear), a wall-row count and the rows (id, `nw` histories).
-fn read_migrants(world: &mut World, words: &[u64], nw: usize, brought: &mut Brought) {
+/// is a migrant count and the migrants ([`MIGRANT`] words each, then the `travelling`
+/// components' words), a pair count and the pair histories (from, to, shear), a wall-row
+/// count and the rows (id, `nw` histories).
+fn read_migrants(
+    world: &mut World,
+    words: &[u64],
+    nw: usize,
+    travelling: &Travelling,
+    brought: &mut Brought,
+) {
     let mut at = 0;
     let mut take = |n: usize| {
         let w = &words[at..at + n];
@@ -440,7 +454,8 @@ fn read_migrants(world: &mut World, words: &[u64], nw: usize, brought: &mut Brou
     };
     for _ in 0..take(1)[0] {
         let w = take(MIGRANT);
-        world.spawn((
+        let extra = take(travelling.words());
+        let mut e = world.spawn((
             ParticleId(w[0]),
             Position(vec3(&w[1..4])),
             Velocity(vec3(&w[4..7])),
@@ -453,6 +468,7 @@ fn read_migrants(world: &mut World, words: &[u64], nw: usize, brought: &mut Brou
             MaterialId(w[19] as u16),
             ContactSlot::NEW,
         ));
+        travelling.read(&mut e, extra);
     }
     for _ in 0..take(1)[0] {
         let w = take(5);
