@@ -222,6 +222,12 @@ impl Ranks {
     }
 }
 
+/// Whether this process of `world` writes what a run writes once (tables, state files, the
+/// CSV of a recorder): the only process, or rank 0 of a decomposed run.
+pub fn writes_once(world: &bevy_ecs::world::World) -> bool {
+    world.get_resource::<Ranks>().is_none_or(Ranks::is_root)
+}
+
 /// The little-endian `u64` words of `bytes` (a length not a multiple of 8 drops the rest).
 pub fn words_of(bytes: &[u8]) -> Vec<u64> {
     bytes

@@ -5,7 +5,7 @@
 //! The mass is summed exactly ([`ExactSum`]), so it has the same bits whatever order the
 //! particles are visited in: on any number of threads, processes and after a restart. In a
 //! decomposed run each process counts its own particles and the counts and exact sums are
-//! combined over the processes (one all-gather a step).
+//! combined over the processes.
 
 use bevy_ecs::prelude::*;
 use grist_core::exact_sum::ExactSum;
@@ -48,7 +48,7 @@ impl SimPlugin for InventoryPlugin {
                 }
             }
             if let Some(ranks) = ranks {
-                (count, mass) = combined(&ranks, count, &mass);
+                (count, mass) = (ranks.sum_u64(count), ranks.sum_exact(&mass));
             }
             scalars.set(ids[0], count as f64);
             scalars.set(ids[1], mass.value());
@@ -56,16 +56,4 @@ impl SimPlugin for InventoryPlugin {
         sim.add_systems_in(SimStep, StepSystems::Measure, measure);
         Ok(())
     }
-}
-
-/// The sum over the processes of each one's `count` and exact `mass` (a collective).
-fn combined(ranks: &Ranks, count: u64, mass: &ExactSum) -> (u64, ExactSum) {
-    let mut mine = vec![count];
-    mine.extend(mass.to_words());
-    let (mut count, mut mass) = (0, ExactSum::default());
-    for w in ranks.gather_words(&mine) {
-        count += w[0];
-        mass.merge(&ExactSum::from_words(&w[1..]));
-    }
-    (count, mass)
 }

@@ -91,8 +91,8 @@ fn remove_in(world: &mut World, k: usize) {
     }
     if let Some(ranks) = world.get_resource::<Ranks>() {
         gone = every_process(ranks, &gone);
+        gone.sort_unstable_by_key(|g| g.0);
     }
-    gone.sort_unstable_by_key(|g| g.0);
     let mut outlets = world.resource_mut::<Outlets>();
     let (_, tally, ids) = &mut outlets.0[k];
     for &(_, m) in &gone {

@@ -45,7 +45,7 @@ pub fn write_particles_csv(
     path: &Path,
 ) -> Result<(), SimError> {
     let text = particles_csv(world, groups);
-    if world.get_resource::<Ranks>().is_some_and(|r| !r.is_root()) {
+    if !grist_core::ranks::writes_once(world) {
         return Ok(());
     }
     write_atomic(path, text.as_bytes())

@@ -204,7 +204,7 @@ fn write_exits(world: &mut World, owner: Entity) {
     if world.resource::<SimStatus>().error.is_some() {
         return;
     }
-    let root = (world.get_resource::<Ranks>()).is_none_or(|r| r.is_root());
+    let root = grist_core::ranks::writes_once(world);
     let Some(mut r) = world.get_mut::<ResidenceRecorder>(owner) else {
         return;
     };

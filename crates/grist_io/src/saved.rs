@@ -69,7 +69,7 @@ impl SaveState for ResidenceState {
         r.rows_written = s.rows_written;
         let path = r.config.path.clone();
         // A decomposed run's CSV is rank 0's to write.
-        if (world.get_resource::<grist_core::ranks::Ranks>()).is_some_and(|r| !r.is_root()) {
+        if !grist_core::ranks::writes_once(world) {
             return Ok(());
         }
         write_atomic(&path, s.text.as_bytes())
@@ -97,7 +97,7 @@ impl SaveState for ThermoState {
         t.last_step = crate::thermo::last_row_step(&text);
         let path = t.path.clone();
         // A decomposed run's table is rank 0's to write.
-        if (world.get_resource::<grist_core::ranks::Ranks>()).is_some_and(|r| !r.is_root()) {
+        if !grist_core::ranks::writes_once(world) {
             return Ok(());
         }
         write_atomic(&path, text.as_bytes())

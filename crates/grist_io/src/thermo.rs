@@ -145,7 +145,7 @@ fn append_row(world: &mut World, step: u64, text: &str) {
         return;
     }
     // A decomposed run's table is written once, by rank 0 (every process made the row).
-    if world.get_resource::<Ranks>().is_some_and(|r| !r.is_root()) {
+    if !grist_core::ranks::writes_once(world) {
         let mut table = world.resource_mut::<ThermoTable>();
         table.rows += 1;
         table.last_step = Some(step);

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use bevy_ecs::prelude::*;
-use grist_core::{SimClock, SimError, SimPlugin, SimStatus, Simulation, ranks::Ranks};
+use grist_core::{SimClock, SimError, SimPlugin, SimStatus, Simulation};
 use grist_euler::{EulerField, Property};
 use vtkio::model::{
     Attribute, Attributes, ByteOrder, DataSet, Extent, ImageDataPiece, Piece, Version, Vtk,
@@ -117,7 +117,7 @@ impl SimPlugin for DumpEulerPlugin {
             if !clock.step.is_multiple_of(every) || world.resource::<SimStatus>().error.is_some() {
                 return;
             }
-            if world.get_resource::<Ranks>().is_some_and(|r| !r.is_root()) {
+            if !grist_core::ranks::writes_once(world) {
                 return;
             }
             let file = folder.join(format!("{source}_{}.vti", clock.step));

@@ -313,7 +313,7 @@ impl Runner {
     /// decomposed run holds the same averages; rank 0 writes them).
     fn save_state(&mut self, source: &str, path: &Path) -> Result<bool, SimError> {
         let world = self.sim.world_mut();
-        let root = (world.get_resource::<grist_core::ranks::Ranks>()).is_none_or(|r| r.is_root());
+        let root = grist_core::ranks::writes_once(world);
         let mut q = world.query::<&grist_euler::EulerField>();
         let field = q
             .iter(world)

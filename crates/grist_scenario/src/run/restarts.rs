@@ -154,7 +154,7 @@ impl Runner {
         };
         // A decomposed run's restart file is written once, by rank 0 (every process took
         // part in gathering it).
-        let root = (world.get_resource::<grist_core::ranks::Ranks>()).is_none_or(|r| r.is_root());
+        let root = grist_core::ranks::writes_once(world);
         let written = match root {
             true => restart::to_bytes(&saved).and_then(|b| grist_io::write_atomic(path, &b)),
             false => Ok(()),
