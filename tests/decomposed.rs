@@ -5,8 +5,10 @@
 
 use std::{path::Path, sync::Arc};
 
+use bevy_ecs::prelude::{ResMut, Resource};
 use grist::core::ranks::{Alone, Ranks};
-use grist::scenario::{RunError, Runner, Silent};
+use grist::prelude::*;
+use grist::scenario::{RunError, Runner, Silent, SystemKind, compile::Context};
 
 fn temp_dir(tag: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("grist_decomposed_{tag}_{}", std::process::id()));
@@ -61,10 +63,12 @@ fn the_decomposed_path_on_one_process_gives_the_ordinary_runs_bits() {
     let _ = std::fs::remove_dir_all(&b);
 }
 
-/// The message of a refused decomposed build.
-fn refusal(text: &str) -> String {
+/// The message of a refused decomposed build of `text` with `kinds`.
+fn refusal(text: &str, kinds: &grist::scenario::Kinds) -> String {
     let out = temp_dir("refused");
-    match Runner::with_ranks(load(text, &out), 1, alone()) {
+    let loaded =
+        grist::scenario::load_str_with(Path::new("settle.ron"), text, Some(&out), kinds).unwrap();
+    match Runner::with_ranks(loaded, 1, alone()) {
         Err(e @ RunError::Invalid(_)) => {
             assert_eq!(e.exit_code(), 2);
             assert!(!out.exists(), "a refused run wrote {}", out.display());
@@ -75,19 +79,80 @@ fn refusal(text: &str) -> String {
     }
 }
 
+/// A system kind of a user's own (`LocalOnly()`) whose plugin does not say that it runs
+/// across processes ([`SimPlugin::across_ranks`]): it counts the steps it saw.
+#[derive(Clone, Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LocalOnlyDef {}
+
+impl SystemKind for LocalOnlyDef {
+    fn id(&self) -> Option<&str> {
+        None
+    }
+
+    fn plugin(&self, _: &str, _: &mut Context) -> Option<Arc<dyn SimPlugin>> {
+        Some(Arc::new(LocalOnly))
+    }
+}
+
+struct LocalOnly;
+
+#[derive(Resource, Default)]
+struct StepsSeen(u64);
+
+impl SimPlugin for LocalOnly {
+    fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
+        sim.world_mut().init_resource::<StepsSeen>();
+        sim.add_systems_in(SimStep, StepSystems::Measure, |mut n: ResMut<StepsSeen>| {
+            n.0 += 1;
+        });
+        Ok(())
+    }
+}
+
 #[test]
 fn what_does_not_run_across_processes_is_refused_by_its_path() {
-    let text = settle_text();
-    let mesh_dump = text.replace(
+    let text = settle_text().replace(
         "Gravity(g: (0.0, 0.0, -9.81)),",
-        "Gravity(g: (0.0, 0.0, -9.81)),\n        DumpMesh(every: 100),",
+        "Gravity(g: (0.0, 0.0, -9.81)),\n        LocalOnly(),",
     );
-    let e = refusal(&mesh_dump);
+    let kinds = grist::scenario::Kinds::bundled()
+        .with::<LocalOnlyDef>("LocalOnly")
+        .unwrap();
+    let e = refusal(&text, &kinds);
     assert!(
-        e.contains("`DumpMesh` does not run across processes yet"),
+        e.contains("`LocalOnly` does not run across processes yet"),
         "{e}"
     );
     assert!(e.contains("settle.ron:"), "no line:column in {e}");
+}
+
+/// Mesh walls on the decomposed path (tests/mpi/silo.ron: a turning STL silo, with its
+/// outlet, inventory and DumpMesh): the ordinary run's bits, scalars (the load on the mesh
+/// among them) and mesh dumps.
+#[test]
+fn mesh_walls_on_the_decomposed_path_give_the_ordinary_runs_bits() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/mpi/silo.ron");
+    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
+    let text = std::fs::read_to_string(path)
+        .unwrap()
+        .replace("Run(steps: 3000)", "Run(steps: 400)")
+        .replace("../../assets", assets.to_str().unwrap());
+    let (a, b) = (temp_dir("silo_one"), temp_dir("silo_alone"));
+    let one = Runner::new(load(&text, &a), 1)
+        .unwrap()
+        .run(&mut Silent)
+        .unwrap();
+    let mut runner = Runner::with_ranks(load(&text, &b), 2, alone()).unwrap();
+    let alone = runner.run(&mut Silent).unwrap();
+    let scalars = &one.summary.global_scalars;
+    assert!(scalars["silo.fz"].is_some_and(|f| f < 0.0), "{scalars:?}");
+    assert_eq!(&alone.summary.global_scalars, scalars);
+    assert_eq!(alone.summary.state_hash, one.summary.state_hash);
+    let dump = |d: &Path| std::fs::read(d.join("mesh/mesh_250.vtp")).unwrap();
+    assert_eq!(dump(&b), dump(&a));
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
 }
 
 /// A `Pour` on the decomposed path (tests/mpi/pour.ron: into a region that reaches into the

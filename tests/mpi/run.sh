@@ -4,11 +4,12 @@
 #    brick grids (periodic x and y split too), gives the one-process state hash and thermo.csv;
 #  - so do the periodic chute (tests/mpi/chute.ron), its flow crossing the periodic boundary,
 #    and a pour into a packed bed with an outlet and an inventory (tests/mpi/pour.ron);
+#  - so does a turning mesh silo with its per-triangle loads (tests/mpi/silo.ron);
 #  - so do the shortened drum pipeline (tests/mpi/drum_sample.ron, drum_extrapolate.ron) and
 #    the settle bed without contacts, and the extrapolation's correlated walk next to
 #    contacts, with the same state file, bed CSV, Euler dumps and residence CSV;
-#  - restart files written on 2 processes (settle, drum, pour, extrapolation, the walk next
-#    to contacts) resume on 1 and 3
+#  - restart files written on 2 processes (settle, drum, pour, silo, extrapolation, the walk
+#    next to contacts) resume on 1 and 3
 #    to the uninterrupted run;
 #  - a failed write on rank 0 stops every process with exit code 1 and one message;
 #  - a non-finite value on one process stops every process and leaves last_good.restart;
@@ -120,6 +121,18 @@ for fixture in drum_sample drum_extrapolate contact_free pour_free walk_contacts
     done
     echo "$fixture on 1 to 4 processes: the same state hash, thermo.csv ${files[*]}"
 done
+# Mesh walls (tests/mpi/silo.ron: a turning STL silo, its bed cut by the brick boundaries):
+# the one-process state hash, thermo.csv with the load on the mesh, and the same per-triangle
+# loads in every DumpMesh file, to the byte.
+"$grist" run tests/mpi/silo.ron --out "$work/silo-one" --quiet --threads 1 2>/dev/null
+for case in 2:2x1x1 3:1x1x3 4:2x2x1 4:1x2x2; do
+    n=${case%%:*} grid=${case#*:}
+    mpi "$n" "$grist" run tests/mpi/silo.ron --out "$work/silo-np$n-$grid" --quiet --threads 1 \
+        --procs "$grid" 2>/dev/null
+    same_run "silo on $n processes ($grid)" "$work/silo-one" "$work/silo-np$n-$grid" mesh
+done
+echo "silo (mesh walls) on 2 to 4 processes: the same state hash, thermo.csv and mesh dumps"
+
 # The drum's particle dump on 3 processes, one of which holds no particle at the end.
 python3 tests/mpi/same_dump.py "$work/drum_sample-one/particles.pvd" "$work/drum_sample-np3/particles.pvd"
 
@@ -171,6 +184,8 @@ restart_case drum_sample 's|Run(time: 0.03),|Run(time: 0.03), Run(steps: 2000), 
 # the whole restored bed: it is counted once.
 restart_case pour 's|Run(steps: 600)|Run(steps: 303), WriteRestart(path: "mid.restart"), Run(steps: 297)|'
 restart_case walk_contacts 's|Run(steps: 1000),|Run(steps: 500), WriteRestart(path: "mid.restart"), Run(steps: 500),|' residence.csv
+# The silo resumed mid-flow: each bead's mesh contact histories travel in the restart file.
+restart_case silo 's|Run(steps: 3000)|Run(steps: 1500), WriteRestart(path: "mid.restart"), Run(steps: 1500)|'
 restart_case drum_extrapolate 's|Run(time: 1.4), // 200 steps|Run(steps: 100), WriteRestart(path: "mid.restart"), Run(steps: 100)|' residence.csv
 
 # A non-finite value on the one process that owns particle 5 (examples/nan_on_one_process.rs),

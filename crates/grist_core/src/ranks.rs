@@ -184,11 +184,23 @@ impl Ranks {
 
     /// The exact sum of the processes' partial sums.
     pub fn sum_exact(&self, part: &ExactSum) -> ExactSum {
-        let mut total = ExactSum::default();
-        for words in self.gather_words(&part.to_words()) {
-            total.merge(&ExactSum::from_words(&words));
-        }
+        let mut total = [part.clone()];
+        self.sum_exact_each(&mut total);
+        let [total] = total;
         total
+    }
+
+    /// Replaces each of `parts` (every process passing as many) by its exact sum over the
+    /// processes, in one collective.
+    pub fn sum_exact_each(&self, parts: &mut [ExactSum]) {
+        let words: Vec<u64> = parts.iter().flat_map(ExactSum::to_words).collect();
+        let width = words.len() / parts.len().max(1);
+        parts.fill(ExactSum::default());
+        for all in self.gather_words(&words) {
+            for (total, w) in parts.iter_mut().zip(all.chunks_exact(width.max(1))) {
+                total.merge(&ExactSum::from_words(w));
+            }
+        }
     }
 
     /// The elementwise sum of every process's `counts` (of equal length): integer, so the
@@ -254,6 +266,9 @@ mod tests {
         s.add(0.1);
         s.add(-3.5);
         assert_eq!(r.sum_exact(&s).value(), s.value());
+        let mut each = [s.clone(), ExactSum::default()];
+        r.sum_exact_each(&mut each);
+        assert_eq!((each[0].value(), each[1].value()), (s.value(), 0.0));
         let (lo, hi, rm, n) = r.extent(DVec3::ONE, DVec3::splat(2.0), 0.5, 3);
         assert_eq!((lo, hi, rm, n), (DVec3::ONE, DVec3::splat(2.0), 0.5, 3));
     }

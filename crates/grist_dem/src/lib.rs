@@ -29,21 +29,6 @@ pub use material::{Material, MaterialId, Materials};
 pub use remove::RemovePlugin;
 pub use wall::{Axis, Oscillation, Wall, WallShape, Walls};
 
-/// The part of the DEM that does not run across processes yet: mesh walls (their loads are
-/// not reduced yet).
-fn refuse_across_ranks(walls: &[Wall]) -> Result<(), SimError> {
-    if let Some(w) = walls
-        .iter()
-        .find(|w| matches!(w.shape, WallShape::Mesh { .. }))
-    {
-        return Err(SimError::config(
-            format!("walls.{}", w.id),
-            "mesh walls do not run across processes yet (run without mpirun, or on one process)",
-        ));
-    }
-    Ok(())
-}
-
 /// Sub-phases of [`StepSystems::Neighbor`], in order.
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum NeighborSystems {
@@ -70,16 +55,13 @@ impl SimPlugin for DemPlugin {
     /// Across processes, every process inserts the same particles at startup and keeps its
     /// own: by brick at the first neighbour build with contacts, by id without
     /// ([`share`]); a `Pour` draws the same particles everywhere and each process spawns its
-    /// own; mesh walls are refused there for now.
+    /// own; every process holds every wall, mesh walls included.
     fn across_ranks(&self) -> bool {
         true
     }
 
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         self.materials.validate()?;
-        if sim.world().contains_resource::<grist_core::ranks::Ranks>() {
-            refuse_across_ranks(&self.walls)?;
-        }
         let domain = *sim.world().resource::<grist_core::Domain>();
         for w in &self.walls {
             w.validate()?;

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
-use grist_core::{SimClock, SimError, SimPlugin, SimStatus, Simulation};
+use grist_core::{SimClock, SimError, SimPlugin, SimStatus, Simulation, ranks::Ranks};
 use grist_dem::{
     ContactConfig, Materials, WallShape, Walls,
     contact::{ContactState, loads::triangle_forces},
@@ -40,15 +40,17 @@ pub struct MeshSnapshot {
 
 impl MeshSnapshot {
     /// The mesh walls number `walls` of `world` (indices into [`Walls`]) with the loads of
-    /// the last force phase (zero without a contact system).
+    /// the last force phase (zero without a contact system). In a decomposed run this is a
+    /// collective: every process adds its particles' loads.
     pub fn gather(world: &World, walls: &[usize]) -> Self {
         let all = world.resource::<Walls>();
+        let ranks = world.get_resource::<Ranks>();
         let forces = match (
             world.get_resource::<ContactState>(),
             world.get_resource::<Materials>(),
             world.get_resource::<ContactConfig>(),
         ) {
-            (Some(s), Some(m), Some(c)) => triangle_forces(s, all, m, c),
+            (Some(s), Some(m), Some(c)) => triangle_forces(s, all, m, c, ranks),
             _ => Vec::new(),
         };
         let mut out = Self::default();
@@ -170,6 +172,12 @@ impl DumpMeshPlugin {
 }
 
 impl SimPlugin for DumpMeshPlugin {
+    /// Across processes, every process adds its particles' loads to every triangle's (a
+    /// collective, whatever its status) and rank 0 writes the file.
+    fn across_ranks(&self) -> bool {
+        true
+    }
+
     fn build(&self, sim: &mut Simulation) -> Result<(), SimError> {
         let at = sim.at();
         if self.every == 0 {
@@ -182,13 +190,19 @@ impl SimPlugin for DumpMeshPlugin {
         let collection = add_collection(sim, self.dir.join(format!("{}.pvd", self.name)));
         let dump = move |world: &mut World| {
             let clock = *world.resource::<SimClock>();
-            if !clock.step.is_multiple_of(every) || world.resource::<SimStatus>().error.is_some() {
+            let ranks = world.get_resource::<Ranks>().cloned();
+            let failed = world.resource::<SimStatus>().error.is_some();
+            if !clock.step.is_multiple_of(every) || (failed && ranks.is_none()) {
+                return;
+            }
+            let snapshot = MeshSnapshot::gather(world, &chosen);
+            if ranks.is_some_and(|r| r.any(failed) || !r.is_root()) {
                 return;
             }
             let file = folder.join(format!("{name}_{}.vtp", clock.step));
             let title = format!("grist mesh step {} time {:e} s", clock.step, clock.time());
-            write_indexed(world, collection, &file, |world| {
-                MeshSnapshot::gather(world, &chosen).write_vtp(&file, &title)
+            write_indexed(world, collection, &file, |_| {
+                snapshot.write_vtp(&file, &title)
             });
         };
         add_output_system(sim, dump);

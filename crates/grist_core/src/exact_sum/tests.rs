@@ -107,3 +107,32 @@ fn words_round_trip() {
     s.add(f64::NAN);
     assert!(ExactSum::from_words(&s.to_words()).value().is_nan());
 }
+
+/// The exact sum of two doubles, rounded once, is their IEEE sum (which is correctly
+/// rounded), over every exponent, both signs and near cancellation; and so is a sum split
+/// into a positive and a negative part and merged.
+#[test]
+fn two_values_round_as_ieee_addition() {
+    let mut rng = CounterRng::new(11, 0, 0, RngStream::User);
+    let mut u = || rng.uniform();
+    for _ in 0..20_000 {
+        let sign = |x: f64| if x < 0.5 { -1.0 } else { 1.0 };
+        let e = (u() * 2000.0) as i32 - 1000;
+        let a = sign(u()) * (1.0 + u()) * 2f64.powi(e);
+        // b within 2^-120 of a's size, or a near-cancelling neighbour of -a.
+        let b = match u() < 0.2 {
+            true => -a * (1.0 + f64::EPSILON * (u() * 8.0).floor()),
+            false => sign(u()) * (1.0 + u()) * 2f64.powi(e - (u() * 120.0) as i32),
+        };
+        assert_eq!(sum(&[a, b]).to_bits(), (a + b).to_bits(), "{a:e} + {b:e}");
+        let (mut p, mut q) = (ExactSum::default(), ExactSum::default());
+        p.add(a);
+        q.add(b);
+        p.merge(&q);
+        assert_eq!(
+            p.value().to_bits(),
+            (a + b).to_bits(),
+            "{a:e} + {b:e} merged"
+        );
+    }
+}

@@ -3,14 +3,16 @@
 //! `.tz` for `thermo.csv` (LIGGGHTS `fix mesh/surface/stress`).
 //!
 //! The force kernel leaves each particle's load on each mesh in a per-slot row (minus its
-//! wall contact force, applied at the contact point); the totals add the rows in slot order,
-//! so they have the same bits on any number of threads. The per-triangle loads of a mesh dump
-//! are recomputed from the contact state and the histories the force phase left, as the
-//! virial is. The rolling-resistance torque is not included in the mesh's torque.
+//! wall contact force, applied at the contact point); the totals add the rows of the owned
+//! particles exactly ([`ExactSum`]), and over the processes of a decomposed run, so they have
+//! the same bits on any number of threads and processes. The per-triangle loads of a mesh
+//! dump are recomputed from the contact state and the histories the force phase left, as the
+//! virial is, and summed exactly per triangle in the same way. The rolling-resistance torque
+//! is not included in the mesh's torque.
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
-use grist_core::GlobalScalars;
+use grist_core::{GlobalScalars, exact_sum::ExactSum, ranks::Ranks};
 
 use super::{ContactConfig, ContactInput, ContactModel, ContactState, state::Body};
 use crate::{
@@ -44,41 +46,87 @@ pub(crate) fn register(world: &mut World) -> bool {
 }
 
 /// Per mesh wall (in wall order), the force (N) and the torque about its reference point
-/// (N·m) the contacts of the last force phase put on it: the force kernel's per-slot loads,
-/// summed slot by slot (the same bits on any number of threads).
-pub fn mesh_loads(state: &ContactState, meshes: usize) -> Vec<(DVec3, DVec3)> {
-    let mut loads = vec![(DVec3::ZERO, DVec3::ZERO); meshes];
+/// (N·m) the contacts of the last force phase put on it: the force kernel's loads of the
+/// owned slots, summed exactly, over every process of `ranks` when it is given (a
+/// collective): the same bits on any number of threads and processes.
+pub fn mesh_loads(
+    state: &ContactState,
+    meshes: usize,
+    ranks: Option<&Ranks>,
+) -> Vec<(DVec3, DVec3)> {
+    let mut sums = vec![ExactSum::default(); 6 * meshes];
     if meshes > 0 {
-        for row in state.mesh_loads.chunks_exact(meshes).take(state.len()) {
-            for (total, [f, t]) in loads.iter_mut().zip(row) {
-                total.0 += *f;
-                total.1 += *t;
+        let rows = state.mesh_loads.chunks_exact(meshes).take(state.len());
+        for (_, row) in rows.enumerate().filter(|(s, _)| !state.is_ghost(*s)) {
+            for (total, [f, t]) in sums.chunks_exact_mut(6).zip(row) {
+                add_exactly(&mut total[..3], *f);
+                add_exactly(&mut total[3..], *t);
             }
         }
     }
-    loads
+    if let Some(ranks) = ranks {
+        ranks.sum_exact_each(&mut sums);
+    }
+    let vector = |s: &[ExactSum]| DVec3::new(s[0].value(), s[1].value(), s[2].value());
+    (sums.chunks_exact(6))
+        .map(|s| (vector(&s[..3]), vector(&s[3..])))
+        .collect()
+}
+
+/// Adds the three components of `v` to the three sums of `to`.
+fn add_exactly(to: &mut [ExactSum], v: DVec3) {
+    for (sum, c) in to.iter_mut().zip(v.to_array()) {
+        sum.add(c);
+    }
 }
 
 /// Per wall, the force (N) the contacts of `state` put on each of its triangles, in the
 /// mesh's triangle order (empty for a wall that is not a mesh); a contact counts on the
-/// triangle its closest point lies on.
+/// triangle its closest point lies on. The owned slots' forces are summed exactly per
+/// triangle, over every process of `ranks` when it is given (a collective).
 pub fn triangle_forces(
     state: &ContactState,
     walls: &Walls,
     materials: &Materials,
     config: &ContactConfig,
+    ranks: Option<&Ranks>,
 ) -> Vec<Vec<DVec3>> {
-    let mut forces: Vec<Vec<DVec3>> = (walls.0.iter())
+    let triangles: Vec<usize> = (walls.0.iter())
         .map(|w| match &w.shape {
-            WallShape::Mesh { mesh, .. } => vec![DVec3::ZERO; mesh.len()],
-            _ => Vec::new(),
+            WallShape::Mesh { mesh, .. } => mesh.len(),
+            _ => 0,
         })
         .collect();
-    each_wall_force(state, walls, materials, config.model, |_, k, _, t, f| {
-        if let Some(on) = forces[k].get_mut(t.triangle as usize) {
-            *on -= f;
+    let mut touched: Vec<[u64; 5]> = Vec::new();
+    each_wall_force(state, walls, materials, config.model, |s, k, _, t, f| {
+        if (t.triangle as usize) < triangles[k] && !state.is_ghost(s) {
+            let [x, y, z] = (-f).to_array().map(f64::to_bits);
+            touched.push([k as u64, u64::from(t.triangle), x, y, z]);
         }
     });
+    if let Some(ranks) = ranks {
+        let mine: Vec<u64> = touched.iter().flatten().copied().collect();
+        let all = ranks.gather_words(&mine);
+        touched = (all.iter().flat_map(|w| w.chunks_exact(5)))
+            .map(|c| [c[0], c[1], c[2], c[3], c[4]])
+            .collect();
+    }
+    touched.sort_unstable_by_key(|c| (c[0], c[1]));
+    let mut forces: Vec<Vec<DVec3>> = triangles.iter().map(|&n| vec![DVec3::ZERO; n]).collect();
+    for group in touched.chunk_by(|a, b| a[..2] == b[..2]) {
+        let mut sum = [
+            ExactSum::default(),
+            ExactSum::default(),
+            ExactSum::default(),
+        ];
+        for c in group {
+            for (s, bits) in sum.iter_mut().zip(&c[2..]) {
+                s.add(f64::from_bits(*bits));
+            }
+        }
+        let (k, t) = (group[0][0] as usize, group[0][1] as usize);
+        forces[k][t] = DVec3::new(sum[0].value(), sum[1].value(), sum[2].value());
+    }
     forces
 }
 
@@ -116,8 +164,9 @@ pub fn publish_mesh_loads(
     state: Res<ContactState>,
     meshes: Res<MeshLoads>,
     mut scalars: ResMut<GlobalScalars>,
+    ranks: Option<Res<Ranks>>,
 ) {
-    let loads = mesh_loads(&state, meshes.0.len());
+    let loads = mesh_loads(&state, meshes.0.len(), ranks.as_deref());
     for (ids, (f, t)) in meshes.0.iter().zip(loads) {
         for (id, v) in ids.iter().zip([f.x, f.y, f.z, t.x, t.y, t.z]) {
             scalars.set(*id, v);

@@ -36,7 +36,7 @@ pub(crate) fn whole_state(
     threads: Threads,
 ) -> Result<ContactState, SimError> {
     let nw = state.n_walls;
-    let owned = |s: usize| !state.ghost.get(s).copied().unwrap_or(false);
+    let owned = |s: usize| !state.is_ghost(s);
     let mut words = Vec::new();
     let slots: Vec<usize> = (0..state.len()).filter(|&s| owned(s)).collect();
     words.push(slots.len() as u64);

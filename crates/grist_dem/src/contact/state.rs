@@ -126,6 +126,12 @@ impl ContactState {
         Ok(())
     }
 
+    /// Whether slot `s` is a ghost (a copy of another process's particle in a decomposed
+    /// run).
+    pub(crate) fn is_ghost(&self, s: usize) -> bool {
+        self.ghost.get(s).copied().unwrap_or(false)
+    }
+
     /// Number of particles in the working set.
     pub fn len(&self) -> usize {
         self.ids.len()
