@@ -8,7 +8,7 @@ use std::{path::Path, sync::Arc};
 use bevy_ecs::prelude::{ResMut, Resource};
 use grist::core::ranks::{Alone, Ranks};
 use grist::prelude::*;
-use grist::scenario::{RunError, Runner, Silent, SystemKind, compile::Context};
+use grist::scenario::{RunError, RunReport, Runner, Silent, SystemKind, compile::Context};
 
 fn temp_dir(tag: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("grist_decomposed_{tag}_{}", std::process::id()));
@@ -33,6 +33,28 @@ fn load(text: &str, out: &Path) -> grist::scenario::Loaded {
     grist::scenario::load_str_with(Path::new("settle.ron"), text, Some(out), &kinds).unwrap()
 }
 
+/// `text` run the ordinary way on one thread (into `<tag>_one`) and on the decomposed path
+/// of one process on `threads` threads (into `<tag>_alone`): the two reports.
+fn both_ways(text: &str, tag: &str, threads: usize) -> (RunReport, RunReport) {
+    let (a, b) = (
+        temp_dir(&format!("{tag}_one")),
+        temp_dir(&format!("{tag}_alone")),
+    );
+    let one = Runner::new(load(text, &a), 1)
+        .unwrap()
+        .run(&mut Silent)
+        .unwrap();
+    let mut runner = Runner::with_ranks(load(text, &b), threads, alone()).unwrap();
+    (one, runner.run(&mut Silent).unwrap())
+}
+
+/// Removes the output folders of `reports`.
+fn clean(reports: &[&RunReport]) {
+    for r in reports {
+        let _ = std::fs::remove_dir_all(&r.out_dir);
+    }
+}
+
 /// The kinetic energy column of a thermo.csv.
 fn energies(out: &Path) -> Vec<String> {
     let text = std::fs::read_to_string(out.join("thermo.csv")).unwrap();
@@ -47,20 +69,14 @@ fn the_decomposed_path_on_one_process_gives_the_ordinary_runs_bits() {
         "Run(steps: 300)",
         "Run(steps: 300), WriteParticles(path: \"bed.csv\")",
     );
-    let (a, b) = (temp_dir("one"), temp_dir("alone"));
-    let one = Runner::new(load(&text, &a), 1)
-        .unwrap()
-        .run(&mut Silent)
-        .unwrap();
-    let mut runner = Runner::with_ranks(load(&text, &b), 2, alone()).unwrap();
-    let alone = runner.run(&mut Silent).unwrap();
+    let (one, alone) = both_ways(&text, "settle", 2);
+    let (a, b) = (&one.out_dir, &alone.out_dir);
     assert!(one.summary.particles > 10_000);
     assert_eq!(alone.summary.state_hash, one.summary.state_hash);
-    assert_eq!(energies(&b), energies(&a));
+    assert_eq!(energies(b), energies(a));
     let bed = |d: &Path| std::fs::read(d.join("bed.csv")).unwrap();
-    assert_eq!(bed(&b), bed(&a));
-    let _ = std::fs::remove_dir_all(&a);
-    let _ = std::fs::remove_dir_all(&b);
+    assert_eq!(bed(b), bed(a));
+    clean(&[&one, &alone]);
 }
 
 /// The message of a refused decomposed build of `text` with `kinds`.
@@ -138,21 +154,14 @@ fn mesh_walls_on_the_decomposed_path_give_the_ordinary_runs_bits() {
         .unwrap()
         .replace("Run(steps: 3000)", "Run(steps: 400)")
         .replace("../../assets", assets.to_str().unwrap());
-    let (a, b) = (temp_dir("silo_one"), temp_dir("silo_alone"));
-    let one = Runner::new(load(&text, &a), 1)
-        .unwrap()
-        .run(&mut Silent)
-        .unwrap();
-    let mut runner = Runner::with_ranks(load(&text, &b), 2, alone()).unwrap();
-    let alone = runner.run(&mut Silent).unwrap();
+    let (one, alone) = both_ways(&text, "silo", 2);
     let scalars = &one.summary.global_scalars;
     assert!(scalars["silo.fz"].is_some_and(|f| f < 0.0), "{scalars:?}");
     assert_eq!(&alone.summary.global_scalars, scalars);
     assert_eq!(alone.summary.state_hash, one.summary.state_hash);
     let dump = |d: &Path| std::fs::read(d.join("mesh/mesh_250.vtp")).unwrap();
-    assert_eq!(dump(&b), dump(&a));
-    let _ = std::fs::remove_dir_all(&a);
-    let _ = std::fs::remove_dir_all(&b);
+    assert_eq!(dump(&alone.out_dir), dump(&one.out_dir));
+    clean(&[&one, &alone]);
 }
 
 /// A `Pour` on the decomposed path (tests/mpi/pour.ron: into a region that reaches into the
@@ -165,13 +174,7 @@ fn a_pour_on_the_decomposed_path_places_the_ordinary_runs_particles() {
         "Run(steps: 600)",
         "Run(steps: 200), WriteParticles(path: \"bed.csv\")",
     );
-    let (a, b) = (temp_dir("pour_one"), temp_dir("pour_alone"));
-    let one = Runner::new(load(&text, &a), 1)
-        .unwrap()
-        .run(&mut Silent)
-        .unwrap();
-    let mut runner = Runner::with_ranks(load(&text, &b), 1, alone()).unwrap();
-    let alone = runner.run(&mut Silent).unwrap();
+    let (one, alone) = both_ways(&text, "pour", 1);
     let scalars = &one.summary.global_scalars;
     assert_eq!(scalars["insert[1].inserted"], Some(200.0));
     assert!(
@@ -185,9 +188,8 @@ fn a_pour_on_the_decomposed_path_places_the_ordinary_runs_particles() {
     assert_eq!(&alone.summary.global_scalars, scalars);
     assert_eq!(alone.summary.state_hash, one.summary.state_hash);
     let bed = |d: &Path| std::fs::read(d.join("bed.csv")).unwrap();
-    assert_eq!(bed(&b), bed(&a));
-    let _ = std::fs::remove_dir_all(&a);
-    let _ = std::fs::remove_dir_all(&b);
+    assert_eq!(bed(&alone.out_dir), bed(&one.out_dir));
+    clean(&[&one, &alone]);
 }
 
 /// The correlated walk next to contacts on the decomposed path (the extrapolation at a DEM

@@ -133,7 +133,17 @@ for case in 2:2x1x1 3:1x1x3 4:2x2x1 4:1x2x2; do
 done
 echo "silo (mesh walls) on 2 to 4 processes: the same state hash, thermo.csv and mesh dumps"
 
-# The drum's particle dump on 3 processes, one of which holds no particle at the end.
+# The drum's bed falls into the lower half of its domain: the moved brick boundaries keep
+# the largest process's share within 1.25 times the mean.
+python3 - "$work/drum_sample-np2/summary.json" "$work/drum_sample-np4/summary.json" <<'PY'
+import json, sys
+for path in sys.argv[1:]:
+    counts = [p["particles"] for p in json.load(open(path))["processes"]]
+    assert max(counts) * len(counts) <= 1.25 * sum(counts), f"{path}: uneven {counts}"
+    print("drum_sample balanced:", counts)
+PY
+
+# The drum's particle dump on 3 processes, read by VTK's reader as one data set.
 python3 tests/mpi/same_dump.py "$work/drum_sample-one/particles.pvd" "$work/drum_sample-np3/particles.pvd"
 
 # The particle dump in pieces: rank 0's .pvtu over one .vtu per process, which VTK's reader

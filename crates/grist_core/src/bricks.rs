@@ -2,7 +2,9 @@
 //! grid a rank count gets, which rank owns a point, and which ranks need a ghost copy of a
 //! particle within the interaction range of their brick.
 //!
-//! Bricks are numbered x fastest: brick `(i, j, k)` of a `px × py × pz` grid is rank
+//! The inner boundaries along each axis are even at first; [`Bricks::balanced`] moves them
+//! so that each slab holds an equal share of a bed (`balance.rs`). Bricks are numbered x
+//! fastest: brick `(i, j, k)` of a `px × py × pz` grid is rank
 //! `i + px·(j + py·k)`. Along a non-periodic axis the outer bricks reach to infinity, as the
 //! domain's edge cells do: a particle outside the box is owned by the brick at its edge.
 //! Along a periodic axis a ghost is sent with its wrapped position and distances take the
@@ -16,11 +18,13 @@ use crate::{Domain, SimError};
 const NAMES: [&str; 3] = ["x", "y", "z"];
 
 /// A grid of bricks over a domain.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Bricks {
     /// Bricks along x, y and z.
     grid: [usize; 3],
     domain: Domain,
+    /// Per axis, the `grid[a] - 1` inner boundaries in increasing order, m; empty: even.
+    cuts: [Vec<f64>; 3],
 }
 
 impl Bricks {
@@ -51,6 +55,7 @@ impl Bricks {
         Ok(Self {
             grid,
             domain: *domain,
+            cuts: Default::default(),
         })
     }
 
@@ -74,6 +79,7 @@ impl Bricks {
         Ok(Self {
             grid,
             domain: *domain,
+            cuts: Default::default(),
         })
     }
 
@@ -119,10 +125,11 @@ impl Bricks {
     /// at `0` and `grid[a]`).
     fn boundary(&self, a: usize, k: usize) -> f64 {
         let (lo, hi, n) = (self.domain.lo[a], self.domain.hi[a], self.grid[a]);
-        if k >= n {
-            hi
-        } else {
-            lo + (hi - lo) * (k as f64 / n as f64)
+        match (k, self.cuts[a].get(k.wrapping_sub(1))) {
+            (0, _) => lo,
+            _ if k >= n => hi,
+            (_, Some(&cut)) => cut,
+            _ => lo + (hi - lo) * (k as f64 / n as f64),
         }
     }
 
@@ -141,8 +148,9 @@ impl Bricks {
         let (lo, hi) = (self.domain.lo[a], self.domain.hi[a]);
         let guess = ((x - lo) / (hi - lo) * n as f64).max(0.0) as usize;
         let mut k = guess.min(n - 1);
-        // The guess can be one off by round-off; settle it against the boundaries themselves,
-        // so that `owner` and `bounds` agree to the bit.
+        // The guess from even boundaries can be off (by round-off, or by boundaries that were
+        // moved); settle it against the boundaries themselves, so that `owner` and `bounds`
+        // agree to the bit.
         while k > 0 && x < self.boundary(a, k) {
             k -= 1;
         }
@@ -161,9 +169,10 @@ impl Bricks {
     /// across, so that a ghost is needed only by the bricks next to its owner's; errors name
     /// `field` (`--procs`).
     pub fn check_range(&self, range: f64, field: &str) -> Result<(), SimError> {
-        let l = self.domain.length();
         for a in (0..3).filter(|&a| self.grid[a] > 1) {
-            let width = l[a] / self.grid[a] as f64;
+            let width = (0..self.grid[a])
+                .map(|k| self.boundary(a, k + 1) - self.boundary(a, k))
+                .fold(f64::INFINITY, f64::min);
             if width < range {
                 return Err(SimError::config(
                     field,
@@ -232,6 +241,8 @@ impl Bricks {
         out.sort_unstable();
     }
 }
+
+mod balance;
 
 #[cfg(test)]
 mod tests;

@@ -164,6 +164,7 @@ impl SaveState for DemState {
         }
         // A decomposed run makes its own part of the restored set at its next step.
         world.remove_resource::<crate::contact::ranked::Halo>();
+        world.insert_resource(crate::contact::ranked::RestoredBricks::default());
         world.remove_resource::<crate::share::SplitById>();
         let walls = s.walls.keep_geometry_of(world.resource::<Walls>());
         world.insert_resource(walls);

@@ -78,9 +78,29 @@ fn a_brick_and_its_ghosts_give_its_particles_the_whole_beds_bits() {
     let find = |id: u64| whole.iter().find(|w| w.0 == id).copied().unwrap();
     // The interaction range: the largest contact distance plus the skin.
     let range = 2.0 * 4e-4 + 2e-4;
-    for (grid, threads) in [([2, 1, 1], 1), ([2, 2, 1], 2), ([1, 3, 2], 1)] {
+    // The last grid's boundaries are moved to share out the lower corner of the bed evenly
+    // (Bricks::balanced): uneven bricks.
+    let corner = rows
+        .iter()
+        .map(|g| g.x)
+        .filter(|x| x.x < 0.004 && x.z < 0.005);
+    for (grid, threads, balanced) in [
+        ([2, 1, 1], 1, false),
+        ([2, 2, 1], 2, false),
+        ([1, 3, 2], 1, false),
+        ([2, 1, 2], 1, true),
+    ] {
         let ranks: usize = grid.iter().product();
-        let bricks = Bricks::with_grid(&domain, grid, ranks, "--procs").unwrap();
+        let mut bricks = Bricks::with_grid(&domain, grid, ranks, "--procs").unwrap();
+        if balanced {
+            let even = bricks.clone();
+            bricks = bricks.balanced(&even.histograms(corner.clone()), range);
+            assert_ne!(
+                bricks.bounds(0),
+                even.bounds(0),
+                "the boundaries did not move"
+            );
+        }
         bricks.check_range(range, "--procs").unwrap();
         let mut ghosts = Vec::new();
         let mut owned_total = 0;
