@@ -243,6 +243,7 @@ impl Bricks {
 }
 
 mod balance;
+pub use balance::BINS;
 
 #[cfg(test)]
 mod tests;

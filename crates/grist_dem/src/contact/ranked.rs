@@ -27,6 +27,9 @@ use super::travel::Travelling;
 use super::{ContactConfig, ContactSlot, ContactState};
 use crate::{material::MaterialId, wall::Walls};
 
+mod bricks;
+pub(crate) use bricks::RestoredBricks;
+
 /// What a decomposed run's neighbour phase keeps between steps.
 #[derive(Resource, Clone, Debug, Default)]
 pub struct Halo {
@@ -80,7 +83,7 @@ pub fn update_neighbors_ranked(world: &mut World) {
     let mut first = world.resource::<Halo>().bricks.is_none();
     if first && world.resource::<ContactState>().grid.is_some() {
         // A run resumed from a restart file: the whole bed's set, restored on every process.
-        let localized = restored_bricks(world, &ranks)
+        let localized = bricks::restored_bricks(world, &ranks)
             .and_then(|b| super::ranked_restart::localize(world, &ranks, b));
         if let Err(e) = localized {
             world.resource_mut::<SimStatus>().fail(e);
@@ -177,15 +180,11 @@ fn rebuild_ranked(world: &mut World, ranks: &Ranks, first: bool) -> Result<(), S
     if first {
         // Every process holds the whole bed: the same points, the same bricks.
         let skin = world.resource::<ContactConfig>().skin;
-        let mut q = world.query::<(&Position, &Radius)>();
-        let (points, r_max) = (q.iter(world)).fold((Vec::new(), 0.0), |(mut p, r), (x, rad)| {
-            p.push(domain.wrap(x.0));
-            (p, rad.0.max(r))
-        });
-        let bricks = choose_bricks(ranks, &domain, &points, 2.0 * r_max + skin)?;
+        let (points, r_max) = bricks::held_positions(world, &domain);
+        let bricks = bricks::choose_bricks(ranks, &domain, &points, 2.0 * r_max + skin)?;
         world.resource_mut::<Halo>().bricks = Some(bricks);
     } else {
-        rebalance(world, ranks)?;
+        bricks::rebalance(world, ranks)?;
     }
     let bricks = world
         .resource::<Halo>()
@@ -314,102 +313,12 @@ pub(crate) fn keeps_new(world: &World, x: DVec3, id: u64) -> bool {
     }
     let domain = world.resource::<Domain>();
     let chosen = world.get_resource::<Halo>().and_then(|h| h.bricks.as_ref());
-    match chosen.map_or_else(|| restored_bricks(world, ranks), |b| Ok(b.clone())) {
+    match chosen.map_or_else(|| bricks::restored_bricks(world, ranks), |b| Ok(b.clone())) {
         Ok(bricks) => bricks.owner(domain.wrap(x)) == ranks.rank(),
         // The neighbour phase fails on the same bricks; one process keeps the particle.
         Err(_) => ranks.is_root(),
     }
 }
-
-/// The bricks of `ranks` over `domain`: the grid given (`--procs`) or chosen, wide enough for
-/// the interaction `range` (m), with their boundaries moved to share out `points` (m, the
-/// same on every process) evenly ([`Bricks::balanced`]).
-fn choose_bricks(
-    ranks: &Ranks,
-    domain: &Domain,
-    points: &[DVec3],
-    range: f64,
-) -> Result<Bricks, SimError> {
-    let even = match ranks.grid {
-        Some(g) => Bricks::with_grid(domain, g, ranks.size(), "--procs"),
-        None => Bricks::choose(domain, ranks.size()),
-    }?;
-    even.check_range(range, "--procs")?;
-    let counts = even.histograms(points.iter().copied());
-    Ok(even.balanced(&counts, range))
-}
-
-/// The load above which a joint rebuild moves the brick boundaries: the largest process's
-/// particle count over the mean (LIGGGHTS `fix balance` threshold).
-const REBALANCE_ABOVE: f64 = 1.1;
-
-/// Joint rebuilds between two moves of the brick boundaries, at least.
-const REBALANCE_AFTER: u64 = 20;
-
-/// At a joint rebuild (a collective): when the load is uneven ([`REBALANCE_ABOVE`]) and the
-/// boundaries have not moved for [`REBALANCE_AFTER`] rebuilds, moves them to share out the
-/// owned particles evenly ([`Bricks::balanced`], from the histograms of every process's
-/// particles); the migration that follows takes each particle to its new owner. The physics
-/// does not depend on the bricks, so neither do the bits.
-fn rebalance(world: &mut World, ranks: &Ranks) -> Result<(), SimError> {
-    let mut halo = world.resource_mut::<Halo>();
-    halo.since_balance += 1;
-    if halo.since_balance < REBALANCE_AFTER || ranks.size() < 2 {
-        return Ok(());
-    }
-    let owned = world.query::<&ParticleId>().iter(world).len() as u64;
-    let counts: Vec<u64> = ranks.gather_words(&[owned]).iter().map(|w| w[0]).collect();
-    if Bricks::imbalance(&counts) <= REBALANCE_ABOVE {
-        return Ok(());
-    }
-    let domain = *world.resource::<Domain>();
-    let bricks = world
-        .resource::<Halo>()
-        .bricks
-        .clone()
-        .expect("chosen at the first build");
-    let mut q = world.query::<(&Position, &Radius)>();
-    let (points, r_max) = (q.iter(world)).fold((Vec::new(), 0.0), |(mut p, r), (x, rad)| {
-        p.push(domain.wrap(x.0));
-        (p, rad.0.max(r))
-    });
-    let (_, _, r_max, _) = ranks.extent(DVec3::ZERO, DVec3::ZERO, r_max, 0);
-    let mut histograms = bricks.histograms(points.into_iter());
-    let mut words: Vec<u64> = histograms.concat();
-    ranks.sum_counts(&mut words);
-    let mut rest = &words[..];
-    for h in &mut histograms {
-        let (mine, tail) = rest.split_at(h.len());
-        h.copy_from_slice(mine);
-        rest = tail;
-    }
-    let range = 2.0 * r_max + world.resource::<ContactConfig>().skin;
-    let mut halo = world.resource_mut::<Halo>();
-    halo.bricks = Some(bricks.balanced(&histograms, range));
-    halo.since_balance = 0;
-    Ok(())
-}
-
-/// The bricks a run resumed from a restart file localises to: balanced over the restored
-/// bed's build positions, which every process holds alike, chosen once
-/// ([`RestoredBricks`]).
-fn restored_bricks(world: &World, ranks: &Ranks) -> Result<Bricks, SimError> {
-    let choose = || {
-        let state = world.resource::<ContactState>();
-        let r_max = state.bodies.iter().map(|b| b.r).fold(0.0, f64::max);
-        let range = 2.0 * r_max + world.resource::<ContactConfig>().skin;
-        choose_bricks(ranks, world.resource::<Domain>(), &state.x_build, range)
-    };
-    match world.get_resource::<RestoredBricks>() {
-        Some(cache) => cache.0.get_or_init(choose).clone(),
-        None => choose(),
-    }
-}
-
-/// The bricks of a run resumed from a restart file, chosen the first time they are asked for
-/// (by a pour or an outlet of the first step, or by the localisation of the restored bed).
-#[derive(Resource, Debug, Default)]
-pub(crate) struct RestoredBricks(std::sync::OnceLock<Result<Bricks, SimError>>);
 
 /// Each id of the last build with its slot, sorted by id.
 fn old_slots(state: &ContactState) -> Vec<(u64, u32)> {
