@@ -67,9 +67,8 @@ pub fn mesh_loads(
     if let Some(ranks) = ranks {
         ranks.sum_exact_each(&mut sums);
     }
-    let vector = |s: &[ExactSum]| DVec3::new(s[0].value(), s[1].value(), s[2].value());
     (sums.chunks_exact(6))
-        .map(|s| (vector(&s[..3]), vector(&s[3..])))
+        .map(|s| (value_of(&s[..3]), value_of(&s[3..])))
         .collect()
 }
 
@@ -78,6 +77,11 @@ fn add_exactly(to: &mut [ExactSum], v: DVec3) {
     for (sum, c) in to.iter_mut().zip(v.to_array()) {
         sum.add(c);
     }
+}
+
+/// The vector of three sums, each rounded once.
+fn value_of(s: &[ExactSum]) -> DVec3 {
+    DVec3::new(s[0].value(), s[1].value(), s[2].value())
 }
 
 /// Per wall, the force (N) the contacts of `state` put on each of its triangles, in the
@@ -114,18 +118,14 @@ pub fn triangle_forces(
     touched.sort_unstable_by_key(|c| (c[0], c[1]));
     let mut forces: Vec<Vec<DVec3>> = triangles.iter().map(|&n| vec![DVec3::ZERO; n]).collect();
     for group in touched.chunk_by(|a, b| a[..2] == b[..2]) {
-        let mut sum = [
-            ExactSum::default(),
-            ExactSum::default(),
-            ExactSum::default(),
-        ];
+        let mut sum = <[ExactSum; 3]>::default();
         for c in group {
-            for (s, bits) in sum.iter_mut().zip(&c[2..]) {
-                s.add(f64::from_bits(*bits));
-            }
+            add_exactly(
+                &mut sum,
+                DVec3::from_array([c[2], c[3], c[4]].map(f64::from_bits)),
+            );
         }
-        let (k, t) = (group[0][0] as usize, group[0][1] as usize);
-        forces[k][t] = DVec3::new(sum[0].value(), sum[1].value(), sum[2].value());
+        forces[group[0][0] as usize][group[0][1] as usize] = value_of(&sum);
     }
     forces
 }

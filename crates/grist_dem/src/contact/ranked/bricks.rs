@@ -4,7 +4,7 @@
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
-use grist_core::{Domain, ParticleId, Position, Radius, SimError, bricks::Bricks, ranks::Ranks};
+use grist_core::{Domain, Position, Radius, SimError, bricks::Bricks, ranks::Ranks};
 
 use super::Halo;
 use crate::contact::{ContactConfig, ContactState};
@@ -55,27 +55,25 @@ pub(super) fn rebalance(world: &mut World, ranks: &Ranks) -> Result<(), SimError
     if halo.since_balance < REBALANCE_AFTER || ranks.size() < 2 {
         return Ok(());
     }
-    let owned = world.query::<&ParticleId>().iter(world).len() as u64;
-    let counts: Vec<u64> = ranks.gather_words(&[owned]).iter().map(|w| w[0]).collect();
+    let mut q = world.query::<&Radius>();
+    let (owned, r_max) = (q.iter(world)).fold((0u64, 0.0), |(n, r), rad| (n + 1, rad.0.max(r)));
+    // Every process's particle count and largest radius, in one collective.
+    let all = ranks.gather_words(&[owned, r_max.to_bits()]);
+    let counts: Vec<u64> = all.iter().map(|w| w[0]).collect();
     if Bricks::imbalance(&counts) <= REBALANCE_ABOVE {
         return Ok(());
     }
-    let domain = *world.resource::<Domain>();
+    let r_max = all.iter().map(|w| f64::from_bits(w[1])).fold(0.0, f64::max);
     let bricks = world
         .resource::<Halo>()
         .bricks
         .clone()
         .expect("chosen at the first build");
-    let (points, r_max) = held_positions(world, &domain);
-    let (_, _, r_max, _) = ranks.extent(DVec3::ZERO, DVec3::ZERO, r_max, 0);
+    let domain = *world.resource::<Domain>();
+    let (points, _) = held_positions(world, &domain);
     let mut histograms = bricks.histograms(points.into_iter());
-    let mut words: Vec<u64> = histograms.concat();
-    ranks.sum_counts(&mut words);
-    let mut rest = &words[..];
     for h in &mut histograms {
-        let (mine, tail) = rest.split_at(h.len());
-        h.copy_from_slice(mine);
-        rest = tail;
+        ranks.sum_counts(h);
     }
     let range = 2.0 * r_max + world.resource::<ContactConfig>().skin;
     let mut halo = world.resource_mut::<Halo>();
