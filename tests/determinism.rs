@@ -3,9 +3,15 @@
 mod common;
 
 use common::*;
+use grist::dem::KernelPath;
 use grist::prelude::*;
 
 fn bed(seed: u64, threads: usize) -> u64 {
+    bed_on(seed, threads, KernelPath::best())
+}
+
+/// The bed's state hash with the pair law on `path`.
+fn bed_on(seed: u64, threads: usize, path: KernelPath) -> u64 {
     let (mats, bead_id) = materials(bead(0.5, 0.5));
     let l = 8e-3;
     let mut sim = Simulation::builder()
@@ -52,6 +58,10 @@ fn bed(seed: u64, threads: usize) -> u64 {
         .unwrap();
     let n = sim.particle_count();
     assert!(n > 800, "{n} particles");
+    let state = &mut sim
+        .world_mut()
+        .resource_mut::<grist::dem::contact::ContactState>();
+    assert!(state.set_kernel(path), "{path:?} is supported");
     sim.run(3000).unwrap();
     sim.state_hash()
 }
@@ -67,4 +77,21 @@ fn same_seed_same_hash() {
 #[test]
 fn one_and_two_threads_same_hash() {
     assert_eq!(bed(4, 1), bed(4, 2));
+}
+
+/// Every instruction set this CPU has for the pair law gives the scalar law's bits, with
+/// walls (a plane and a spinning cylinder), periodic boundaries, polydisperse beads and their
+/// tangential histories in play, on one thread and on two.
+#[test]
+fn every_kernel_path_same_hash() {
+    let scalar = bed_on(5, 1, KernelPath::Scalar);
+    let paths: Vec<KernelPath> = KernelPath::ALL
+        .into_iter()
+        .filter(|p| p.supported())
+        .collect();
+    eprintln!("paths on this CPU: {paths:?}");
+    for path in paths {
+        assert_eq!(bed_on(5, 1, path), scalar, "{path:?}, one thread");
+        assert_eq!(bed_on(5, 2, path), scalar, "{path:?}, two threads");
+    }
 }

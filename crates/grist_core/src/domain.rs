@@ -108,6 +108,14 @@ impl MinimumImage {
         }
         d
     }
+
+    /// The periodic axes as `(axis, half length, length)` (m), for code that applies the
+    /// same rule to many separations at once.
+    pub fn periodic_axes(&self) -> impl Iterator<Item = (usize, f64, f64)> + '_ {
+        (0..3)
+            .filter(|&a| self.periodic[a])
+            .map(|a| (a, self.half[a], self.length[a]))
+    }
 }
 
 #[cfg(test)]

@@ -21,7 +21,7 @@ use grist_core::{
     SimError, SimPlugin, SimStartup, SimStep, Simulation, StartupSystems, StepSystems,
 };
 
-pub use contact::{ContactConfig, ContactModel, ContactPlugin, ContactState};
+pub use contact::{ContactConfig, ContactModel, ContactPlugin, ContactState, KernelPath};
 pub use gravity::GravityPlugin;
 pub use insert::{Insert, PackTarget, ParticleSpec, RadiusDistribution, Region, Template};
 pub use inventory::InventoryPlugin;

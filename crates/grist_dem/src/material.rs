@@ -212,6 +212,14 @@ impl Materials {
         &self.pairs[a as usize * self.materials.len() + b as usize]
     }
 
+    /// The coefficients of every pair when there is one material.
+    pub fn only_pair(&self) -> Option<&PairCoefficients> {
+        match &self.pairs[..] {
+            [one] => Some(one),
+            _ => None,
+        }
+    }
+
     /// Validates every material.
     pub fn validate(&self) -> Result<(), SimError> {
         for (name, m) in self.names.iter().zip(&self.materials) {

@@ -20,6 +20,15 @@ use super::{
 };
 use crate::{material::Materials, wall::Wall};
 
+mod blocks;
+mod lane_law;
+pub mod path;
+mod sums;
+mod walls;
+
+pub(crate) use blocks::Scratch;
+use path::KernelPath;
+
 /// Chunks per thread (more balance the load, but add crossing pairs).
 const CHUNKS_PER_THREAD: usize = 1;
 
@@ -42,6 +51,8 @@ pub(crate) struct ChunkPlan {
     xrev: Vec<u32>,
     /// Results of the crossing pairs.
     cross_out: Vec<PairResult>,
+    /// The first slot of every listed pair (for loops over pairs rather than slots).
+    owner: Vec<u32>,
 }
 
 /// Force and torque on both particles of one pair, and the contact geometry the virial needs.
@@ -118,6 +129,11 @@ impl ChunkPlan {
         self.cross_out.clear();
         self.cross_out
             .resize(self.cross_k.len(), PairResult::default());
+        self.owner.clear();
+        for i in 0..n {
+            let count = (first[i + 1] - first[i]) as usize;
+            self.owner.extend(std::iter::repeat_n(i as u32, count));
+        }
         self.made_for = Some((threads.0, build));
     }
 }
@@ -127,6 +143,8 @@ struct Shared<'a> {
     b: &'a [Body],
     first: &'a [u32],
     nbr: &'a [u32],
+    /// The first slot of each listed pair.
+    owner: &'a [u32],
     image: MinimumImage,
     materials: &'a Materials,
     walls: &'a [Wall],
@@ -181,60 +199,6 @@ impl Shared<'_> {
             overlap,
         })
     }
-
-    /// Adds the wall contacts of slot `i` to `f`, `t` (and their virial to `vir` when
-    /// `VIRIAL`); `shear` is its row of wall histories, `loads` its row of mesh loads.
-    #[inline]
-    fn walls<const VIRIAL: bool>(
-        &self,
-        i: usize,
-        f: &mut DVec3,
-        t: &mut DVec3,
-        vir: &mut Sym6,
-        shear: &mut [DVec3],
-        loads: &mut [[DVec3; 2]],
-    ) {
-        let Body { x, v, w, r, m, mat } = self.b[i];
-        let mut rest = shear;
-        loads.fill([DVec3::ZERO; 2]);
-        let mut mesh = 0;
-        for wall in self.walls {
-            let (row, tail) = rest.split_at_mut(wall.history_width());
-            rest = tail;
-            let (load, near) = match wall.shape {
-                crate::WallShape::Mesh { .. } => {
-                    mesh += 1;
-                    let near = (self.near).and_then(|n| n.list(i, mesh - 1, x, self.x_build[i]));
-                    (Some((mesh - 1, wall.reference())), near)
-                }
-                _ => (None, None),
-            };
-            wall.touches_near(x, r, near, row, |touch, sh| {
-                let input = ContactInput {
-                    overlap: touch.overlap,
-                    normal: touch.normal,
-                    r_star: r,
-                    m_star: m,
-                    v_rel: v - touch.surface_velocity,
-                    spin: r * w,
-                    omega_rel: w,
-                };
-                let coeff = self.materials.pair(mat, wall.material.0);
-                let out = self.model.force(coeff, &input, sh, self.dt);
-                *f += out.force;
-                *t += -r * touch.normal.cross(out.tangential) + out.rolling_torque;
-                if let Some((k, reference)) = load {
-                    let point = x - (r - touch.overlap) * touch.normal;
-                    loads[k][0] -= out.force;
-                    loads[k][1] += (point - reference).cross(-out.force);
-                }
-                if VIRIAL {
-                    let b = -(r - 0.5 * touch.overlap) * touch.normal;
-                    add6(vir, sym_outer(b, out.force));
-                }
-            });
-        }
-    }
 }
 
 struct CrossChunk<'a> {
@@ -280,10 +244,13 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
     state
         .plan
         .make(&state.first, &state.nbr, threads, state.builds);
+    // Held apart while the plan's crossing results are written.
+    let owner = std::mem::take(&mut state.plan.owner);
     let shared = Shared {
         b: &state.bodies,
         first: &state.first,
         nbr: &state.nbr,
+        owner: &owner,
         image: domain.image(),
         materials,
         walls,
@@ -313,11 +280,35 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
         mesh_loads: &mut state.mesh_loads,
     };
     let chunks = slot_chunks::<VIRIAL>(&state.plan, &shared, slots);
+    state.scratch.resize_with(chunks.len(), Scratch::default);
+    let chunks: Vec<_> = chunks.into_iter().zip(&mut state.scratch).collect();
     let crossed = Crossed::of(&state.plan);
-    threads.run_chunks(chunks, |mut c| {
+    let path = state.kernel;
+    #[allow(unsafe_code)] // The AVX2 entry, after detection.
+    threads.run_chunks(chunks, |(mut c, scratch)| {
         c.fold_reactions::<VIRIAL>(&shared, &crossed);
-        c.own_pairs::<VIRIAL>(&shared, crossed.out);
+        match path {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `KernelPath::Avx2` is only chosen where the CPU has AVX2.
+            KernelPath::Avx2 => unsafe {
+                own_pairs_avx2::<VIRIAL>(&mut c, &shared, crossed.out, scratch);
+            },
+            _ => c.own_pairs::<VIRIAL>(&shared, crossed.out),
+        }
     });
+    state.plan.owner = owner;
+}
+
+/// The chunk's own pairs with the law on AVX2 lanes.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn own_pairs_avx2<const VIRIAL: bool>(
+    c: &mut SlotChunk,
+    shared: &Shared,
+    cross_out: &[PairResult],
+    scratch: &mut Scratch,
+) {
+    c.own_pairs_lanes::<super::lanes::avx2::F64x4, VIRIAL>(shared, cross_out, scratch);
 }
 
 /// Phase 1: the pairs that cross into a later chunk, each computed by the chunk of its first
@@ -468,69 +459,55 @@ impl SlotChunk<'_> {
     /// Adds each slot's own pairs in list order (a crossing pair's result from phase 1, its
     /// reaction left to the later chunk; any other pair's reaction added to its second slot
     /// here), then its walls.
-    #[inline]
+    #[inline(always)]
     fn own_pairs<const VIRIAL: bool>(&mut self, shared: &Shared, cross_out: &[PairResult]) {
+        let mut cursor = 0;
+        let slots = 0..self.f.len();
+        self.own_range::<VIRIAL>(shared, cross_out, slots, &mut cursor, |_, i, j, shear| {
+            shared.contact(i, j, shear)
+        });
+    }
+
+    /// `own_pairs` for the chunk's slots `slots` (counted from the chunk's start), the
+    /// crossing pairs from `cross_k[cursor..]` on; `own(k, i, j, shear)` is the result of
+    /// listed pair `k` of slots `(i, j)`, not a crossing pair, given its history (`None` when
+    /// they do not touch).
+    #[inline(always)]
+    fn own_range<const VIRIAL: bool>(
+        &mut self,
+        shared: &Shared,
+        cross_out: &[PairResult],
+        slots: std::ops::Range<usize>,
+        cursor: &mut usize,
+        mut own: impl FnMut(usize, usize, usize, &mut DVec3) -> Option<PairResult>,
+    ) {
         let a = self.start;
         let pair_base = shared.first[a] as usize;
-        let nw = shared.wall_columns;
-        let mut cursor = 0usize;
-        for li in 0..self.f.len() {
+        for li in slots {
             let i = a + li;
-            let (mut fi, mut ti) = (self.f[li], self.t[li]);
-            let mut wi = if VIRIAL { self.w[li] } else { [0.0; 6] };
-            let ri = if VIRIAL { shared.b[i].r } else { 0.0 };
-            let (k0, k1) = (shared.first[i] as usize, shared.first[i + 1] as usize);
-            for k in k0..k1 {
+            let mut sum = self.slot_sum::<VIRIAL>(shared, li);
+            for k in shared.first[i] as usize..shared.first[i + 1] as usize {
                 let j = shared.nbr[k] as usize;
-                let (o, w_i) = if self.cross_k.get(cursor) == Some(&(k as u32)) {
+                if self.cross_k.get(*cursor) == Some(&(k as u32)) {
                     // Computed in phase 1; its reaction on `j` is folded in by `j`'s chunk.
-                    let o = cross_out[self.cross_base + cursor];
-                    cursor += 1;
-                    let w_i = if VIRIAL {
-                        o.virials(ri, shared.b[j].r).0
+                    let o = cross_out[self.cross_base + *cursor];
+                    *cursor += 1;
+                    let w = if VIRIAL {
+                        o.virials(sum.r, shared.b[j].r).0
                     } else {
                         [0.0; 6]
                     };
-                    (o, w_i)
-                } else {
-                    let Some(o) = shared.contact(i, j, &mut self.shear[k - pair_base]) else {
-                        continue;
-                    };
-                    self.f[j - a] += o.fj;
-                    self.t[j - a] += o.tj;
-                    let mut w_i = [0.0; 6];
-                    if VIRIAL {
-                        let w_j;
-                        (w_i, w_j) = o.virials(ri, shared.b[j].r);
-                        add6(&mut self.w[j - a], w_j);
-                    }
-                    (o, w_i)
-                };
-                fi += o.fi;
-                ti += o.ti;
-                if VIRIAL {
-                    add6(&mut wi, w_i);
+                    sum.add::<VIRIAL>(&o, w);
+                } else if let Some(o) = own(k, i, j, &mut self.shear[k - pair_base]) {
+                    self.add_pair::<VIRIAL>(&mut sum, shared, j, &o);
                 }
             }
-            if nw > 0 {
-                let nm = shared.meshes;
-                shared.walls::<VIRIAL>(
-                    i,
-                    &mut fi,
-                    &mut ti,
-                    &mut wi,
-                    &mut self.wall_shear[li * nw..(li + 1) * nw],
-                    &mut self.mesh_loads[li * nm..(li + 1) * nm],
-                );
-            }
-            self.f[li] = fi;
-            self.t[li] = ti;
-            if VIRIAL {
-                self.w[li] = wi;
-            }
+            self.finish_slot::<VIRIAL>(shared, li, sum);
         }
     }
 }
 
+#[cfg(test)]
+mod lane_tests;
 #[cfg(test)]
 mod tests;

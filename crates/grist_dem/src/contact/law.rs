@@ -6,7 +6,7 @@ use glam::DVec3;
 use crate::material::PairCoefficients;
 
 /// `2·sqrt(5/6)`, the damping prefactor of the Hertz model.
-const TWO_SQRT_5_6: f64 = 1.825_741_858_350_553_8;
+pub(crate) const TWO_SQRT_5_6: f64 = 1.825_741_858_350_553_8;
 
 /// Which normal/tangential law the contacts use (`HertzMindlin` or
 /// `Hooke(characteristic_velocity: v)` in a scenario).
@@ -195,8 +195,14 @@ impl ContactModel {
 /// LIGGGHTS `hooke` stiffness `16/15·sqrt(R*)·Y*·(15·m*·V²/(16·sqrt(R*)·Y*))^{1/5}`, N/m.
 #[inline]
 fn hooke_stiffness(c: &PairCoefficients, r_star: f64, m_star: f64, v: f64) -> f64 {
+    hooke_stiffness_of(c.y_star, r_star, m_star, v)
+}
+
+/// [`hooke_stiffness`] from the effective Young's modulus `y_star` (Pa).
+#[inline]
+pub(crate) fn hooke_stiffness_of(y_star: f64, r_star: f64, m_star: f64, v: f64) -> f64 {
     let sr = r_star.sqrt();
-    16.0 / 15.0 * sr * c.y_star * (15.0 * m_star * v * v / (16.0 * sr * c.y_star)).powf(0.2)
+    16.0 / 15.0 * sr * y_star * (15.0 * m_star * v * v / (16.0 * sr * y_star)).powf(0.2)
 }
 
 #[cfg(test)]

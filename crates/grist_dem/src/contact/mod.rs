@@ -4,6 +4,7 @@
 #[cfg(test)]
 mod bricks_tests;
 pub(crate) mod kernel;
+mod lanes;
 pub mod law;
 pub mod loads;
 mod mesh_near;
@@ -23,6 +24,7 @@ use grist_core::{
     Velocity,
 };
 
+pub use kernel::path::KernelPath;
 pub use law::{ContactInput, ContactModel, ContactOutput};
 pub use state::{ContactSlot, ContactState};
 

@@ -24,8 +24,10 @@ impl Default for ContactSlot {
 }
 
 /// One particle as the contact loop reads it (positions and radius first: most listed pairs
-/// only need those).
+/// only need those). `repr(C)`: the vector kernel loads `[x, r]`, `[v, m]` and `w` as rows of
+/// four (three) consecutive `f64`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[repr(C)]
 pub(crate) struct Body {
     pub x: DVec3,
     pub r: f64,
@@ -75,12 +77,35 @@ pub struct ContactState {
     /// particle); empty in a run of one process.
     #[serde(skip)]
     pub(crate) ghost: Vec<bool>,
+    /// The instruction set of the pair law (not saved: chosen for the CPU the run is on).
+    #[serde(skip)]
+    pub(crate) kernel: super::kernel::path::KernelPath,
+    /// The vector path's working lists, one per chunk.
+    #[serde(skip)]
+    pub(crate) scratch: Vec<super::kernel::Scratch>,
     /// The triangles each slot can reach on each mesh wall (remade from `x_build`, not saved).
     #[serde(skip)]
     pub(crate) mesh_near: super::mesh_near::MeshNear,
 }
 
 impl ContactState {
+    /// The instruction set the pair law runs on ([`KernelPath::from_env`] unless set).
+    ///
+    /// [`KernelPath::from_env`]: super::KernelPath::from_env
+    pub fn kernel(&self) -> super::KernelPath {
+        self.kernel
+    }
+
+    /// Runs the pair law on `path` from the next force evaluation on (every path gives the
+    /// same bits; a path the CPU lacks is refused and the current one kept). Returns whether
+    /// `path` is now used.
+    pub fn set_kernel(&mut self, path: super::KernelPath) -> bool {
+        if path.supported() {
+            self.kernel = path;
+        }
+        self.kernel == path
+    }
+
     /// The entities of the slots, in slot order.
     pub fn entities(&self) -> &[bevy_ecs::entity::Entity] {
         &self.entities

@@ -252,16 +252,10 @@ impl Wall {
 
     /// The contact of a sphere at `x` of radius `r` with this wall, if they overlap (the
     /// nearest, for a mesh, which may have several: [`Wall::touches`] gives them all).
-    #[inline]
+    #[inline(always)]
     pub fn touch(&self, x: DVec3, r: f64) -> Option<WallTouch> {
         let (overlap, normal) = match self.shape {
-            WallShape::Mesh { .. } => {
-                let mut first = None;
-                self.touches_read(x, r, &[DVec3::ZERO; patches::WIDTH], |t, _| {
-                    first = first.or(Some(*t));
-                });
-                return first;
-            }
+            WallShape::Mesh { .. } => return self.mesh_touch(x, r),
             WallShape::Plane { point, normal } => (r - (x - point).dot(normal), normal),
             WallShape::Cylinder {
                 axis,
@@ -292,6 +286,17 @@ impl Wall {
             surface_velocity: self.surface_velocity(x - r * normal),
             triangle: 0,
         })
+    }
+
+    /// [`Wall::touch`] for a mesh: the first of its touches (out of line: the force loop's
+    /// planes and cylinders inline the rest of `touch`).
+    #[inline(never)]
+    fn mesh_touch(&self, x: DVec3, r: f64) -> Option<WallTouch> {
+        let mut first = None;
+        self.touches_read(x, r, &[DVec3::ZERO; patches::WIDTH], |t, _| {
+            first = first.or(Some(*t));
+        });
+        first
     }
 
     /// This wall with a mesh's triangles binned for spheres up to radius `r` (m)
@@ -344,7 +349,7 @@ impl Wall {
     /// [`Wall::touches`], a mesh testing only the triangles of `near` when it is given: a
     /// list that holds every triangle the sphere can reach (the contact kernel's
     /// [`crate::contact`] mesh neighbour lists), in place of the mesh's bins.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn touches_near(
         &self,
         x: DVec3,
@@ -364,6 +369,7 @@ impl Wall {
 
     /// [`Wall::touches_near`] for a mesh: the touches found in the mesh's loaded frame, taken
     /// to the world, their histories carried per patch ([`patches::carry`]).
+    #[inline(never)]
     fn mesh_touches(
         &self,
         mesh: &TriMesh,

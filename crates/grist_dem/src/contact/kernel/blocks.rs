@@ -1,0 +1,329 @@
+//! The vector path of the contact loop: a chunk's slots in blocks of about [`BLOCK`] listed
+//! pairs, each in three passes.
+//!
+//! 1. **Compact**: the overlap test of every listed pair of the block (the crossing pairs
+//!    left to phase 1), without branches: touching pairs go to one list, the others to a list
+//!    whose tangential histories are cleared.
+//! 2. **Evaluate**: the law on `L::N` touching pairs at a time (`lane_law`), its inputs
+//!    loaded from the particle records as rows and transposed into lanes; results go to
+//!    columns.
+//! 3. **Accumulate**: the scalar loop's sums in the scalar loop's order
+//!    (`SlotChunk::own_range`), reading the results instead of computing them.
+//!
+//! Each lane has the scalar law's bits and the sums keep their order, so this path gives the
+//! scalar path's forces to the bit.
+#![allow(unsafe_code)] // The row loads of `gather` and `evaluate` (see `lanes.rs`).
+
+use std::ops::Range;
+
+use glam::DVec3;
+
+use super::lane_law::{self, CoeffLanes, PairLanes, V3};
+use super::{PairResult, Shared, SlotChunk};
+use crate::contact::lanes::Lanes;
+use crate::contact::state::Body;
+use crate::material::PairCoefficients;
+
+/// Listed pairs, and slots, per block at most (a block is at least one slot, however many
+/// pairs it lists).
+const BLOCK: usize = 128;
+/// Result columns: `f_i`, `t_i`, `t_j`, normal (three each), overlap.
+const COLUMNS: usize = 13;
+/// Room past the last pair for a whole vector of the widest path.
+const PAD: usize = 8;
+
+/// The working lists of one chunk's blocks (kept between steps: no allocation once grown).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Scratch {
+    /// Touching pairs: pair index, first and second slot.
+    k: Vec<u32>,
+    i: Vec<u32>,
+    j: Vec<u32>,
+    /// How many of `k`, `i`, `j` hold this block's touching pairs.
+    touching: usize,
+    /// Pair indices of the listed pairs that do not touch.
+    apart: Vec<u32>,
+    /// Touching pairs of each slot of the block, in order.
+    per_slot: Vec<u32>,
+    /// Whether the block holds crossing pairs (then the results are merged by pair index).
+    crossing: bool,
+    /// `COLUMNS` columns of `cap` results.
+    cols: Vec<f64>,
+    cap: usize,
+}
+
+impl Scratch {
+    /// Room for `pairs` listed pairs.
+    fn reserve(&mut self, pairs: usize) {
+        let cap = pairs.max(BLOCK) + PAD;
+        if cap > self.cap {
+            self.cap = cap;
+            for v in [&mut self.k, &mut self.i, &mut self.j, &mut self.apart] {
+                v.resize(cap, 0);
+            }
+            self.cols.resize(COLUMNS * cap, 0.0);
+            self.per_slot.resize(cap, 0);
+        }
+    }
+
+    /// Pass 1 over `slots`: sorts the listed pairs that are not crossing pairs (`cross_k`,
+    /// increasing, from the first pair of the block on) into touching and apart, with the
+    /// scalar loop's test (`dsq >= rsum²` is apart), and clears the histories of the apart
+    /// (`shear` is the chunk's part, from pair `base`).
+    fn compact(
+        &mut self,
+        s: &Shared,
+        slots: Range<usize>,
+        cross_k: &[u32],
+        shear: &mut [DVec3],
+        base: usize,
+    ) {
+        let pairs = s.first[slots.start] as usize..s.first[slots.end] as usize;
+        self.reserve(pairs.len());
+        self.per_slot[..slots.len()].fill(0);
+        let (mut touching, mut apart, mut c) = (0, 0, 0);
+        // One loop over the block's pairs, not a loop per slot: its trip count is known.
+        for k in pairs {
+            if cross_k.get(c) == Some(&(k as u32)) {
+                c += 1;
+                continue;
+            }
+            // The partner 24 pairs ahead, fetched while this one is tested: its record is
+            // this step's first read of it (-10 % of the kernel's time, BENCHMARKS.md).
+            #[cfg(target_arch = "x86_64")]
+            if let Some(&ahead) = s.nbr.get(k + 24) {
+                // SAFETY: a prefetch of a valid address is only a hint.
+                unsafe {
+                    std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                        (&s.b[ahead as usize] as *const Body).cast::<i8>(),
+                    );
+                }
+            }
+            let (i, j) = (s.owner[k], s.nbr[k]);
+            let (bi, bj) = (&s.b[i as usize], &s.b[j as usize]);
+            let d = s.image.apply(bi.x - bj.x);
+            let rsum = bi.r + bj.r;
+            // Negated as in `Shared::contact`: a NaN separation counts as touching there.
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
+            let near = !(d.length_squared() >= rsum * rsum);
+            (self.k[touching], self.i[touching], self.j[touching]) = (k as u32, i, j);
+            self.apart[apart] = k as u32;
+            touching += near as usize;
+            apart += !near as usize;
+            self.per_slot[i as usize - slots.start] += near as u32;
+        }
+        self.touching = touching;
+        self.crossing = c > 0;
+        for &k in &self.apart[..apart] {
+            shear[k as usize - base] = DVec3::ZERO;
+        }
+    }
+
+    /// Pass 2: the law on the touching pairs, `L::N` at a time (the last vector filled up
+    /// with copies of the last pair, whose results are not kept), updating their histories.
+    /// (No closures in here or below: a closure is not inlined into the code compiled for
+    /// the instruction set, and neither would the instructions it calls be.)
+    #[inline(always)]
+    fn evaluate<L: Lanes>(&mut self, s: &Shared, shear: &mut [DVec3], base: usize) {
+        let mut known = [std::ptr::null::<PairCoefficients>(); 8];
+        let only = s.materials.only_pair();
+        #[allow(clippy::manual_map)] // A closure would not be compiled for `L`'s instructions.
+        let mut coeff: Option<CoeffLanes<L>> = match only {
+            Some(c) => Some(CoeffLanes::of(&[c; 8][..L::N])),
+            None => None,
+        };
+        let (mut i, mut j, mut k) = ([0usize; 8], [0usize; 8], [0usize; 8]);
+        let mut pairs: [&PairCoefficients; 8] = [s.materials.pair(0, 0); 8];
+        let mut g = 0;
+        while g < self.touching {
+            let valid = (self.touching - g).min(L::N);
+            let mut same = coeff.is_some();
+            for l in 0..L::N {
+                let p = g + l.min(valid - 1);
+                (i[l], j[l], k[l]) = (
+                    self.i[p] as usize,
+                    self.j[p] as usize,
+                    self.k[p] as usize - base,
+                );
+                if only.is_none() {
+                    pairs[l] = s.materials.pair(s.b[i[l]].mat, s.b[j[l]].mat);
+                    same &= std::ptr::eq(known[l], pairs[l]);
+                    known[l] = pairs[l];
+                }
+            }
+            if !same {
+                coeff = Some(CoeffLanes::of(&pairs[..L::N]));
+            }
+            let Some(c) = coeff else { unreachable!() };
+            let p = gather::<L>(s, &i[..L::N], &j[..L::N]);
+            let mut sh = load_shear::<L>(shear, &k[..L::N]);
+            let out = lane_law::contact(s.model, &p, &c, &mut sh, s.dt);
+            self.store(g, &out);
+            let mut held = [[0.0; 8]; 3];
+            for (h, v) in held.iter_mut().zip(sh) {
+                v.store(h);
+            }
+            for l in 0..valid {
+                shear[k[l]] = DVec3::new(held[0][l], held[1][l], held[2][l]);
+            }
+            g += L::N;
+        }
+    }
+
+    /// Writes the results of the vector of pairs from `g` into the columns.
+    #[inline(always)]
+    fn store<L: Lanes>(&mut self, g: usize, o: &lane_law::OutLanes<L>) {
+        let values = [
+            o.fi[0],
+            o.fi[1],
+            o.fi[2],
+            o.ti[0],
+            o.ti[1],
+            o.ti[2],
+            o.tj[0],
+            o.tj[1],
+            o.tj[2],
+            o.normal[0],
+            o.normal[1],
+            o.normal[2],
+            o.overlap,
+        ];
+        for (c, v) in values.into_iter().enumerate() {
+            v.store(&mut self.cols[c * self.cap + g..]);
+        }
+    }
+
+    /// The result of touching pair `p` of the block.
+    #[inline(always)]
+    fn result(&self, p: usize) -> PairResult {
+        let col = |c: usize| self.cols[c * self.cap + p];
+        let v = |c: usize| DVec3::new(col(c), col(c + 1), col(c + 2));
+        let fi = v(0);
+        PairResult {
+            fi,
+            ti: v(3),
+            fj: -fi,
+            tj: v(6),
+            normal: v(9),
+            overlap: col(12),
+        }
+    }
+}
+
+impl SlotChunk<'_> {
+    /// Pass 3 for a block without crossing pairs: each slot's touching pairs in order, then
+    /// its walls (the sums of `own_range`, without visiting the pairs apart).
+    #[inline(always)]
+    fn accumulate<const VIRIAL: bool>(&mut self, s: &Shared, slots: Range<usize>, block: &Scratch) {
+        let mut p = 0;
+        for (n, li) in slots.enumerate() {
+            let mut sum = self.slot_sum::<VIRIAL>(s, li);
+            for p in p..p + block.per_slot[n] as usize {
+                self.add_pair::<VIRIAL>(&mut sum, s, block.j[p] as usize, &block.result(p));
+            }
+            p += block.per_slot[n] as usize;
+            self.finish_slot::<VIRIAL>(s, li, sum);
+        }
+    }
+}
+
+/// The histories `shear[k[l]]` in lanes.
+#[inline(always)]
+pub(super) fn load_shear<L: Lanes>(shear: &[DVec3], k: &[usize]) -> V3<L> {
+    let mut rows = [std::ptr::null::<f64>(); 8];
+    for l in 0..L::N {
+        rows[l] = (&shear[k[l]] as *const DVec3).cast::<f64>();
+    }
+    // SAFETY: each row is a DVec3 of `shear`: three readable f64.
+    let [x, y, z, _] = unsafe { L::columns(&rows[..L::N], true) };
+    [x, y, z]
+}
+
+/// One particle of each lane's pair: position, radius, velocity, mass, angular velocity.
+type Side<L> = (V3<L>, L, V3<L>, L, V3<L>);
+
+/// The records of `slots[l]`, as rows transposed into lanes.
+#[inline(always)]
+fn side<L: Lanes>(b: &[Body], slots: &[usize]) -> Side<L> {
+    let mut rows = [std::ptr::null::<f64>(); 8];
+    for l in 0..L::N {
+        rows[l] = (&b[slots[l]] as *const Body).cast::<f64>();
+    }
+    let at =
+        |rows: &[*const f64; 8], n: usize| -> [*const f64; 8] { rows.map(|p| p.wrapping_add(n)) };
+    // SAFETY: `Body` is `repr(C)`: x, r, v, m, w are 11 consecutive f64 from its start, so
+    // the rows of four at 0 and 4, and of three at 8, lie inside each record.
+    unsafe {
+        let [x, y, z, r] = L::columns(&rows[..L::N], false);
+        let [vx, vy, vz, m] = L::columns(&at(&rows, 4)[..L::N], false);
+        let [wx, wy, wz, _] = L::columns(&at(&rows, 8)[..L::N], true);
+        ([x, y, z], r, [vx, vy, vz], m, [wx, wy, wz])
+    }
+}
+
+/// The two particles of each lane's pair (`i[l]`, `j[l]`); the separation in the minimum
+/// image.
+#[inline(always)]
+pub(super) fn gather<L: Lanes>(s: &Shared, i: &[usize], j: &[usize]) -> PairLanes<L> {
+    let (xi, ri, vi, mi, wi) = side::<L>(s.b, i);
+    let (xj, rj, vj, mj, wj) = side::<L>(s.b, j);
+    let mut d: V3<L> = [xi[0].sub(xj[0]), xi[1].sub(xj[1]), xi[2].sub(xj[2])];
+    // MinimumImage::apply: `if d > half { d -= L } else if d < -half { d += L }`.
+    for (a, half, length) in s.image.periodic_axes() {
+        let (h, len) = (L::splat(half), L::splat(length));
+        let below = L::select(h.neg().gt(d[a]), d[a].add(len), d[a]);
+        d[a] = L::select(d[a].gt(h), d[a].sub(len), below);
+    }
+    PairLanes {
+        d,
+        ri,
+        rj,
+        mi,
+        mj,
+        vi,
+        vj,
+        wi,
+        wj,
+    }
+}
+
+impl SlotChunk<'_> {
+    /// The chunk's own pairs and walls as `own_pairs` computes them, the pairs' law on `L`'s
+    /// lanes, block by block.
+    #[inline(always)]
+    pub(super) fn own_pairs_lanes<L: Lanes, const VIRIAL: bool>(
+        &mut self,
+        s: &Shared,
+        cross_out: &[PairResult],
+        scratch: &mut Scratch,
+    ) {
+        let (a, n) = (self.start, self.f.len());
+        let base = s.first[a] as usize;
+        let cross_k = self.cross_k;
+        let (mut cursor, mut from) = (0usize, 0usize);
+        while from < n {
+            let mut to = from + 1;
+            while to < n
+                && to - from < BLOCK
+                && ((s.first[a + to + 1] - s.first[a + from]) as usize) <= BLOCK
+            {
+                to += 1;
+            }
+            scratch.compact(s, a + from..a + to, &cross_k[cursor..], self.shear, base);
+            scratch.evaluate::<L>(s, self.shear, base);
+            if scratch.crossing {
+                let mut p = 0;
+                let block = &*scratch;
+                self.own_range::<VIRIAL>(s, cross_out, from..to, &mut cursor, |k, _, _, _| {
+                    (p < block.touching && block.k[p] == k as u32).then(|| {
+                        p += 1;
+                        block.result(p - 1)
+                    })
+                });
+            } else {
+                self.accumulate::<VIRIAL>(s, from..to, scratch);
+            }
+            from = to;
+        }
+    }
+}

@@ -1,0 +1,65 @@
+//! The wall contacts of one slot, added to its sums after its pairs.
+
+use glam::DVec3;
+
+use super::Shared;
+use super::add6;
+use crate::contact::law::ContactInput;
+use crate::contact::state::Body;
+use crate::contact::virial::{Sym6, sym_outer};
+
+impl Shared<'_> {
+    /// Adds the wall contacts of slot `i` to `f`, `t` (and their virial to `vir` when
+    /// `VIRIAL`); `shear` is its row of wall histories, `loads` its row of mesh loads.
+    #[inline]
+    pub(super) fn walls<const VIRIAL: bool>(
+        &self,
+        i: usize,
+        f: &mut DVec3,
+        t: &mut DVec3,
+        vir: &mut Sym6,
+        shear: &mut [DVec3],
+        loads: &mut [[DVec3; 2]],
+    ) {
+        let Body { x, v, w, r, m, mat } = self.b[i];
+        let mut rest = shear;
+        loads.fill([DVec3::ZERO; 2]);
+        let mut mesh = 0;
+        for wall in self.walls {
+            let (row, tail) = rest.split_at_mut(wall.history_width());
+            rest = tail;
+            let (load, near) = match wall.shape {
+                crate::WallShape::Mesh { .. } => {
+                    mesh += 1;
+                    let near = (self.near).and_then(|n| n.list(i, mesh - 1, x, self.x_build[i]));
+                    (Some((mesh - 1, wall.reference())), near)
+                }
+                _ => (None, None),
+            };
+            wall.touches_near(x, r, near, row, |touch, sh| {
+                let input = ContactInput {
+                    overlap: touch.overlap,
+                    normal: touch.normal,
+                    r_star: r,
+                    m_star: m,
+                    v_rel: v - touch.surface_velocity,
+                    spin: r * w,
+                    omega_rel: w,
+                };
+                let coeff = self.materials.pair(mat, wall.material.0);
+                let out = self.model.force(coeff, &input, sh, self.dt);
+                *f += out.force;
+                *t += -r * touch.normal.cross(out.tangential) + out.rolling_torque;
+                if let Some((k, reference)) = load {
+                    let point = x - (r - touch.overlap) * touch.normal;
+                    loads[k][0] -= out.force;
+                    loads[k][1] += (point - reference).cross(-out.force);
+                }
+                if VIRIAL {
+                    let b = -(r - 0.5 * touch.overlap) * touch.normal;
+                    add6(vir, sym_outer(b, out.force));
+                }
+            });
+        }
+    }
+}

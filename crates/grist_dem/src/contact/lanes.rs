@@ -1,0 +1,257 @@
+//! Vectors of `f64` lanes for the contact law: the operations the law uses, one type per
+//! instruction set, so that the law is written once (in `kernel/lane_law.rs`) and compiled
+//! for each.
+//!
+//! Every operation is an IEEE-754 operation on each lane (`+ − × ÷ √`, negation and absolute
+//! value by the sign bit, ordered comparisons), with no fused multiply-add: a lane gives the
+//! bits the scalar law gives for the same inputs in the same order. Written with `std::arch`
+//! rather than a crate: the law needs a dozen operations and two transposes, and holding
+//! them here keeps every instruction (and the absence of FMA) in view.
+//!
+//! The workspace denies `unsafe` code; this module, `kernel/blocks.rs` (the row loads) and the
+//! AVX2 entry in `kernel.rs` are the only places allowed it, each block with its reason.
+#![allow(unsafe_code)]
+
+/// `N` `f64` lanes and the operations of the contact law on them.
+pub(crate) trait Lanes: Copy {
+    /// Lanes per vector.
+    const N: usize;
+    /// One truth value per lane.
+    type Mask: Copy;
+    /// All lanes `x`.
+    fn splat(x: f64) -> Self;
+    /// Lanes `s[0..N]`.
+    fn load(s: &[f64]) -> Self;
+    /// Writes the lanes to `s[0..N]`.
+    fn store(self, s: &mut [f64]);
+    /// Lane-wise `a + b`.
+    fn add(self, b: Self) -> Self;
+    /// Lane-wise `a − b`.
+    fn sub(self, b: Self) -> Self;
+    /// Lane-wise `a × b`.
+    fn mul(self, b: Self) -> Self;
+    /// Lane-wise `a ÷ b`.
+    fn div(self, b: Self) -> Self;
+    /// Lane-wise square root.
+    fn sqrt(self) -> Self;
+    /// Lane-wise `−a` (the sign bit flipped, as scalar negation).
+    fn neg(self) -> Self;
+    /// Lane-wise `|a|` (the sign bit cleared).
+    fn abs(self) -> Self;
+    /// Lanes where `a > b` (false where either is NaN).
+    fn gt(self, b: Self) -> Self::Mask;
+    /// Lanes true in both masks.
+    fn and(a: Self::Mask, b: Self::Mask) -> Self::Mask;
+    /// Whether any lane of the mask is true.
+    fn any(m: Self::Mask) -> bool;
+    /// Lanes of `a` where `mask` is true, else of `b`.
+    fn select(mask: Self::Mask, a: Self, b: Self) -> Self;
+    /// From `rows[l]`, four consecutive values per lane: the transpose of `N` rows of four.
+    /// The last row may hold only three readable values when `three` (the fourth lane of the
+    /// result is then zero).
+    ///
+    /// # Safety
+    /// Each `rows[l]` points at four readable `f64` (three when `three`).
+    unsafe fn columns(rows: &[*const f64], three: bool) -> [Self; 4];
+}
+
+/// The AVX2 path: four lanes of `__m256d`.
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod avx2 {
+    use std::arch::x86_64::*;
+
+    use super::Lanes;
+
+    /// Four `f64` lanes in an AVX register. Values of this type are only made inside
+    /// functions compiled with AVX2, which are entered after `is_x86_feature_detected!`.
+    #[derive(Clone, Copy)]
+    pub(crate) struct F64x4(__m256d);
+
+    // SAFETY (every `unsafe` block below): the instructions are AVX, and a value of this type
+    // only exists in code the dispatcher enters after detecting AVX2 (see the type's docs).
+    impl Lanes for F64x4 {
+        const N: usize = 4;
+        type Mask = __m256d;
+        #[inline(always)]
+        fn splat(x: f64) -> Self {
+            Self(unsafe { _mm256_set1_pd(x) })
+        }
+        #[inline(always)]
+        fn load(s: &[f64]) -> Self {
+            assert!(s.len() >= 4);
+            Self(unsafe { _mm256_loadu_pd(s.as_ptr()) })
+        }
+        #[inline(always)]
+        fn store(self, s: &mut [f64]) {
+            assert!(s.len() >= 4);
+            unsafe { _mm256_storeu_pd(s.as_mut_ptr(), self.0) }
+        }
+        #[inline(always)]
+        fn add(self, b: Self) -> Self {
+            Self(unsafe { _mm256_add_pd(self.0, b.0) })
+        }
+        #[inline(always)]
+        fn sub(self, b: Self) -> Self {
+            Self(unsafe { _mm256_sub_pd(self.0, b.0) })
+        }
+        #[inline(always)]
+        fn mul(self, b: Self) -> Self {
+            Self(unsafe { _mm256_mul_pd(self.0, b.0) })
+        }
+        #[inline(always)]
+        fn div(self, b: Self) -> Self {
+            Self(unsafe { _mm256_div_pd(self.0, b.0) })
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            Self(unsafe { _mm256_sqrt_pd(self.0) })
+        }
+        #[inline(always)]
+        fn neg(self) -> Self {
+            Self(unsafe { _mm256_xor_pd(self.0, _mm256_set1_pd(-0.0)) })
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            Self(unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), self.0) })
+        }
+        #[inline(always)]
+        fn gt(self, b: Self) -> __m256d {
+            unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(self.0, b.0) }
+        }
+        #[inline(always)]
+        fn and(a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_and_pd(a, b) }
+        }
+        #[inline(always)]
+        fn any(m: __m256d) -> bool {
+            unsafe { _mm256_movemask_pd(m) != 0 }
+        }
+        #[inline(always)]
+        fn select(mask: __m256d, a: Self, b: Self) -> Self {
+            Self(unsafe { _mm256_blendv_pd(b.0, a.0, mask) })
+        }
+        #[inline(always)]
+        unsafe fn columns(rows: &[*const f64], three: bool) -> [Self; 4] {
+            debug_assert_eq!(rows.len(), 4);
+            // SAFETY: the caller's contract; a masked load reads only the first three.
+            unsafe {
+                let load = |p: *const f64| {
+                    if three {
+                        _mm256_maskload_pd(p, _mm256_set_epi64x(0, -1, -1, -1))
+                    } else {
+                        _mm256_loadu_pd(p)
+                    }
+                };
+                let (r0, r1, r2, r3) = (load(rows[0]), load(rows[1]), load(rows[2]), load(rows[3]));
+                // [a0 b0 a2 b2], [a1 b1 a3 b3], ...: pairs of rows interleaved, then halves swapped.
+                let t0 = _mm256_unpacklo_pd(r0, r1);
+                let t1 = _mm256_unpackhi_pd(r0, r1);
+                let t2 = _mm256_unpacklo_pd(r2, r3);
+                let t3 = _mm256_unpackhi_pd(r2, r3);
+                [
+                    Self(_mm256_permute2f128_pd::<0x20>(t0, t2)),
+                    Self(_mm256_permute2f128_pd::<0x20>(t1, t3)),
+                    Self(_mm256_permute2f128_pd::<0x31>(t0, t2)),
+                    Self(_mm256_permute2f128_pd::<0x31>(t1, t3)),
+                ]
+            }
+        }
+    }
+}
+
+/// The reference path: `N` lanes as a plain array, each operation a loop of scalar
+/// operations. Its bits are the scalar law's by construction; the tests check the vector
+/// paths against it and against the law itself.
+#[cfg(test)]
+#[derive(Clone, Copy)]
+pub(crate) struct Plain<const N: usize>(pub [f64; N]);
+
+#[cfg(test)]
+impl<const N: usize> Plain<N> {
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        Self(self.0.map(f))
+    }
+    #[inline(always)]
+    fn zip(self, b: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        Self(std::array::from_fn(|l| f(self.0[l], b.0[l])))
+    }
+}
+
+#[cfg(test)]
+impl<const N: usize> Lanes for Plain<N> {
+    const N: usize = N;
+    type Mask = [bool; N];
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        Self([x; N])
+    }
+    #[inline(always)]
+    fn load(s: &[f64]) -> Self {
+        Self(std::array::from_fn(|l| s[l]))
+    }
+    #[inline(always)]
+    fn store(self, s: &mut [f64]) {
+        s[..N].copy_from_slice(&self.0);
+    }
+    #[inline(always)]
+    fn add(self, b: Self) -> Self {
+        self.zip(b, |x, y| x + y)
+    }
+    #[inline(always)]
+    fn sub(self, b: Self) -> Self {
+        self.zip(b, |x, y| x - y)
+    }
+    #[inline(always)]
+    fn mul(self, b: Self) -> Self {
+        self.zip(b, |x, y| x * y)
+    }
+    #[inline(always)]
+    fn div(self, b: Self) -> Self {
+        self.zip(b, |x, y| x / y)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        self.map(f64::sqrt)
+    }
+    #[inline(always)]
+    fn neg(self) -> Self {
+        self.map(|x| -x)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        self.map(f64::abs)
+    }
+    #[inline(always)]
+    fn gt(self, b: Self) -> [bool; N] {
+        std::array::from_fn(|l| self.0[l] > b.0[l])
+    }
+    #[inline(always)]
+    fn and(a: [bool; N], b: [bool; N]) -> [bool; N] {
+        std::array::from_fn(|l| a[l] && b[l])
+    }
+    #[inline(always)]
+    fn any(m: [bool; N]) -> bool {
+        m.contains(&true)
+    }
+    #[inline(always)]
+    fn select(mask: [bool; N], a: Self, b: Self) -> Self {
+        Self(std::array::from_fn(
+            |l| if mask[l] { a.0[l] } else { b.0[l] },
+        ))
+    }
+    #[inline(always)]
+    unsafe fn columns(rows: &[*const f64], three: bool) -> [Self; 4] {
+        let width = if three { 3 } else { 4 };
+        std::array::from_fn(|c| {
+            Self(std::array::from_fn(|l| {
+                // SAFETY: the caller's contract.
+                if c < width {
+                    unsafe { *rows[l].add(c) }
+                } else {
+                    0.0
+                }
+            }))
+        })
+    }
+}
