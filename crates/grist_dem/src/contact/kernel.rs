@@ -154,6 +154,9 @@ struct Shared<'a> {
     meshes: usize,
     /// The mesh neighbour lists, when they hold what the slots can touch now.
     near: Option<&'a MeshNear>,
+    /// The walls each slot may touch, and the walls whose flags hold now.
+    reach: &'a super::wall_reach::WallReach,
+    reach_holds: u64,
     /// The slots' positions at the last neighbour build, m (the lists are made from them).
     x_build: &'a [DVec3],
     model: ContactModel,
@@ -260,6 +263,8 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
             .count(),
         near: (state.mesh_near.valid(state, walls)).then_some(&state.mesh_near),
         x_build: &state.x_build,
+        reach: &state.wall_reach,
+        reach_holds: state.wall_reach.holding(state, walls),
         model,
         dt,
     };

@@ -103,6 +103,7 @@ impl ContactModel {
         let mut ft = -kt * *shear;
         let ft_limit = c.friction * fn_mag.abs();
         // Compare squares: the square root is only needed when sliding.
+        // ANCHOR: coulomb
         let ft_shear_sq = kt * kt * shear.length_squared();
         if ft_shear_sq > ft_limit * ft_limit {
             let ft_shear = ft_shear_sq.sqrt();
@@ -111,6 +112,7 @@ impl ContactModel {
         } else {
             ft -= gt * vt;
         }
+        // ANCHOR_END: coulomb
 
         let mut rolling_torque = DVec3::ZERO;
         if c.rolling_friction > 0.0 {

@@ -15,6 +15,7 @@ mod ranked_restart;
 pub mod state;
 pub mod travel;
 pub mod virial;
+mod wall_reach;
 
 use bevy_ecs::prelude::*;
 use grist_core::parallel::one_batch_per_thread;
@@ -190,6 +191,7 @@ pub fn update_neighbors(
             &mut status,
         );
     }
+    wall_reach::WallReach::refresh(state, &walls.0, &domain, config.skin);
     let meshes = walls.0.iter().any(|w| w.pose().is_some());
     if meshes && !state.mesh_near.valid(state, &walls.0) {
         let mut near = std::mem::take(&mut state.mesh_near);

@@ -86,6 +86,9 @@ pub struct ContactState {
     /// The triangles each slot can reach on each mesh wall (remade from `x_build`, not saved).
     #[serde(skip)]
     pub(crate) mesh_near: super::mesh_near::MeshNear,
+    /// The planes and cylinders each slot can reach before the next build (not saved).
+    #[serde(skip)]
+    pub(crate) wall_reach: super::wall_reach::WallReach,
 }
 
 impl ContactState {

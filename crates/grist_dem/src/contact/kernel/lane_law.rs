@@ -163,6 +163,7 @@ pub(crate) fn contact<L: Lanes>(
     let ft = scale(kt.neg(), *shear);
     let ft_limit = c.friction.mul(fn_mag.abs());
     let ft_shear_sq = kt.mul(kt).mul(dot(*shear, *shear));
+    // ANCHOR: coulomb
     let slides = ft_shear_sq.gt(ft_limit.mul(ft_limit));
     let sticking = sub(ft, scale(gt, vt));
     let ft = if L::any(slides) {
@@ -177,6 +178,7 @@ pub(crate) fn contact<L: Lanes>(
     } else {
         sticking
     };
+    // ANCHOR_END: coulomb
 
     let rolling_torque = if c.rolling {
         let w = dot(omega_rel, omega_rel).sqrt();

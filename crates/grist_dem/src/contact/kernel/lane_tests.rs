@@ -65,6 +65,8 @@ fn pairs(domain: &Domain, seed: u64) -> (Vec<Body>, Vec<DVec3>) {
     (bodies, shear)
 }
 
+static REACH: crate::contact::wall_reach::WallReach = crate::contact::wall_reach::WallReach::EMPTY;
+
 fn shared<'a>(b: &'a [Body], domain: &Domain, m: &'a Materials, model: ContactModel) -> Shared<'a> {
     Shared {
         b,
@@ -78,6 +80,8 @@ fn shared<'a>(b: &'a [Body], domain: &Domain, m: &'a Materials, model: ContactMo
         meshes: 0,
         near: None,
         x_build: &[],
+        reach: &REACH,
+        reach_holds: 0,
         model,
         dt: 2e-6,
     }

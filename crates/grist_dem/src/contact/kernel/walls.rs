@@ -25,9 +25,14 @@ impl Shared<'_> {
         let mut rest = shear;
         loads.fill([DVec3::ZERO; 2]);
         let mut mesh = 0;
-        for wall in self.walls {
+        let may = self.reach.of(i, self.reach_holds);
+        for (k, wall) in self.walls.iter().enumerate() {
             let (row, tail) = rest.split_at_mut(wall.history_width());
             rest = tail;
+            if may >> k & 1 == 0 {
+                // Out of reach until the next build: no contact, and its history is zero.
+                continue;
+            }
             let (load, near) = match wall.shape {
                 crate::WallShape::Mesh { .. } => {
                     mesh += 1;
