@@ -6,7 +6,14 @@
 use grist::prelude::*;
 
 /// Builds the benchmark bed (inserted, not settled), running on `threads` threads.
+#[allow(dead_code)] // Not every example that includes this file builds the plain bed.
 pub fn build(threads: usize) -> Result<Simulation, SimError> {
+    build_wide(threads, 1.0)
+}
+
+/// The benchmark bed with `area` times the floor area (both sides `sqrt(area)` times as
+/// long; as many more beads), running on `threads` threads.
+pub fn build_wide(threads: usize, area: f64) -> Result<Simulation, SimError> {
     let mut materials = Materials::default();
     let bead = materials.add(
         "bead",
@@ -19,7 +26,7 @@ pub fn build(threads: usize) -> Result<Simulation, SimError> {
             rolling_friction: 0.0,
         },
     );
-    let l = 0.025;
+    let l = 0.025 * area.sqrt();
     Simulation::builder()
         .dt(5e-6)
         .seed(32_452_867)
@@ -57,6 +64,7 @@ pub fn build(threads: usize) -> Result<Simulation, SimError> {
 /// `<prefix>.<settle>` when that file exists and written there otherwise, so that repeated
 /// profiling skips the settling (the state is the restart file's, so the run continues
 /// exactly as it would have).
+#[allow(dead_code)] // Not every example that includes this file settles the bed.
 pub fn settled(threads: usize, settle: u64) -> anyhow::Result<Simulation> {
     use grist::scenario::restart::{WorldState, capture, restore};
     let mut sim = build(threads)?;
