@@ -19,12 +19,23 @@ const MAX_VOXELS: f64 = (1u64 << 27) as f64;
 const VOXELS_PER_RADIUS: f64 = 3.0;
 
 /// A bitmap over a box of centre space; a set bit is a voxel no new centre can lie in.
+///
+/// Each 64-bit word holds a block of 4 × 4 × 4 voxels, and a second, 64 times smaller bitmap
+/// marks the blocks wholly covered: near jamming most draws land in one, and that bitmap stays
+/// in the caches when the voxels do not (a bed of 3·10⁵ beads has 16 MiB of voxels; the
+/// random draws missed the caches on most lookups, BENCHMARKS.md).
 pub(crate) struct Covered {
     lo: DVec3,
     h: f64,
     inv_h: f64,
+    /// Voxels along each axis.
     n: [usize; 3],
+    /// Blocks along each axis.
+    blocks: [usize; 3],
+    /// One word per block: bit `(i & 3) + 4·(j & 3) + 16·(k & 3)` for voxel `(i, j, k)`.
     bits: Vec<u64>,
+    /// One bit per block: set when its word is full.
+    full: Vec<u64>,
     /// Smallest radius a new sphere may have, m.
     r_new: f64,
     /// Absolute slack, m, taken off every exclusion radius so that rounding never marks a voxel
@@ -52,7 +63,8 @@ impl Covered {
             }
         }
         let n = [0, 1, 2].map(|a| ((size[a] / h).ceil() as usize).max(1));
-        let words = (n[0] * n[1] * n[2]).div_ceil(64);
+        let blocks = n.map(|v| v.div_ceil(4));
+        let words = blocks[0] * blocks[1] * blocks[2];
         let scale = lo.abs().max(hi.abs()).max_element();
         let l = domain.length();
         Some(Self {
@@ -60,7 +72,9 @@ impl Covered {
             h,
             inv_h: 1.0 / h,
             n,
+            blocks,
             bits: vec![0; words],
+            full: vec![0; words.div_ceil(64)],
             r_new,
             slack: 1e-9 * r_new + 1e-14 * scale,
             period: [0, 1, 2].map(|a| domain.periodic[a].then_some(l[a])),
@@ -78,8 +92,23 @@ impl Covered {
         if i >= self.n[0] || j >= self.n[1] || k >= self.n[2] {
             return false;
         }
-        let v = i + self.n[0] * (j + self.n[1] * k);
-        self.bits[v >> 6] >> (v & 63) & 1 != 0
+        let w = self.word(i, j, k);
+        if self.full[w >> 6] >> (w & 63) & 1 != 0 {
+            return true;
+        }
+        self.bits[w] >> Self::bit(i, j, k) & 1 != 0
+    }
+
+    /// The word of the block holding voxel `(i, j, k)`.
+    #[inline]
+    fn word(&self, i: usize, j: usize, k: usize) -> usize {
+        (i >> 2) + self.blocks[0] * ((j >> 2) + self.blocks[1] * (k >> 2))
+    }
+
+    /// The bit of voxel `(i, j, k)` in its block's word.
+    #[inline]
+    fn bit(i: usize, j: usize, k: usize) -> usize {
+        (i & 3) + 4 * (j & 3) + 16 * (k & 3)
     }
 
     /// Marks the voxels a sphere of radius `r`, m, at `c` closes to new centres (and those its
@@ -154,25 +183,22 @@ impl Covered {
                 while end > first && !inside(end - 1) {
                     end -= 1;
                 }
-                let base = self.n[0] * (j + self.n[1] * k);
-                self.set_run(base + first, base + end);
+                self.set_row(j, k, first, end);
             }
         }
     }
 
-    /// Sets the bits `[from, to)`.
-    fn set_run(&mut self, from: usize, to: usize) {
-        let mut v = from;
-        while v < to {
-            let (word, bit) = (v >> 6, v & 63);
-            let count = (64 - bit).min(to - v);
-            let mask = if count == 64 {
-                u64::MAX
-            } else {
-                ((1u64 << count) - 1) << bit
-            };
-            self.bits[word] |= mask;
-            v += count;
+    /// Sets the voxels `[from, to)` of row `(j, k)`, a block at a time.
+    fn set_row(&mut self, j: usize, k: usize, from: usize, to: usize) {
+        let mut i = from;
+        while i < to {
+            let count = (4 - (i & 3)).min(to - i);
+            let w = self.word(i, j, k);
+            self.bits[w] |= ((1u64 << count) - 1) << Self::bit(i, j, k);
+            if self.bits[w] == u64::MAX {
+                self.full[w >> 6] |= 1 << (w & 63);
+            }
+            i += count;
         }
     }
 

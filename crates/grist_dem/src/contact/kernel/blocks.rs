@@ -7,8 +7,9 @@
 //! 2. **Evaluate**: the law on `L::N` touching pairs at a time (`lane_law`), its inputs
 //!    loaded from the particle records as rows and transposed into lanes; results go to
 //!    columns.
-//! 3. **Accumulate**: the scalar loop's sums in the scalar loop's order
-//!    (`SlotChunk::own_range`), reading the results instead of computing them.
+//! 3. **Accumulate**: the scalar loop's sums in the scalar loop's order, reading the results
+//!    instead of computing them (`accumulate`; `SlotChunk::own_range` when the block holds
+//!    pairs that cross into another chunk, whose results are merged by pair index).
 //!
 //! Each lane has the scalar law's bits and the sums keep their order, so this path gives the
 //! scalar path's forces to the bit.
@@ -22,7 +23,6 @@ use super::lane_law::{self, CoeffLanes, PairLanes, V3};
 use super::{PairResult, Shared, SlotChunk};
 use crate::contact::lanes::Lanes;
 use crate::contact::state::Body;
-use crate::material::PairCoefficients;
 
 /// Listed pairs, and slots, per block at most (a block is at least one slot, however many
 /// pairs it lists).
@@ -125,19 +125,22 @@ impl Scratch {
     /// the instruction set, and neither would the instructions it calls be.)
     #[inline(always)]
     fn evaluate<L: Lanes>(&mut self, s: &Shared, shear: &mut [DVec3], base: usize) {
-        let mut known = [std::ptr::null::<PairCoefficients>(); 8];
-        let only = s.materials.only_pair();
-        #[allow(clippy::manual_map)] // A closure would not be compiled for `L`'s instructions.
-        let mut coeff: Option<CoeffLanes<L>> = match only {
-            Some(c) => Some(CoeffLanes::of(&[c; 8][..L::N])),
-            None => None,
+        if self.touching == 0 {
+            return;
+        }
+        let pair_of = |p: usize| {
+            let (i, j) = (self.i[p] as usize, self.j[p] as usize);
+            s.materials.pair(s.b[i].mat, s.b[j].mat)
         };
+        // One material (the common case): the coefficients are the same in every vector.
+        let only = s.materials.only_pair();
+        let mut pairs = [only.unwrap_or_else(|| pair_of(0)); 8];
+        let mut c = CoeffLanes::<L>::of(&pairs[..L::N]);
         let (mut i, mut j, mut k) = ([0usize; 8], [0usize; 8], [0usize; 8]);
-        let mut pairs: [&PairCoefficients; 8] = [s.materials.pair(0, 0); 8];
         let mut g = 0;
         while g < self.touching {
             let valid = (self.touching - g).min(L::N);
-            let mut same = coeff.is_some();
+            let mut same = true;
             for l in 0..L::N {
                 let p = g + l.min(valid - 1);
                 (i[l], j[l], k[l]) = (
@@ -146,15 +149,14 @@ impl Scratch {
                     self.k[p] as usize - base,
                 );
                 if only.is_none() {
-                    pairs[l] = s.materials.pair(s.b[i[l]].mat, s.b[j[l]].mat);
-                    same &= std::ptr::eq(known[l], pairs[l]);
-                    known[l] = pairs[l];
+                    let pair = s.materials.pair(s.b[i[l]].mat, s.b[j[l]].mat);
+                    same &= std::ptr::eq(pairs[l], pair);
+                    pairs[l] = pair;
                 }
             }
             if !same {
-                coeff = Some(CoeffLanes::of(&pairs[..L::N]));
+                c = CoeffLanes::of(&pairs[..L::N]);
             }
-            let Some(c) = coeff else { unreachable!() };
             let p = gather::<L>(s, &i[..L::N], &j[..L::N]);
             let mut sh = load_shear::<L>(shear, &k[..L::N]);
             let out = lane_law::contact(s.model, &p, &c, &mut sh, s.dt);
