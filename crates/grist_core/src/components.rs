@@ -1,5 +1,11 @@
 //! Per-particle components. Every particle is an entity carrying all of these; they are the
 //! source of truth that dense working copies (contact buffers, cell bins) are made from.
+//!
+//! The DEM step writes [`Position`], [`Velocity`], [`Omega`], [`Force`] and [`Torque`]
+//! without marking them changed (Bevy's change detection): its kicks, drift and forces reach
+//! every particle on every step, so `Changed<Position>` would select all of them, and the
+//! marks cost ~3 ns of a ~160 ns particle-step. A system of yours that writes them is seen
+//! by change detection as usual; nothing in Grist reads the marks.
 
 use bevy_ecs::component::Component;
 use glam::DVec3;

@@ -54,7 +54,7 @@ pub fn apply_gravity(
     threads: Res<Threads>,
 ) {
     let g = g.0;
-    let add = |(mut f, m): (Mut<Force>, &Mass)| f.0 += m.0 * g;
+    let add = |(mut f, m): (Mut<Force>, &Mass)| crate::integrate::unmarked(&mut f).0 += m.0 * g;
     if !threads.parallel_pass(particles.iter().len()) {
         particles.iter_mut().for_each(add);
     } else {

@@ -99,11 +99,10 @@ impl CellGrid {
         self.index(self.coords(x))
     }
 
-    /// The distinct cells within one cell of `c` (itself included), written into `out`;
-    /// returns how many. Periodic axes wrap; non-periodic axes stop at the edge. Distinct
-    /// coordinates are found per axis (at most three each), so their product has no repeats.
+    /// The distinct coordinates within one cell of `c` along each axis (at most three each),
+    /// and how many: periodic axes wrap, non-periodic axes stop at the edge.
     #[inline]
-    pub fn stencil(&self, c: [i64; 3], out: &mut [usize; 27]) -> usize {
+    fn near_coords(&self, c: [i64; 3]) -> ([[i64; 3]; 3], [usize; 3]) {
         let mut axis = [[0i64; 3]; 3];
         let mut len = [0usize; 3];
         for a in 0..3 {
@@ -122,6 +121,49 @@ impl CellGrid {
                 }
             }
         }
+        (axis, len)
+    }
+
+    /// The cells within one cell of `c` (itself included) as runs of consecutive cell
+    /// indices `start..end`, written into `out`; returns how many. The cells of a run are
+    /// neighbours along x, whose particles are consecutive in a build's slot order, so a
+    /// pair search visits one range per run (at most 18, usually 9) instead of one per cell.
+    /// The runs hold the cells of [`Self::stencil`], each once.
+    #[inline]
+    pub fn stencil_runs(&self, c: [i64; 3], out: &mut [(usize, usize); 18]) -> usize {
+        let (axis, len) = self.near_coords(c);
+        let mut xs = axis[0];
+        xs[..len[0]].sort_unstable();
+        // The x coordinates as runs of consecutive values (a periodic wrap splits one).
+        let mut runs = [(0i64, 0i64); 3];
+        let mut n_runs = 0;
+        for &x in &xs[..len[0]] {
+            if n_runs > 0 && runs[n_runs - 1].1 == x {
+                runs[n_runs - 1].1 = x + 1;
+            } else {
+                runs[n_runs] = (x, x + 1);
+                n_runs += 1;
+            }
+        }
+        let mut count = 0;
+        for &z in &axis[2][..len[2]] {
+            for &y in &axis[1][..len[1]] {
+                let row = self.n[0] * (y + self.n[1] * z);
+                for &(a, b) in &runs[..n_runs] {
+                    out[count] = ((row + a) as usize, (row + b) as usize);
+                    count += 1;
+                }
+            }
+        }
+        count
+    }
+
+    /// The distinct cells within one cell of `c` (itself included), written into `out`;
+    /// returns how many. Periodic axes wrap; non-periodic axes stop at the edge. Distinct
+    /// coordinates are found per axis (at most three each), so their product has no repeats.
+    #[inline]
+    pub fn stencil(&self, c: [i64; 3], out: &mut [usize; 27]) -> usize {
+        let (axis, len) = self.near_coords(c);
         let mut count = 0;
         for &z in &axis[2][..len[2]] {
             for &y in &axis[1][..len[1]] {
@@ -133,5 +175,42 @@ impl CellGrid {
             }
         }
         count
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The runs of `stencil_runs` hold exactly the cells of `stencil`, each once, on grids of
+    /// 1, 2, 3 and 5 cells per axis, periodic or not, from every cell.
+    #[test]
+    fn runs_cover_the_stencil_once() {
+        for n in [1usize, 2, 3, 5] {
+            for periodic in [
+                [false; 3],
+                [true; 3],
+                [true, false, true],
+                [false, true, false],
+            ] {
+                let domain = Domain::new(DVec3::ZERO, DVec3::splat(n as f64), periodic);
+                let grid = CellGrid::new(&domain, 1.0);
+                assert_eq!(grid.len(), n * n * n);
+                for c in 0..grid.len() as i64 {
+                    let n = n as i64;
+                    let coords = [c % n, (c / n) % n, c / (n * n)];
+                    let mut cells = [0usize; 27];
+                    let k = grid.stencil(coords, &mut cells);
+                    let mut want = cells[..k].to_vec();
+                    want.sort_unstable();
+                    let mut runs = [(0usize, 0usize); 18];
+                    let r = grid.stencil_runs(coords, &mut runs);
+                    let mut got: Vec<usize> = runs[..r].iter().flat_map(|&(a, b)| a..b).collect();
+                    got.sort_unstable();
+                    assert_eq!(got, want, "n {n}, periodic {periodic:?}, cell {coords:?}");
+                    assert!(runs[..r].iter().all(|&(a, b)| a < b));
+                }
+            }
+        }
     }
 }

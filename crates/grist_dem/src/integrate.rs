@@ -11,6 +11,15 @@ use grist_core::{
     Threads, Torque, Velocity,
 };
 
+/// The component behind `m`, to be written without marking it changed: the DEM step's own
+/// writes (the kicks, the drift, the forces) reach every particle every step, so a change mark
+/// would select them all, and the marks cost ~3 ns per particle-step (see
+/// `grist_core::components`).
+#[inline(always)]
+pub(crate) fn unmarked<'a, T: Component>(m: &'a mut Mut<'_, T>) -> &'a mut T {
+    m.bypass_change_detection()
+}
+
 /// First half kick and drift: `v += ½·dt·f/m`, `ω += ½·dt·τ/I`, `x += dt·v`, with
 /// `I = 2/5·m·r²`; then clears `f` and `τ` for the force phase to accumulate into. A zero
 /// torque leaves `ω` as it is without the division (contact-free runs have no torque).
@@ -38,6 +47,8 @@ pub fn initial_integrate(
         &Mass,
         &Radius,
     )| {
+        let (x, v, w) = (unmarked(&mut x), unmarked(&mut v), unmarked(&mut w));
+        let (f, t) = (unmarked(&mut f), unmarked(&mut t));
         v.0 += f.0 * (half / m.0);
         // Without torque (a contact-free run) the rotation and the torque are left as they
         // are, so neither is written.
@@ -89,6 +100,7 @@ pub fn final_integrate(
         &Radius,
         &Position,
     )| {
+        let (v, w) = (unmarked(&mut v), unmarked(&mut w));
         v.0 += f.0 * (half / m.0);
         if t.0 != DVec3::ZERO {
             w.0 += t.0 * (half / m.sphere_inertia(r.0));

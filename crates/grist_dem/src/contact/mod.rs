@@ -10,6 +10,7 @@ pub mod loads;
 mod mesh_near;
 mod migrate;
 mod neighbor;
+mod prefetch;
 pub mod ranked;
 mod ranked_restart;
 pub mod state;
@@ -32,6 +33,7 @@ pub use state::{ContactSlot, ContactState};
 /// The whole bed's contact state of a decomposed run, for its restart file (a collective).
 pub(crate) use ranked_restart::whole_state;
 
+use crate::integrate::unmarked;
 use crate::{material::MaterialId, material::Materials, wall::Walls};
 
 /// Configuration of the contact system.
@@ -244,10 +246,14 @@ fn rebuild_list(
     }
 }
 
+/// How many entities ahead the gather and the force scatter prefetch their slot's records.
+const AHEAD: usize = 16;
+
 /// Copies position, velocity and angular velocity of every particle from its entity into its
 /// slot; returns whether any particle moved more than half the skin since the last build (or
 /// has no valid slot). Serial, in entity order: random-access `Query::get` by slot costs more
-/// than the scattered writes.
+/// than the scattered writes, whose records are prefetched [`AHEAD`] entities ahead from the
+/// order of the last gather (`ContactState::visit`).
 pub(crate) fn gather<'a>(
     state: &mut ContactState,
     particles: impl IntoIterator<Item = (&'a ContactSlot, &'a Position, &'a Velocity, &'a Omega)>,
@@ -258,11 +264,21 @@ pub(crate) fn gather<'a>(
     let half_skin_sq = 0.25 * skin * skin;
     let image = domain.image();
     let mut moved = false;
-    for (slot, x, v, w) in particles {
+    state.visit.resize(n, 0);
+    for (k, (slot, x, v, w)) in particles.into_iter().enumerate() {
         let s = slot.0 as usize;
-        if s >= n {
+        if s >= n || k >= n {
             return true;
         }
+        if let Some(&a) = state.visit.get(k + AHEAD)
+            && let (Some(b), Some(x0)) =
+                (state.bodies.get(a as usize), state.x_build.get(a as usize))
+        {
+            prefetch::prefetch(&b.x);
+            prefetch::prefetch(&b.w);
+            prefetch::prefetch(x0);
+        }
+        state.visit[k] = slot.0;
         let b = &mut state.bodies[s];
         b.x = x.0;
         b.v = v.0;
@@ -309,13 +325,22 @@ pub fn compute_contacts(
     state.virial_step = virial.then_some(clock.step);
     let state = &*state;
     let apply = |(slot, mut f, mut t): (&ContactSlot, Mut<Force>, Mut<Torque>)| {
+        let (f, t) = (unmarked(&mut f), unmarked(&mut t));
         if let (Some(df), Some(dt)) = (state.f.get(slot.0 as usize), state.t.get(slot.0 as usize)) {
             f.0 += *df;
             t.0 += *dt;
         }
     };
     if !threads.parallel_pass(state.len()) {
-        particles.iter_mut().for_each(apply);
+        for (k, item) in particles.iter_mut().enumerate() {
+            if let Some(&a) = state.visit.get(k + AHEAD)
+                && let (Some(f), Some(t)) = (state.f.get(a as usize), state.t.get(a as usize))
+            {
+                prefetch::prefetch(f);
+                prefetch::prefetch(t);
+            }
+            apply(item);
+        }
     } else {
         particles
             .par_iter_mut()

@@ -386,7 +386,7 @@ impl Search<'_> {
     }
 
     fn run(&self, out: &mut SearchOut) {
-        let mut stencil = [0usize; 27];
+        let mut stencil = [(0usize, 0usize); 18];
         let (mut count, mut cell) = (0, None);
         for s in out.range.0..out.range.1 {
             let xs = self.b[s].x;
@@ -394,22 +394,31 @@ impl Search<'_> {
             // Slots are grouped by cell: the stencil changes only with the cell.
             let c = self.coords[self.order[s] as usize];
             if cell != Some(c) {
-                count = self.grid.stencil(c, &mut stencil);
+                count = self.grid.stencil_runs(c, &mut stencil);
                 cell = Some(c);
             }
             let start = out.nbr.len();
             // A ghost lists no other ghost.
             let ghosts_only = self.ghost.get(s).copied().unwrap_or(false);
-            for &q in &stencil[..count] {
-                let (c0, c1) = (self.cell_start[q] as usize, self.cell_start[q + 1] as usize);
-                for t in c0.max(s + 1)..c1 {
+            // Every candidate written, the list's end moved past the near ones only: no
+            // branch on the distance test, which goes either way.
+            let ranges = stencil[..count].iter().map(|&(q0, q1)| {
+                let (c0, c1) = (self.cell_start[q0] as usize, self.cell_start[q1] as usize);
+                c0.max(s + 1)..c1.max(s + 1)
+            });
+            let candidates: usize = ranges.clone().map(|r| r.len()).sum();
+            out.nbr.resize(start + candidates, 0);
+            let mut end = start;
+            for range in ranges {
+                for t in range {
                     let d = self.image.apply(xs - self.b[t].x);
                     let cut = rs + self.b[t].r;
-                    if d.length_squared() < cut * cut && !(ghosts_only && self.ghost[t]) {
-                        out.nbr.push(t as u32);
-                    }
+                    out.nbr[end] = t as u32;
+                    let near = d.length_squared() < cut * cut;
+                    end += (near && !(ghosts_only && self.ghost[t])) as usize;
                 }
             }
+            out.nbr.truncate(end);
             // Deterministic order within a particle's list (already sorted unless a periodic
             // wrap put a high cell first).
             if !out.nbr[start..].is_sorted() {

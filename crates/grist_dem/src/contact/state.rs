@@ -89,6 +89,10 @@ pub struct ContactState {
     /// The planes and cylinders each slot can reach before the next build (not saved).
     #[serde(skip)]
     pub(crate) wall_reach: super::wall_reach::WallReach,
+    /// The slot of each particle in the order the last gather visited the entities: the
+    /// addresses the next gather and scatter prefetch ahead (a stale order costs only time).
+    #[serde(skip)]
+    pub(crate) visit: Vec<u32>,
 }
 
 impl ContactState {

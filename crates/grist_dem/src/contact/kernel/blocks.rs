@@ -22,6 +22,7 @@ use glam::DVec3;
 use super::lane_law::{self, CoeffLanes, PairLanes, V3};
 use super::{PairResult, Shared, SlotChunk};
 use crate::contact::lanes::Lanes;
+use crate::contact::prefetch::prefetch;
 use crate::contact::state::Body;
 
 /// Listed pairs, and slots, per block at most (a block is at least one slot, however many
@@ -90,14 +91,8 @@ impl Scratch {
             }
             // The partner 24 pairs ahead, fetched while this one is tested: its record is
             // this step's first read of it (-10 % of the kernel's time, BENCHMARKS.md).
-            #[cfg(target_arch = "x86_64")]
             if let Some(&ahead) = s.nbr.get(k + 24) {
-                // SAFETY: a prefetch of a valid address is only a hint.
-                unsafe {
-                    std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-                        (&s.b[ahead as usize] as *const Body).cast::<i8>(),
-                    );
-                }
+                prefetch(&s.b[ahead as usize]);
             }
             let (i, j) = (s.owner[k], s.nbr[k]);
             let (bi, bj) = (&s.b[i as usize], &s.b[j as usize]);
