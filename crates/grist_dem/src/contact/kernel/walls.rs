@@ -21,11 +21,19 @@ impl Shared<'_> {
         shear: &mut [DVec3],
         loads: &mut [[DVec3; 2]],
     ) {
+        let every = u64::MAX
+            .checked_shr(64 - self.walls.len().min(64) as u32)
+            .unwrap_or(0);
+        let may = self.reach.of(i, self.reach_holds) & every;
+        if may == 0 {
+            // No wall in reach until the next build (so no mesh, whose bit is always set,
+            // and no load to clear): nothing to add, and every history is already zero.
+            return;
+        }
         let Body { x, v, w, r, m, mat } = self.b[i];
         let mut rest = shear;
         loads.fill([DVec3::ZERO; 2]);
         let mut mesh = 0;
-        let may = self.reach.of(i, self.reach_holds);
         for (k, wall) in self.walls.iter().enumerate() {
             let (row, tail) = rest.split_at_mut(wall.history_width());
             rest = tail;
