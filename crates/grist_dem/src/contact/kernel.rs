@@ -51,8 +51,6 @@ pub(crate) struct ChunkPlan {
     xrev: Vec<u32>,
     /// Results of the crossing pairs.
     cross_out: Vec<PairResult>,
-    /// The first slot of every listed pair (for loops over pairs rather than slots).
-    owner: Vec<u32>,
 }
 
 /// Force and torque on both particles of one pair, and the contact geometry the virial needs.
@@ -89,7 +87,15 @@ fn add6(acc: &mut Sym6, t: Sym6) {
 }
 
 impl ChunkPlan {
-    fn make(&mut self, first: &[u32], nbr: &[u32], threads: Threads, build: u64) {
+    /// Splits the slots of the list `first`, `nbr` of build `build` for `threads`, and
+    /// writes the first slot of every listed pair into `owner`; nothing when already made.
+    fn make(
+        &mut self,
+        (first, nbr): (&[u32], &[u32]),
+        owner: &mut Vec<u32>,
+        threads: Threads,
+        build: u64,
+    ) {
         if self.made_for == Some((threads.0, build)) {
             return;
         }
@@ -129,10 +135,10 @@ impl ChunkPlan {
         self.cross_out.clear();
         self.cross_out
             .resize(self.cross_k.len(), PairResult::default());
-        self.owner.clear();
+        owner.clear();
         for i in 0..n {
             let count = (first[i + 1] - first[i]) as usize;
-            self.owner.extend(std::iter::repeat_n(i as u32, count));
+            owner.extend(std::iter::repeat_n(i as u32, count));
         }
         self.made_for = Some((threads.0, build));
     }
@@ -244,16 +250,13 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
     if n == 0 {
         return;
     }
-    state
-        .plan
-        .make(&state.first, &state.nbr, threads, state.builds);
-    // Held apart while the plan's crossing results are written.
-    let owner = std::mem::take(&mut state.plan.owner);
+    let list = (&state.first[..], &state.nbr[..]);
+    (state.plan).make(list, &mut state.owner, threads, state.builds);
     let shared = Shared {
         b: &state.bodies,
         first: &state.first,
         nbr: &state.nbr,
-        owner: &owner,
+        owner: &state.owner,
         image: domain.image(),
         materials,
         walls,
@@ -301,7 +304,6 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
             _ => c.own_pairs::<VIRIAL>(&shared, crossed.out),
         }
     });
-    state.plan.owner = owner;
 }
 
 /// The chunk's own pairs with the law on AVX2 lanes.
