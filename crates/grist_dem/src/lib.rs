@@ -10,6 +10,7 @@ pub mod inventory;
 pub mod material;
 pub mod measure;
 pub mod mesh;
+mod prefetch;
 pub mod remove;
 pub mod saved;
 pub mod share;

@@ -10,7 +10,6 @@ pub mod loads;
 mod mesh_near;
 mod migrate;
 mod neighbor;
-mod prefetch;
 pub mod ranked;
 mod ranked_restart;
 pub mod state;
@@ -34,6 +33,7 @@ pub use state::{ContactSlot, ContactState};
 pub(crate) use ranked_restart::whole_state;
 
 use crate::integrate::unmarked;
+use crate::prefetch::prefetch;
 use crate::{material::MaterialId, material::Materials, wall::Walls};
 
 /// Configuration of the contact system.
@@ -274,9 +274,9 @@ pub(crate) fn gather<'a>(
             && let (Some(b), Some(x0)) =
                 (state.bodies.get(a as usize), state.x_build.get(a as usize))
         {
-            prefetch::prefetch(&b.x);
-            prefetch::prefetch(&b.w);
-            prefetch::prefetch(x0);
+            prefetch(&b.x);
+            prefetch(&b.w);
+            prefetch(x0);
         }
         state.visit[k] = slot.0;
         let b = &mut state.bodies[s];
@@ -336,8 +336,8 @@ pub fn compute_contacts(
             if let Some(&a) = state.visit.get(k + AHEAD)
                 && let (Some(f), Some(t)) = (state.f.get(a as usize), state.t.get(a as usize))
             {
-                prefetch::prefetch(f);
-                prefetch::prefetch(t);
+                prefetch(f);
+                prefetch(t);
             }
             apply(item);
         }

@@ -10,8 +10,16 @@
 use glam::DVec3;
 use grist_core::Domain;
 
-/// Largest bitmap, voxels (16 MiB of bits); a coarser voxel is still exact, only covers less.
-const MAX_VOXELS: f64 = (1u64 << 27) as f64;
+use crate::prefetch::prefetch;
+
+/// Voxels the bitmap may have whatever the bed (16 MiB of bits); a coarser voxel is still
+/// exact, only covers less.
+const MIN_CAP: f64 = (1u64 << 27) as f64;
+
+/// Bytes the bitmap may have per sphere placed (1,024 voxels): a bed of 3·10⁶
+/// beads at the settle bed's solid fraction needs ~340 voxels a bead at full resolution, and
+/// a coarser bitmap let most draws through to the search (BENCHMARKS.md).
+pub(super) const BYTES_PER_SPHERE: usize = 128;
 
 /// Voxels per smallest new radius along each axis: finer covers more of the excluded volume
 /// (at edge `r_min / 3` a voxel's diagonal is 0.58 `r_min`), coarser costs less to mark; 3
@@ -46,9 +54,14 @@ pub(crate) struct Covered {
 }
 
 impl Covered {
-    /// A bitmap over `[lo, hi]` for new spheres of radius at least `r_new`, m; `None` when the
-    /// box or the radius leaves nothing to gain (degenerate, not finite).
-    pub fn new(domain: &Domain, lo: DVec3, hi: DVec3, r_new: f64) -> Option<Self> {
+    /// A bitmap over `[lo, hi]` for about `count` new spheres of radius at least `r_new`, m;
+    /// `None` when the box or the radius leaves nothing to gain (degenerate, not finite).
+    pub fn new(
+        domain: &Domain,
+        (lo, hi): (DVec3, DVec3),
+        r_new: f64,
+        count: usize,
+    ) -> Option<Self> {
         let size = hi - lo;
         if !(r_new > 0.0 && r_new.is_finite() && size.is_finite() && size.min_element() > 0.0) {
             return None;
@@ -56,9 +69,10 @@ impl Covered {
         let mut h = r_new / VOXELS_PER_RADIUS;
         let volume = size.x * size.y * size.z;
         let voxels = |h: f64| (0..3).map(|a| (size[a] / h).ceil()).product::<f64>();
-        if voxels(h) > MAX_VOXELS {
-            h = (volume / MAX_VOXELS).cbrt();
-            while voxels(h) > MAX_VOXELS {
+        let cap = MIN_CAP.max((8 * BYTES_PER_SPHERE) as f64 * count as f64);
+        if voxels(h) > cap {
+            h = (volume / cap).cbrt();
+            while voxels(h) > cap {
                 h *= 1.01;
             }
         }
@@ -97,6 +111,18 @@ impl Covered {
             return true;
         }
         self.bits[w] >> Self::bit(i, j, k) & 1 != 0
+    }
+
+    /// Asks for the words `covers(x)` reads.
+    #[inline]
+    pub fn prefetch(&self, x: DVec3) {
+        let u = (x - self.lo) * self.inv_h;
+        let [i, j, k] = [u.x as usize, u.y as usize, u.z as usize];
+        if i < self.n[0] && j < self.n[1] && k < self.n[2] {
+            let w = self.word(i, j, k);
+            prefetch(&self.full[w >> 6]);
+            prefetch(&self.bits[w]);
+        }
     }
 
     /// The word of the block holding voxel `(i, j, k)`.

@@ -41,8 +41,11 @@ pub fn bytes_per_particle(walls: usize) -> f64 {
     let dense = 8 + 8 + 4 * v + 2 * size_of::<f64>() + 8 + 3 * v + 4 + 6 * size_of::<f64>();
     let pairs = PAIRS_PER_PARTICLE * (size_of::<u32>() + v);
     let wall_history = walls * v;
-    // The rebuild's gathered rows and cell coordinates, the placement index and spots.
-    let scratch = 2 * v + 3 * 8 + 4 + 2 * (v + 8);
+    // The rebuild's gathered rows and cell coordinates; the placement index (each sphere's
+    // record and chain link, its cells' chain heads, its share of the bitmap) and spots.
+    let index =
+        (v + 8) + 4 + 4 * super::overlap::CELLS_PER_SPHERE + super::covered::BYTES_PER_SPHERE;
+    let scratch = 2 * v + 3 * 8 + 4 + index + (v + 8);
     // A dump's position, id, radius, mass, v, omega, f and group, and their base64 text.
     let fields = 4 * v + 3 * 8 + 2;
     let dump = fields + fields * 4 / 3;

@@ -2,6 +2,7 @@
 //! particle lists.
 
 mod covered;
+mod draws;
 pub mod memory;
 mod order;
 mod overlap;
@@ -268,23 +269,27 @@ fn may_touch(domain: &Domain, region: &Region, reach: f64) -> impl Fn(DVec3, f64
     }
 }
 
-/// The particles `rows` indexed for new spheres of `radius` drawn with centres in `region`
-/// (with the bitmap of covered centres when `cover`).
+/// The particles `rows` indexed for about `requested` new spheres of `radius` drawn with
+/// centres in `region` (with the bitmap of covered centres when `cover`).
 fn index_of<'d>(
     rows: Vec<(DVec3, f64)>,
     domain: &'d Domain,
     region: &Region,
     radius: &RadiusDistribution,
-    cover: bool,
+    (requested, cover): (u64, bool),
 ) -> OverlapIndex<'d> {
+    let near = may_touch(domain, region, radius.max());
+    let rows: Vec<_> = rows.into_iter().filter(|&(x, r)| near(x, r)).collect();
     let r_max = rows.iter().map(|p| p.1).fold(radius.max(), f64::max);
     let (lo, hi) = region.bounds();
-    let mut index = OverlapIndex::new(domain, r_max);
+    let count = rows
+        .len()
+        .saturating_add(requested.try_into().unwrap_or(usize::MAX));
+    let mut index = OverlapIndex::new(domain, (lo, hi), r_max, count);
     if cover {
         index = index.with_cover(lo, hi, radius.min());
     }
-    let near = may_touch(domain, region, radius.max());
-    for (x, r) in rows.into_iter().filter(|&(x, r)| near(x, r)) {
+    for (x, r) in rows {
         index.add(x, r);
     }
     index
@@ -346,7 +351,13 @@ fn draw_random(
     let requested = count
         .unwrap_or_else(|| (volume.unwrap_or(0.0) / template.radius.mean_volume()).ceil() as u64);
     let cover = requested >= COVER_FROM;
-    let mut index = index_of(existing, domain, region, &template.radius, cover);
+    let mut index = index_of(
+        existing,
+        domain,
+        region,
+        &template.radius,
+        (requested, cover),
+    );
     let mut budget = requested.saturating_mul(max_attempts as u64);
     let (mut placed, mut placed_volume) = (0u64, 0.0);
     let mut spots = Vec::new();
@@ -354,14 +365,7 @@ fn draw_random(
         && !(count.is_some_and(|c| placed >= c) || volume.is_some_and(|v| placed_volume >= v))
     {
         let r = template.radius.sample(rng);
-        let mut spot = None;
-        while budget > 0 && spot.is_none() {
-            budget -= 1;
-            spot = region
-                .sample_ball(rng, r)
-                .filter(|&x| !index.overlaps(x, r));
-        }
-        let Some(x) = spot else {
+        let Some(x) = draws::first_clear(&index, region, rng, r, &mut budget) else {
             break;
         };
         index.add(x, r);

@@ -1,33 +1,52 @@
 //! A spatial index of placed spheres for non-overlapping insertion (minimum image on periodic
 //! axes), with a bitmap of the centre space already closed to new spheres.
 
-use std::collections::HashMap;
-
 use glam::DVec3;
 use grist_core::Domain;
 
 use super::covered::Covered;
 use crate::grid::CellGrid;
+use crate::prefetch::prefetch;
 
-/// Spheres binned into cells of edge at least the largest diameter.
+/// No sphere: the end of a cell's chain.
+const NONE: u32 = u32::MAX;
+
+/// Cells per sphere the index may hold, at most (at solid fraction 0.35 a cell of edge one
+/// diameter holds 0.67 spheres, so this keeps the cells that small up to far looser beds).
+pub(super) const CELLS_PER_SPHERE: usize = 4;
+
+/// Spheres binned into cells of edge at least the largest diameter, each cell a chain of the
+/// spheres in it (newest first; a search only asks whether any overlaps, so the order of a
+/// chain changes no answer).
 pub(crate) struct OverlapIndex<'d> {
     domain: &'d Domain,
     grid: CellGrid,
-    cells: HashMap<usize, Vec<u32>>,
-    x: Vec<DVec3>,
-    r: Vec<f64>,
+    /// The newest sphere of each cell, or `NONE`.
+    head: Vec<u32>,
+    /// The sphere added to the same cell before each sphere, or `NONE`.
+    next: Vec<u32>,
+    /// Centre (m) and radius (m) of each sphere.
+    spheres: Vec<(DVec3, f64)>,
+    /// How many spheres the index was made for.
+    count: usize,
     covered: Option<Covered>,
 }
 
 impl<'d> OverlapIndex<'d> {
-    /// An empty index for spheres of radius at most `r_max`, m.
-    pub fn new(domain: &'d Domain, r_max: f64) -> Self {
+    /// An empty index for about `count` spheres of radius at most `r_max` (m), placed with
+    /// centres in or near `[lo, hi]` (a sphere elsewhere is found all the same, in an edge
+    /// cell, only slower).
+    pub fn new(domain: &'d Domain, (lo, hi): (DVec3, DVec3), r_max: f64, count: usize) -> Self {
+        let cells = CELLS_PER_SPHERE.saturating_mul(count).max(64);
+        let reach = DVec3::splat(2.0 * r_max);
+        let grid = CellGrid::covering(domain, lo - reach, hi + reach, 2.0 * r_max, cells);
         Self {
             domain,
-            grid: CellGrid::new(domain, 2.0 * r_max),
-            cells: HashMap::new(),
-            x: Vec::new(),
-            r: Vec::new(),
+            head: vec![NONE; grid.len()],
+            grid,
+            next: Vec::with_capacity(count),
+            spheres: Vec::with_capacity(count),
+            count,
             covered: None,
         }
     }
@@ -36,18 +55,28 @@ impl<'d> OverlapIndex<'d> {
     /// `r_new`, m, can take; it refuses most draws near jamming with one lookup and never
     /// changes an answer. Call before adding spheres.
     pub fn with_cover(mut self, lo: DVec3, hi: DVec3, r_new: f64) -> Self {
-        self.covered = Covered::new(self.domain, lo, hi, r_new);
+        self.covered = Covered::new(self.domain, (lo, hi), r_new, self.count);
         self
     }
 
     /// Adds a sphere.
     pub fn add(&mut self, x: DVec3, r: f64) {
-        let k = self.x.len() as u32;
-        self.x.push(x);
-        self.r.push(r);
-        self.cells.entry(self.grid.cell_of(x)).or_default().push(k);
+        let cell = self.grid.cell_of(x);
+        self.next.push(self.head[cell]);
+        self.head[cell] = self.spheres.len() as u32;
+        self.spheres.push((x, r));
         if let Some(covered) = &mut self.covered {
             covered.add(x, r);
+        }
+    }
+
+    /// Asks for what `overlaps(x, _)` reads first (the bitmap's words for `x`, or the chain
+    /// of its cell), so that a batch of draws waits on memory once rather than once each.
+    #[inline]
+    pub fn prefetch(&self, x: DVec3) {
+        match &self.covered {
+            Some(covered) => covered.prefetch(x),
+            None => prefetch(&self.head[self.grid.cell_of(x)]),
         }
     }
 
@@ -63,16 +92,17 @@ impl<'d> OverlapIndex<'d> {
     fn overlaps_any(&self, x: DVec3, r: f64) -> bool {
         let mut stencil = [0usize; 27];
         let n = self.grid.stencil(self.grid.coords(x), &mut stencil);
-        stencil[..n].iter().any(|c| {
-            self.cells.get(c).is_some_and(|members| {
-                members.iter().any(|&k| {
-                    let rs = r + self.r[k as usize];
-                    self.domain
-                        .minimum_image(x - self.x[k as usize])
-                        .length_squared()
-                        < rs * rs
-                })
-            })
+        stencil[..n].iter().any(|&c| {
+            let mut k = self.head[c];
+            while k != NONE {
+                let (y, ry) = self.spheres[k as usize];
+                let rs = r + ry;
+                if self.domain.minimum_image(x - y).length_squared() < rs * rs {
+                    return true;
+                }
+                k = self.next[k as usize];
+            }
+            false
         })
     }
 }
@@ -90,7 +120,12 @@ mod tests {
             DVec3::new(4e-3, 4e-3, 6e-3),
             [true, true, false],
         );
-        let mut index = OverlapIndex::new(&domain, 5e-4);
+        let mut index = OverlapIndex::new(
+            &domain,
+            (DVec3::ZERO, DVec3::new(4e-3, 4e-3, 6e-3)),
+            5e-4,
+            1000,
+        );
         let mut rng = CounterRng::new(7, 0, 0, RngStream::Insertion);
         let mut placed = Vec::new();
         for _ in 0..draws {
@@ -111,11 +146,13 @@ mod tests {
     #[test]
     fn the_cover_never_refuses_a_free_centre() {
         let (domain, placed) = packed(20_000);
-        let mut index = OverlapIndex::new(&domain, 5e-4).with_cover(
-            DVec3::ZERO,
-            DVec3::new(4e-3, 4e-3, 6e-3),
-            2e-4,
-        );
+        let mut index = OverlapIndex::new(
+            &domain,
+            (DVec3::ZERO, DVec3::new(4e-3, 4e-3, 6e-3)),
+            5e-4,
+            1000,
+        )
+        .with_cover(DVec3::ZERO, DVec3::new(4e-3, 4e-3, 6e-3), 2e-4);
         for &(x, r) in &placed {
             index.add(x, r);
         }
@@ -146,7 +183,13 @@ mod tests {
             [true, true, false],
         );
         let (lo, hi) = (DVec3::ZERO, DVec3::new(4e-3, 4e-3, 6e-3));
-        let mut index = OverlapIndex::new(&domain, 5e-4).with_cover(lo, hi, 2e-4);
+        let mut index = OverlapIndex::new(
+            &domain,
+            (DVec3::ZERO, DVec3::new(4e-3, 4e-3, 6e-3)),
+            5e-4,
+            1000,
+        )
+        .with_cover(lo, hi, 2e-4);
         for (x, r) in packed(50_000).1 {
             index.add(x, r);
         }

@@ -22,8 +22,8 @@ use glam::DVec3;
 use super::lane_law::{self, CoeffLanes, PairLanes, V3};
 use super::{PairResult, Shared, SlotChunk};
 use crate::contact::lanes::Lanes;
-use crate::contact::prefetch::prefetch;
 use crate::contact::state::Body;
+use crate::prefetch::prefetch;
 
 /// Listed pairs, and slots, per block at most (a block is at least one slot, however many
 /// pairs it lists).

@@ -1,6 +1,6 @@
 //! A hint that a loop will soon read or write a record: the cache line is fetched while the
 //! loop works on earlier ones. Used where the loop's next addresses are known ahead but
-//! scattered (partners in the neighbour list, slots in entity order).
+//! scattered (partners in the neighbour list, slots in entity order, a batch of random draws).
 #![allow(unsafe_code)] // `_mm_prefetch`, which reads nothing and cannot fault.
 
 /// Asks for the cache line holding the start of `r` (a no-op off x86-64).
