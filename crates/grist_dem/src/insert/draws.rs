@@ -51,3 +51,47 @@ pub(super) fn first_clear(
     }
     None
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use grist_core::{Domain, RngStream};
+
+    /// The batches place the spheres one draw at a time would place, spend the same budget
+    /// and leave the generator in the same state: a box packed from empty to jammed, the
+    /// budget running out at the end.
+    #[test]
+    fn batches_draw_what_one_draw_at_a_time_draws() {
+        let lo = DVec3::ZERO;
+        let hi = DVec3::new(4e-3, 4e-3, 4e-3);
+        let domain = Domain::new(lo, hi, [true, false, false]);
+        let region = Region::Box { lo, hi };
+        let r = 3e-4;
+        let mut one = OverlapIndex::new(&domain, (lo, hi), r, 500).with_cover(lo, hi, r);
+        let mut batched = OverlapIndex::new(&domain, (lo, hi), r, 500).with_cover(lo, hi, r);
+        let mut rng_one = CounterRng::new(3, 0, 0, RngStream::Insertion);
+        let mut rng_batched = rng_one.clone();
+        let (mut budget_one, mut budget_batched) = (20_000u64, 20_000u64);
+        let mut placed = 0;
+        loop {
+            let mut spot = None;
+            while budget_one > 0 && spot.is_none() {
+                budget_one -= 1;
+                spot = (region.sample_ball(&mut rng_one, r)).filter(|&x| !one.overlaps(x, r));
+            }
+            let other = first_clear(&batched, &region, &mut rng_batched, r, &mut budget_batched);
+            assert_eq!(spot, other, "sphere {placed}");
+            assert_eq!(budget_one, budget_batched, "sphere {placed}");
+            assert_eq!(
+                rng_one.next_bits(),
+                rng_batched.next_bits(),
+                "sphere {placed}"
+            );
+            let Some(x) = spot else { break };
+            one.add(x, r);
+            batched.add(x, r);
+            placed += 1;
+        }
+        assert!(placed > 100 && budget_one == 0, "{placed} placed");
+    }
+}
