@@ -3,7 +3,11 @@
 //! The settle bed of `bench_settle`, its floor widened to `AREA` times the area (as many times
 //! the beads), one thread: the time to build it (packing and the first neighbour build), the
 //! cost of the first `STEPS` steps per particle-step (the beads falling onto the floor and
-//! onto each other), and the resident memory per particle after them.
+//! onto each other), and the resident memory per particle after them. Then this machine's
+//! memory bandwidth on one thread (a STREAM triad over arrays eight times the last-level
+//! cache of a large server), and what one pass over each bed's resident bytes per particle
+//! costs at that bandwidth: a bed that does not fit the caches moves at least that much per
+//! step.
 //!
 //! `cargo run --release --example bench_scaling -- [AREA...] [--steps STEPS] [--threads T]`
 //! (defaults: areas 1 and 10, 3000 steps, one thread). Areas 1, 10 and 100 are beds of about
@@ -24,6 +28,23 @@ fn resident_bytes() -> Option<f64> {
     Some(kib * 1024.0)
 }
 
+/// The best of five STREAM triads `a = b + 3·c` over arrays of 2²⁵ f64 (256 MiB each), bytes
+/// per second, counted as STREAM counts them: 24 bytes an element (two read, one written).
+fn triad_bandwidth() -> f64 {
+    let n = 1 << 25;
+    let (mut a, b, c) = (vec![0.0f64; n], vec![1.0f64; n], vec![2.0f64; n]);
+    let mut best = f64::INFINITY;
+    for _ in 0..5 {
+        let start = Instant::now();
+        for ((a, b), c) in a.iter_mut().zip(&b).zip(&c) {
+            *a = b + 3.0 * c;
+        }
+        best = best.min(start.elapsed().as_secs_f64());
+        std::hint::black_box(&mut a);
+    }
+    24.0 * n as f64 / best
+}
+
 fn main() -> anyhow::Result<()> {
     let steps = args::named("--steps", 3_000);
     let threads = args::named("--threads", 1) as usize;
@@ -38,6 +59,7 @@ fn main() -> anyhow::Result<()> {
     println!(
         "area,particles,setup_s,setup_us_per_particle,ns_per_particle_step,rss_bytes_per_particle"
     );
+    let mut resident = Vec::new();
     for area in areas {
         let start = Instant::now();
         let mut sim = bench_bed::build_wide(threads, area)?;
@@ -52,6 +74,15 @@ fn main() -> anyhow::Result<()> {
             "{area},{n},{setup:.2},{:.1},{:.1},{rss:.0}",
             setup / n * 1e6,
             per_step * 1e9
+        );
+        resident.push((area, rss));
+    }
+    let bandwidth = triad_bandwidth();
+    println!("one-thread triad bandwidth: {:.1} GB/s", bandwidth / 1e9);
+    for (area, rss) in resident {
+        println!(
+            "area {area}: one pass over its {rss:.0} resident bytes per particle at that bandwidth (the least a step costs once the bed outgrows the caches): {:.1} ns",
+            rss / bandwidth * 1e9
         );
     }
     Ok(())

@@ -4,6 +4,7 @@
 pub mod contact;
 pub mod gravity;
 pub mod grid;
+mod huge_pages;
 pub mod insert;
 pub mod integrate;
 pub mod inventory;

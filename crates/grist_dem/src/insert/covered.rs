@@ -10,6 +10,7 @@
 use glam::DVec3;
 use grist_core::Domain;
 
+use crate::huge_pages::huge_vec;
 use crate::prefetch::prefetch;
 
 /// Voxels the bitmap may have whatever the bed (16 MiB of bits); a coarser voxel is still
@@ -87,7 +88,7 @@ impl Covered {
             inv_h: 1.0 / h,
             n,
             blocks,
-            bits: vec![0; words],
+            bits: huge_vec(words, 0),
             full: vec![0; words.div_ceil(64)],
             r_new,
             slack: 1e-9 * r_new + 1e-14 * scale,

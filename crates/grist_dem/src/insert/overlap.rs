@@ -6,6 +6,7 @@ use grist_core::Domain;
 
 use super::covered::Covered;
 use crate::grid::CellGrid;
+use crate::huge_pages::huge_vec;
 use crate::prefetch::prefetch;
 
 /// No sphere: the end of a cell's chain.
@@ -42,7 +43,7 @@ impl<'d> OverlapIndex<'d> {
         let grid = CellGrid::covering(domain, lo - reach, hi + reach, 2.0 * r_max, cells);
         Self {
             domain,
-            head: vec![NONE; grid.len()],
+            head: huge_vec(grid.len(), NONE),
             grid,
             next: Vec::with_capacity(count),
             spheres: Vec::with_capacity(count),

@@ -44,8 +44,6 @@ pub(crate) struct Scratch {
     touching: usize,
     /// Pair indices of the listed pairs that do not touch.
     apart: Vec<u32>,
-    /// Touching pairs of each slot of the block, in order.
-    per_slot: Vec<u32>,
     /// Whether the block holds crossing pairs (then the results are merged by pair index).
     crossing: bool,
     /// `COLUMNS` columns of `cap` results.
@@ -63,7 +61,6 @@ impl Scratch {
                 v.resize(cap, 0);
             }
             self.cols.resize(COLUMNS * cap, 0.0);
-            self.per_slot.resize(cap, 0);
         }
     }
 
@@ -81,7 +78,6 @@ impl Scratch {
     ) {
         let pairs = s.first[slots.start] as usize..s.first[slots.end] as usize;
         self.reserve(pairs.len());
-        self.per_slot[..slots.len()].fill(0);
         let (mut touching, mut apart, mut c) = (0, 0, 0);
         // One loop over the block's pairs, not a loop per slot: its trip count is known.
         for k in pairs {
@@ -105,7 +101,6 @@ impl Scratch {
             self.apart[apart] = k as u32;
             touching += near as usize;
             apart += !near as usize;
-            self.per_slot[i as usize - slots.start] += near as u32;
         }
         self.touching = touching;
         self.crossing = c > 0;
@@ -213,12 +208,16 @@ impl SlotChunk<'_> {
     #[inline(always)]
     fn accumulate<const VIRIAL: bool>(&mut self, s: &Shared, slots: Range<usize>, block: &Scratch) {
         let mut p = 0;
-        for (n, li) in slots.enumerate() {
+        for li in slots {
             let mut sum = self.slot_sum::<VIRIAL>(s, li);
-            for p in p..p + block.per_slot[n] as usize {
+            // The touching pairs are in slot order: this slot's are the next ones whose first
+            // slot it is (counting them in the compaction chained every pair of a slot
+            // through one counter in memory).
+            let i = (self.start + li) as u32;
+            while p < block.touching && block.i[p] == i {
                 self.add_pair::<VIRIAL>(&mut sum, s, block.j[p] as usize, &block.result(p));
+                p += 1;
             }
-            p += block.per_slot[n] as usize;
             self.finish_slot::<VIRIAL>(s, li, sum);
         }
     }
