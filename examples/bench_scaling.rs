@@ -4,8 +4,8 @@
 //! the beads), one thread: the time to build it (packing and the first neighbour build), the
 //! cost of the first `STEPS` steps per particle-step (the beads falling onto the floor and
 //! onto each other), and the resident memory per particle after them. Then this machine's
-//! memory bandwidth on one thread (a STREAM triad over arrays eight times the last-level
-//! cache of a large server), and what one pass over each bed's resident bytes per particle
+//! memory bandwidth on one thread (a STREAM triad over three arrays of 256 MiB, larger than
+//! any last-level cache), and what one pass over each bed's resident bytes per particle
 //! costs at that bandwidth: a bed that does not fit the caches moves at least that much per
 //! step.
 //!

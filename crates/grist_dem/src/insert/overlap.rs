@@ -184,13 +184,7 @@ mod tests {
             [true, true, false],
         );
         let (lo, hi) = (DVec3::ZERO, DVec3::new(4e-3, 4e-3, 6e-3));
-        let mut index = OverlapIndex::new(
-            &domain,
-            (DVec3::ZERO, DVec3::new(4e-3, 4e-3, 6e-3)),
-            5e-4,
-            1000,
-        )
-        .with_cover(lo, hi, 2e-4);
+        let mut index = OverlapIndex::new(&domain, (lo, hi), 5e-4, 1000).with_cover(lo, hi, 2e-4);
         for (x, r) in packed(50_000).1 {
             index.add(x, r);
         }
