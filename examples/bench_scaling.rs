@@ -9,8 +9,9 @@
 //! costs at that bandwidth: a bed that does not fit the caches moves at least that much per
 //! step.
 //!
-//! `cargo run --release --example bench_scaling -- [AREA...] [--steps STEPS] [--threads T]`
-//! (defaults: areas 1 and 10, 3000 steps, one thread). Areas 1, 10 and 100 are beds of about
+//! `cargo run --release --example bench_scaling -- [AREA...] [--steps STEPS] [--threads T]
+//! [--lattice]` (defaults: areas 1 and 10, 3000 steps, one thread; `--lattice` puts the beads
+//! on a simple cubic lattice of the same solid fraction instead of packing them at random). Areas 1, 10 and 100 are beds of about
 //! 3·10⁴, 3·10⁵ and 3·10⁶ beads.
 
 use std::time::Instant;
@@ -48,6 +49,7 @@ fn triad_bandwidth() -> f64 {
 fn main() -> anyhow::Result<()> {
     let steps = args::named("--steps", 3_000);
     let threads = args::named("--threads", 1) as usize;
+    let lattice = std::env::args().any(|a| a == "--lattice");
     let mut areas: Vec<f64> = std::env::args()
         .skip(1)
         .take_while(|a| !a.starts_with("--"))
@@ -62,7 +64,7 @@ fn main() -> anyhow::Result<()> {
     let mut resident = Vec::new();
     for area in areas {
         let start = Instant::now();
-        let mut sim = bench_bed::build_wide(threads, area)?;
+        let mut sim = bench_bed::build_wide(threads, area, lattice)?;
         sim.run(1)?;
         let setup = start.elapsed().as_secs_f64();
         let n = sim.particle_count() as f64;

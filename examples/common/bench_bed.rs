@@ -8,12 +8,13 @@ use grist::prelude::*;
 /// Builds the benchmark bed (inserted, not settled), running on `threads` threads.
 #[allow(dead_code)] // Not every example that includes this file builds the plain bed.
 pub fn build(threads: usize) -> Result<Simulation, SimError> {
-    build_wide(threads, 1.0)
+    build_wide(threads, 1.0, false)
 }
 
 /// The benchmark bed with `area` times the floor area (both sides `sqrt(area)` times as
-/// long; as many more beads), running on `threads` threads.
-pub fn build_wide(threads: usize, area: f64) -> Result<Simulation, SimError> {
+/// long; as many more beads), running on `threads` threads; with `lattice`, the beads are
+/// put on a simple cubic lattice of the same solid fraction instead of packed at random.
+pub fn build_wide(threads: usize, area: f64, lattice: bool) -> Result<Simulation, SimError> {
     let mut materials = Materials::default();
     let bead = materials.add(
         "bead",
@@ -39,15 +40,7 @@ pub fn build_wide(threads: usize, area: f64) -> Result<Simulation, SimError> {
         .plugin(DemPlugin {
             materials,
             walls: vec![Wall::plane("floor", DVec3::ZERO, DVec3::Z, bead)],
-            insert: vec![Insert::Pack {
-                region: Region::Box {
-                    lo: DVec3::new(0.0, 0.0, 0.0015),
-                    hi: DVec3::new(l, l, 0.078),
-                },
-                target: PackTarget::VolumeFraction(0.35),
-                template: Template::new(RadiusDistribution::Constant(5e-4), bead),
-                max_attempts: 200,
-            }],
+            insert: vec![insertion(l, bead, lattice)],
         })
         .plugin(ContactPlugin(ContactConfig {
             model: ContactModel::HertzMindlin,
@@ -57,6 +50,30 @@ pub fn build_wide(threads: usize, area: f64) -> Result<Simulation, SimError> {
             g: DVec3::new(0.0, 0.0, -9.81),
         })
         .build()
+}
+
+/// The bed's insertion over a floor of side `l` (m): packed at random to solid fraction 0.35,
+/// or on a simple cubic lattice of that fraction (spacing `d·(π/6/0.35)^(1/3)`).
+fn insertion(l: f64, bead: MaterialId, lattice: bool) -> Insert {
+    let region = Region::Box {
+        lo: DVec3::new(0.0, 0.0, 0.0015),
+        hi: DVec3::new(l, l, 0.078),
+    };
+    let template = Template::new(RadiusDistribution::Constant(5e-4), bead);
+    if lattice {
+        let spacing = 1e-3 * (std::f64::consts::PI / 6.0 / 0.35).cbrt();
+        return Insert::Lattice {
+            region,
+            spacing,
+            template,
+        };
+    }
+    Insert::Pack {
+        region,
+        target: PackTarget::VolumeFraction(0.35),
+        template,
+        max_attempts: 200,
+    }
 }
 
 /// The benchmark bed after `settle` steps on `threads` threads. With the environment variable
