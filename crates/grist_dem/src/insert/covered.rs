@@ -99,14 +99,9 @@ impl Covered {
     /// Whether no new centre can lie at `x`.
     #[inline]
     pub fn covers(&self, x: DVec3) -> bool {
-        let u = (x - self.lo) * self.inv_h;
-        if u.is_nan() || u.min_element() < 0.0 {
+        let Some([i, j, k]) = self.voxel(x) else {
             return false;
-        }
-        let [i, j, k] = [u.x as usize, u.y as usize, u.z as usize];
-        if i >= self.n[0] || j >= self.n[1] || k >= self.n[2] {
-            return false;
-        }
+        };
         let w = self.word(i, j, k);
         if self.full[w >> 6] >> (w & 63) & 1 != 0 {
             return true;
@@ -117,13 +112,22 @@ impl Covered {
     /// Asks for the words `covers(x)` reads.
     #[inline]
     pub fn prefetch(&self, x: DVec3) {
-        let u = (x - self.lo) * self.inv_h;
-        let [i, j, k] = [u.x as usize, u.y as usize, u.z as usize];
-        if i < self.n[0] && j < self.n[1] && k < self.n[2] {
+        if let Some([i, j, k]) = self.voxel(x) {
             let w = self.word(i, j, k);
             prefetch(&self.full[w >> 6]);
             prefetch(&self.bits[w]);
         }
+    }
+
+    /// The voxel holding `x`, if the bitmap covers it.
+    #[inline]
+    fn voxel(&self, x: DVec3) -> Option<[usize; 3]> {
+        let u = (x - self.lo) * self.inv_h;
+        if u.is_nan() || u.min_element() < 0.0 {
+            return None;
+        }
+        let [i, j, k] = [u.x as usize, u.y as usize, u.z as usize];
+        (i < self.n[0] && j < self.n[1] && k < self.n[2]).then_some([i, j, k])
     }
 
     /// The word of the block holding voxel `(i, j, k)`.
