@@ -10,9 +10,14 @@
 //! step.
 //!
 //! `cargo run --release --example bench_scaling -- [AREA...] [--steps STEPS] [--threads T]
-//! [--lattice]` (defaults: areas 1 and 10, 3000 steps, one thread; `--lattice` puts the beads
-//! on a simple cubic lattice of the same solid fraction instead of packing them at random). Areas 1, 10 and 100 are beds of about
-//! 3·10⁴, 3·10⁵ and 3·10⁶ beads.
+//! [--lattice | --from-file]` (defaults: areas 1 and 10, 3000 steps, one thread). `--lattice`
+//! puts the beads on a simple cubic lattice of the same solid fraction instead of packing
+//! them at random; `--from-file` writes that lattice bed to a particle CSV and times a
+//! scenario that loads it with `FromFile` (reading and parsing the file, the spawns and the
+//! first neighbour build). Areas 1, 10 and 100 are beds of about 3·10⁴, 3·10⁵ and 3·10⁶
+//! beads. Each bed runs in a process of its own (this example started again with
+//! `--bed-only`): a bed built after another in one process would reuse the memory the other
+//! freed and skip the page faults a fresh run pays, which flatters the small beds' set-up.
 
 use std::time::Instant;
 
@@ -46,10 +51,70 @@ fn triad_bandwidth() -> f64 {
     24.0 * n as f64 / best
 }
 
+/// The row of the bed of `area`, run by this example in a process of its own (the other
+/// arguments passed on, and `extra`), so that no bed starts on memory an earlier one faulted
+/// in and freed, and its resident memory is its own.
+fn bed_in_own_process(area: f64, extra: &[&str]) -> anyhow::Result<String> {
+    let flags = std::env::args()
+        .skip(1)
+        .skip_while(|a| !a.starts_with("--"));
+    let flags = flags.filter(|a| a != "--bed-only");
+    let out = std::process::Command::new(std::env::current_exe()?)
+        .arg(area.to_string())
+        .args(flags)
+        .arg("--bed-only")
+        .args(extra)
+        .stderr(std::process::Stdio::inherit())
+        .output()?;
+    anyhow::ensure!(out.status.success(), "the bed of area {area} failed");
+    Ok(String::from_utf8(out.stdout)?.trim().to_string())
+}
+
+/// Builds the bed of `area` (packed or on a lattice), times its set-up and `steps` steps:
+/// the CSV row. With `from_file`, writes the lattice bed to a particle CSV and times, in a
+/// process of its own, a scenario that loads it (`--load DIR`).
+fn bed_row(
+    area: f64,
+    steps: u64,
+    threads: usize,
+    lattice: bool,
+    from_file: bool,
+) -> anyhow::Result<String> {
+    let load = args::text("--load");
+    let start = Instant::now();
+    let mut sim = match &load {
+        Some(dir) => bench_bed::from_file(threads, area, std::path::Path::new(dir))?,
+        None => bench_bed::build_wide(threads, area, lattice)?,
+    };
+    sim.run(1)?;
+    let setup = start.elapsed().as_secs_f64();
+    if from_file && load.is_none() {
+        let dir = bench_bed::write_bed_file(&grist::io::particles_csv::particles_csv(
+            sim.world_mut(),
+            &[],
+        ))?;
+        drop(sim);
+        let row = bed_in_own_process(area, &["--load", &dir.to_string_lossy()]);
+        std::fs::remove_dir_all(&dir)?;
+        return row;
+    }
+    let n = sim.particle_count() as f64;
+    let start = Instant::now();
+    sim.run(steps)?;
+    let per_step = start.elapsed().as_secs_f64() / (n * steps as f64);
+    let rss = resident_bytes().map_or(f64::NAN, |b| b / n);
+    Ok(format!(
+        "{area},{n},{setup:.2},{:.1},{:.1},{rss:.0}",
+        setup / n * 1e6,
+        per_step * 1e9
+    ))
+}
+
 fn main() -> anyhow::Result<()> {
     let steps = args::named("--steps", 3_000);
     let threads = args::named("--threads", 1) as usize;
-    let lattice = std::env::args().any(|a| a == "--lattice");
+    let from_file = std::env::args().any(|a| a == "--from-file");
+    let lattice = from_file || std::env::args().any(|a| a == "--lattice");
     let mut areas: Vec<f64> = std::env::args()
         .skip(1)
         .take_while(|a| !a.starts_with("--"))
@@ -58,26 +123,22 @@ fn main() -> anyhow::Result<()> {
     if areas.is_empty() {
         areas = vec![1.0, 10.0];
     }
+    // A bed alone (`--bed-only`, as the runs below start it): its row, nothing else.
+    if std::env::args().any(|a| a == "--bed-only") {
+        for area in areas {
+            println!("{}", bed_row(area, steps, threads, lattice, from_file)?);
+        }
+        return Ok(());
+    }
     println!(
         "area,particles,setup_s,setup_us_per_particle,ns_per_particle_step,rss_bytes_per_particle"
     );
     let mut resident = Vec::new();
     for area in areas {
-        let start = Instant::now();
-        let mut sim = bench_bed::build_wide(threads, area, lattice)?;
-        sim.run(1)?;
-        let setup = start.elapsed().as_secs_f64();
-        let n = sim.particle_count() as f64;
-        let start = Instant::now();
-        sim.run(steps)?;
-        let per_step = start.elapsed().as_secs_f64() / (n * steps as f64);
-        let rss = resident_bytes().map_or(f64::NAN, |b| b / n);
-        println!(
-            "{area},{n},{setup:.2},{:.1},{:.1},{rss:.0}",
-            setup / n * 1e6,
-            per_step * 1e9
-        );
-        resident.push((area, rss));
+        let row = bed_in_own_process(area, &[])?;
+        println!("{row}");
+        let rss = row.rsplit(',').next().and_then(|r| r.parse().ok());
+        resident.push((area, rss.unwrap_or(f64::NAN)));
     }
     let bandwidth = triad_bandwidth();
     println!("one-thread triad bandwidth: {:.1} GB/s", bandwidth / 1e9);

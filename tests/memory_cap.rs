@@ -75,7 +75,7 @@ fn estimates_bound_the_allocations_and_twice_the_machine_is_refused_at_once() {
         Property::Stress,
     ];
     let per_cell = bytes_per_cell(&properties, true, true);
-    let per_particle = grist::dem::insert::memory::bytes_per_particle(0);
+    let per_particle = grist::dem::insert::memory::bytes_per_particle(0, false);
     // Cells: 50³ against 5³ (the difference is the cells' own cost).
     let (small, e) = peak_of(&scenario(0.1, 0.01, 100, 0.02), 0);
     assert!(e.is_none(), "{e:?}");

@@ -21,3 +21,10 @@ pub fn named(name: &str, default: u64) -> u64 {
         .and_then(|v| v.parse().ok())
         .unwrap_or(default)
 }
+
+/// The argument after `name` (`--load /tmp/bed`), if there is one.
+pub fn text(name: &str) -> Option<String> {
+    let args: Vec<String> = std::env::args().collect();
+    let k = args.iter().position(|a| a == name)?;
+    args.get(k + 1).cloned()
+}

@@ -52,6 +52,39 @@ pub fn build_wide(threads: usize, area: f64, lattice: bool) -> Result<Simulation
         .build()
 }
 
+/// Writes the particle CSV `csv` to a fresh folder under the system's temporary one, for
+/// [`from_file`]; returns the folder.
+#[allow(dead_code)] // Only `bench_scaling` loads a bed from a file.
+pub fn write_bed_file(csv: &str) -> anyhow::Result<std::path::PathBuf> {
+    let dir = std::env::temp_dir().join(format!("grist_bench_bed_{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    std::fs::write(dir.join("bed.csv"), csv)?;
+    Ok(dir)
+}
+
+/// The bed of [`build_wide`] as a scenario that loads its beads from `dir/bed.csv`
+/// (`FromFile`): the time of this call is a `FromFile` set-up.
+#[allow(dead_code)] // Only `bench_scaling` loads a bed from a file.
+pub fn from_file(threads: usize, area: f64, dir: &std::path::Path) -> anyhow::Result<Simulation> {
+    let l = 0.025 * area.sqrt();
+    let text = format!(
+        r#"Scenario(
+    name: "bench_bed", seed: 32452867, dt: 5e-6,
+    domain: (lo: (0.0, 0.0, 0.0), hi: ({l:e}, {l:e}, 0.08), periodic: (true, true, false)),
+    materials: {{"bead": (density: 2500.0, youngs_modulus: 1e7, poisson_ratio: 0.3,
+        restitution: 0.5, friction: 0.5)}},
+    walls: [Plane(id: "floor", material: "bead", point: (0.0, 0.0, 0.0), normal: (0.0, 0.0, 1.0))],
+    insert: [FromFile(path: "bed.csv", material: "bead")],
+    systems: [Contacts(model: HertzMindlin, skin: 2e-4), Gravity(g: (0.0, 0.0, -9.81))],
+    stages: [Run(steps: 1)],
+)"#
+    );
+    let loaded = grist::scenario::load_str(&dir.join("bed.ron"), &text, Some(dir));
+    loaded
+        .and_then(|l| l.build(threads))
+        .map_err(|e| anyhow::anyhow!("{e}"))
+}
+
 /// The bed's insertion over a floor of side `l` (m): packed at random to solid fraction 0.35,
 /// or on a simple cubic lattice of that fraction (spacing `d·(π/6/0.35)^(1/3)`).
 fn insertion(l: f64, bead: MaterialId, lattice: bool) -> Insert {

@@ -51,15 +51,25 @@ impl Threads {
     }
 
     /// Runs `work` on every item of `items` (each an independent, disjoint unit of work),
-    /// spread over the compute pool, or serially in order when single-threaded.
-    pub fn run_chunks<T: Send>(self, items: Vec<T>, work: impl Fn(T) + Sync) {
-        if self.is_serial() || items.len() <= 1 {
-            items.into_iter().for_each(work);
+    /// spread over the compute pool, or serially in order when single-threaded or when there
+    /// is one item. Takes an iterator, so that a caller splitting its arrays each step need
+    /// not collect the pieces.
+    pub fn run_chunks<T: Send>(self, items: impl IntoIterator<Item = T>, work: impl Fn(T) + Sync) {
+        let mut items = items.into_iter();
+        if self.is_serial() {
+            items.for_each(work);
             return;
         }
+        let Some(first) = items.next() else {
+            return;
+        };
+        let Some(second) = items.next() else {
+            work(first);
+            return;
+        };
         let work = &work;
         ComputeTaskPool::get().scope(|s| {
-            for item in items {
+            for item in [first, second].into_iter().chain(items) {
                 s.spawn(async move { work(item) });
             }
         });

@@ -26,7 +26,7 @@ pub fn read_particles(
     group: Group,
     cx: &mut Context,
 ) -> Option<Vec<ParticleSpec>> {
-    let text = read_capped(file, at, cx)?;
+    let (text, rows) = read_capped(file, at, cx)?;
     let mut lines = text
         .lines()
         .enumerate()
@@ -44,8 +44,8 @@ pub fn read_particles(
             return None;
         }
     };
-    let mut out = Vec::new();
-    let mut first_line_of_id = std::collections::HashMap::new();
+    let mut out = Vec::with_capacity(rows);
+    let mut first_line_of_id = std::collections::HashMap::with_capacity(rows);
     for (k, line) in lines {
         let row = Row {
             line,
@@ -82,9 +82,9 @@ pub fn read_particles(
     Some(out)
 }
 
-/// The text of `file`, refused (a problem at `at`) when it or the particles it holds would
-/// exceed the memory cap.
-fn read_capped(file: &Path, at: &str, cx: &mut Context) -> Option<String> {
+/// The text of `file` and its number of lines, refused (a problem at `at`) when it or the
+/// particles it holds would exceed the memory cap.
+fn read_capped(file: &Path, at: &str, cx: &mut Context) -> Option<(String, usize)> {
     // The text stays in memory while its rows are parsed: half the cap at most.
     let limit = grist_io::read::limit_for(2, MAX_BYTES);
     let text = match grist_io::read::read_text_bounded(file, limit) {
@@ -94,16 +94,17 @@ fn read_capped(file: &Path, at: &str, cx: &mut Context) -> Option<String> {
             return None;
         }
     };
-    let rows = text.bytes().filter(|&b| b == b'\n').count() as f64 + 1.0;
+    let lines = text.bytes().filter(|&b| b == b'\n').count() + 1;
+    let rows = lines as f64;
     let per_row = std::mem::size_of::<ParticleSpec>() as f64
-        + grist_dem::insert::memory::bytes_per_particle(0);
+        + grist_dem::insert::memory::bytes_per_particle(0, false);
     let needed = text.len() as f64 + rows * per_row;
     let what = format!(
         "the text of `{}` and its {rows:.0} rows of particles",
         file.display()
     );
     cx.check(grist_core::memory::check(at, &what, needed))?;
-    Some(text)
+    Some((text, lines))
 }
 
 /// One thing wrong in the CSV: 1-based line and character column, and what.
@@ -178,13 +179,16 @@ impl Columns {
         row: &Row<'a>,
         material: MaterialId,
     ) -> Result<(ParticleSpec, Option<&'a str>), CsvProblem> {
-        let fields: Vec<&str> = row.line.split(',').collect();
-        if fields.len() != self.len {
-            let message = format!(
-                "{} values, but the header has {} columns",
-                fields.len(),
-                self.len
-            );
+        // The header has at most 12 columns (each known, none twice): no allocation a row.
+        let (mut fields, mut count) = ([""; 12], 0);
+        for field in row.line.split(',') {
+            if let Some(f) = fields.get_mut(count) {
+                *f = field;
+            }
+            count += 1;
+        }
+        if count != self.len {
+            let message = format!("{count} values, but the header has {} columns", self.len);
             return Err(CsvProblem {
                 line: row.number,
                 col: 1,

@@ -287,9 +287,10 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
         wall_shear: &mut state.wall_shear,
         mesh_loads: &mut state.mesh_loads,
     };
-    let chunks = slot_chunks::<VIRIAL>(&state.plan, &shared, slots);
-    state.scratch.resize_with(chunks.len(), Scratch::default);
-    let chunks: Vec<_> = chunks.into_iter().zip(&mut state.scratch).collect();
+    state
+        .scratch
+        .resize_with(state.plan.ranges.len(), Scratch::default);
+    let chunks = slot_chunks::<VIRIAL>(&state.plan, &shared, slots).zip(&mut state.scratch);
     let crossed = Crossed::of(&state.plan);
     let path = state.kernel;
     #[allow(unsafe_code)] // The AVX2 entry, after detection.
@@ -324,27 +325,25 @@ fn cross_pairs(plan: &mut ChunkPlan, shear: &mut [DVec3], shared: &Shared, threa
     if plan.cross_k.is_empty() {
         return;
     }
-    let mut chunks = Vec::with_capacity(plan.ranges.len());
-    let (mut out, mut shear) = (&mut plan.cross_out[..], shear);
+    let (cross_k, cross_i, cross_start) = (&plan.cross_k, &plan.cross_i, &plan.cross_start);
+    let mut rest = (&mut plan.cross_out[..], shear);
     let mut shear_at = 0usize;
-    for (c, &(a, b)) in plan.ranges.iter().enumerate() {
-        let (p0, p1) = (
-            plan.cross_start[c] as usize,
-            plan.cross_start[c + 1] as usize,
-        );
+    let chunks = plan.ranges.iter().enumerate().map(|(c, &(a, b))| {
+        let (out, shear) = std::mem::take(&mut rest);
+        let (p0, p1) = (cross_start[c] as usize, cross_start[c + 1] as usize);
         let (o0, o1) = out.split_at_mut(p1 - p0);
         let (k0, k1) = (shared.first[a] as usize, shared.first[b] as usize);
         debug_assert_eq!(k0, shear_at);
         let (s0, s1) = shear.split_at_mut(k1 - k0);
-        chunks.push(CrossChunk {
-            k: &plan.cross_k[p0..p1],
-            i: &plan.cross_i[p0..p1],
+        (rest, shear_at) = ((o1, s1), k1);
+        CrossChunk {
+            k: &cross_k[p0..p1],
+            i: &cross_i[p0..p1],
             out: o0,
             shear: s0,
             shear_base: k0,
-        });
-        (out, shear, shear_at) = (o1, s1, k1);
-    }
+        }
+    });
     threads.run_chunks(chunks, |c| {
         for ((&k, &i), o) in c.k.iter().zip(c.i).zip(c.out.iter_mut()) {
             let j = shared.nbr[k as usize] as usize;
@@ -366,23 +365,25 @@ struct Slots<'a> {
     mesh_loads: &'a mut [[DVec3; 2]],
 }
 
-/// Splits the per-slot arrays along the plan's slot ranges: one [`SlotChunk`] per range.
+/// Splits the per-slot arrays along the plan's slot ranges: one [`SlotChunk`] per range, in
+/// order (an iterator: no allocation a step).
 fn slot_chunks<'a, const VIRIAL: bool>(
     plan: &'a ChunkPlan,
-    shared: &Shared,
+    shared: &'a Shared,
     slots: Slots<'a>,
-) -> Vec<SlotChunk<'a>> {
-    let nw = shared.wall_columns;
-    let mut chunks = Vec::with_capacity(plan.ranges.len());
+) -> impl Iterator<Item = SlotChunk<'a>> {
+    let (nw, meshes) = (shared.wall_columns, shared.meshes);
     let Slots {
-        mut f,
-        mut t,
-        virial: mut w,
-        shear: mut sh,
-        wall_shear: mut ws,
-        mesh_loads: mut ml,
+        f,
+        t,
+        virial,
+        shear,
+        wall_shear,
+        mesh_loads,
     } = slots;
-    for (c, &(a, b)) in plan.ranges.iter().enumerate() {
+    let mut rest = (f, t, virial, shear, wall_shear, mesh_loads);
+    plan.ranges.iter().enumerate().map(move |(c, &(a, b))| {
+        let (f, t, w, sh, ws, ml) = std::mem::take(&mut rest);
         let (f0, f1) = f.split_at_mut(b - a);
         let (t0, t1) = t.split_at_mut(b - a);
         let (v0, v1) = if VIRIAL {
@@ -390,16 +391,16 @@ fn slot_chunks<'a, const VIRIAL: bool>(
         } else {
             (&mut [][..], w)
         };
-        w = v1;
         let np = (shared.first[b] - shared.first[a]) as usize;
         let (s0, s1) = sh.split_at_mut(np);
         let (w0, w1) = ws.split_at_mut((b - a) * nw);
-        let (m0, m1) = ml.split_at_mut((b - a) * shared.meshes);
+        let (m0, m1) = ml.split_at_mut((b - a) * meshes);
         let (p0, p1) = (
             plan.cross_start[c] as usize,
             plan.cross_start[c + 1] as usize,
         );
-        chunks.push(SlotChunk {
+        rest = (f1, t1, v1, s1, w1, m1);
+        SlotChunk {
             start: a,
             f: f0,
             t: t0,
@@ -409,10 +410,8 @@ fn slot_chunks<'a, const VIRIAL: bool>(
             mesh_loads: m0,
             cross_k: &plan.cross_k[p0..p1],
             cross_base: p0,
-        });
-        (f, t, sh, ws, ml) = (f1, t1, s1, w1, m1);
-    }
-    chunks
+        }
+    })
 }
 
 /// The results of phase 1 as phase 2 reads them.

@@ -94,7 +94,7 @@ impl MeshNear {
                 ..Lists::default()
             })
             .collect();
-        threads.run_chunks(outs.iter_mut().collect(), |out| {
+        threads.run_chunks(outs.iter_mut(), |out| {
             let (mut scratch, mut near) = (Vec::new(), Vec::new());
             for s in out.range.0..out.range.1 {
                 let reach = reach(state.bodies[s].r, skin);

@@ -370,7 +370,7 @@ impl Search<'_> {
                 ..SearchOut::default()
             })
             .collect();
-        threads.run_chunks(outs.iter_mut().collect(), |out| self.run(out));
+        threads.run_chunks(outs.iter_mut(), |out| self.run(out));
         let mut first = Vec::with_capacity(n + 1);
         first.push(0u32);
         let total: usize = outs.iter().map(|o| o.nbr.len()).sum();

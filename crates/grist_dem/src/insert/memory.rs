@@ -15,14 +15,16 @@ use crate::{contact::ContactSlot, material::MaterialId};
 /// bed at a skin of 0.4 radii (BENCHMARKS.md).
 const PAIRS_PER_PARTICLE: usize = 8;
 
-/// Bytes one particle costs, with `walls` columns of wall history (`Walls::columns`): its entity (eleven components,
-/// their change ticks, the entity's row and metadata, table columns counted at twice their
-/// length, which a doubling `Vec` may reach), its record in the contact working set (the
+/// Bytes one particle costs, with `walls` columns of wall history (`Walls::columns`): its
+/// entity (eleven components, their change ticks, the entity's row and metadata; with
+/// `poured`, table columns counted at twice their length, which a table grown one pour at a
+/// time by doubling may reach: the other insertions spawn in one batch, which reserves the
+/// table once), its record in the contact working set (the
 /// dense copies, forces, build positions, neighbour list and tangential histories of
 /// `PAIRS_PER_PARTICLE` pairs and of every wall), its share of an insertion's placement
 /// index, and what a `.vtu` dump of it costs while it is written (its fields, then their
 /// base64 text).
-pub fn bytes_per_particle(walls: usize) -> f64 {
+pub fn bytes_per_particle(walls: usize, poured: bool) -> f64 {
     let ticks = 2 * size_of::<u32>();
     let components = size_of::<ParticleId>()
         + size_of::<Position>()
@@ -35,7 +37,8 @@ pub fn bytes_per_particle(walls: usize) -> f64 {
         + size_of::<MaterialId>()
         + size_of::<Group>()
         + size_of::<ContactSlot>();
-    let entity = 2 * (components + 11 * ticks + size_of::<bevy_ecs::entity::Entity>()) + 24;
+    let growth = if poured { 2 } else { 1 };
+    let entity = growth * (components + 11 * ticks + size_of::<bevy_ecs::entity::Entity>()) + 24;
     let v = size_of::<DVec3>();
     // ids, entities, the body record, force, torque, build position, CSR start, virial.
     let dense = 8 + 8 + 4 * v + 2 * size_of::<f64>() + 8 + 3 * v + 4 + 6 * size_of::<f64>();
@@ -101,7 +104,8 @@ impl Insert {
 /// each (`Walls::columns`), need more than the memory cap; the error names the count keyword
 /// of the command at which the total crosses it.
 pub fn check_memory(commands: &[Insert], walls: usize) -> Result<(), SimError> {
-    let per = bytes_per_particle(walls);
+    let poured = commands.iter().any(|c| matches!(c, Insert::Pour { .. }));
+    let per = bytes_per_particle(walls, poured);
     let mut total = 0.0;
     for (k, c) in commands.iter().enumerate() {
         let n = c.estimated_count();

@@ -219,6 +219,39 @@ impl Insertions {
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct NextParticleId(pub u64);
 
+/// The components every particle entity has.
+type ParticleBundle = (
+    ParticleId,
+    Position,
+    Velocity,
+    Omega,
+    Force,
+    Torque,
+    Radius,
+    Mass,
+    MaterialId,
+    Group,
+    ContactSlot,
+);
+
+/// The components of particle `p`: the id `id`, its position wrapped into `domain`, the mass of
+/// `density` (kg/m³), no force, and no contact slot yet.
+fn bundle(p: &ParticleSpec, id: u64, density: f64, domain: &Domain) -> ParticleBundle {
+    (
+        ParticleId(id),
+        Position(domain.wrap(p.position)),
+        Velocity(p.velocity),
+        Omega(p.omega),
+        Force::default(),
+        Torque::default(),
+        Radius(p.radius),
+        Mass::sphere(p.radius, density),
+        p.material,
+        p.group,
+        ContactSlot::NEW,
+    )
+}
+
 /// Spawns one particle entity with every component the DEM systems need.
 pub fn spawn_particle(world: &mut World, p: &ParticleSpec) -> Entity {
     let density = world.resource::<Materials>().get(p.material).density;
@@ -228,22 +261,24 @@ pub fn spawn_particle(world: &mut World, p: &ParticleSpec) -> Entity {
         next.0 = next.0.max(id + 1);
         id
     };
-    let x = world.resource::<Domain>().wrap(p.position);
-    world
-        .spawn((
-            ParticleId(id),
-            Position(x),
-            Velocity(p.velocity),
-            Omega(p.omega),
-            Force::default(),
-            Torque::default(),
-            Radius(p.radius),
-            Mass::sphere(p.radius, density),
-            p.material,
-            p.group,
-            ContactSlot::NEW,
-        ))
-        .id()
+    let domain = *world.resource::<Domain>();
+    world.spawn(bundle(p, id, density, &domain)).id()
+}
+
+/// Spawns `list` in order, as [`spawn_particle`] one at a time would (the same ids, entities
+/// and storage order), in one batch: the entity storage grows once, not by doubling.
+pub fn spawn_particles<'a>(world: &mut World, list: impl IntoIterator<Item = &'a ParticleSpec>) {
+    let materials = world.resource::<Materials>().clone();
+    let domain = *world.resource::<Domain>();
+    let mut next = world.get_resource_or_init::<NextParticleId>().0;
+    let bundles = list.into_iter().map(|p| {
+        let id = p.id.unwrap_or(next);
+        next = next.max(id + 1);
+        bundle(p, id, materials.get(p.material).density, &domain)
+    });
+    // Spawns as the iterator is dropped, reserving for its length first.
+    drop(world.spawn_batch(bundles));
+    world.resource_mut::<NextParticleId>().0 = next;
 }
 
 /// Fewest particles an insertion must ask for to mark the centre space its particles close
@@ -316,9 +351,10 @@ fn place_random(
         max_attempts,
     };
     let (spots, placed_volume) = draw_random(rows, &domain, rng, region, template, want);
-    for &(x, r) in &spots {
-        spawn_particle(world, &template.particle(x, r));
-    }
+    let list: Vec<ParticleSpec> = (spots.iter())
+        .map(|&(x, r)| template.particle(x, r))
+        .collect();
+    spawn_particles(world, &list);
     (spots.len() as u64, placed_volume)
 }
 
@@ -477,17 +513,19 @@ fn insert_lattice(
 ) {
     let (lo, hi) = region.bounds();
     let n = ((hi - lo) / spacing).floor().as_ivec3();
+    let mut list = Vec::new();
     for k in 0..n.z.max(0) {
         for j in 0..n.y.max(0) {
             for i in 0..n.x.max(0) {
                 let x = lo + (DVec3::new(i as f64, j as f64, k as f64) + 0.5) * spacing;
                 let r = template.radius.sample(rng);
                 if region.contains_ball(x, r) {
-                    spawn_particle(world, &template.particle(x, r));
+                    list.push(template.particle(x, r));
                 }
             }
         }
     }
+    spawn_particles(world, &list);
 }
 
 /// Spawns the listed particles (command `k`); an id already taken is refused by
@@ -511,8 +549,6 @@ fn insert_list(world: &mut World, k: usize, list: &[ParticleSpec]) -> Result<(),
             ),
         ));
     }
-    for p in list {
-        spawn_particle(world, p);
-    }
+    spawn_particles(world, list);
     Ok(())
 }
