@@ -156,18 +156,7 @@ fn exchange_ghosts(world: &mut World, ranks: &Ranks) {
 }
 
 /// A particle's components as they travel to its new owner.
-type Migrant = (
-    ParticleId,
-    Position,
-    Velocity,
-    Omega,
-    Force,
-    Torque,
-    Radius,
-    Mass,
-    Group,
-    MaterialId,
-);
+type Migrant = crate::insert::ParticleComponents;
 
 /// Words of one migrant.
 const MIGRANT: usize = 20;

@@ -219,8 +219,9 @@ impl Insertions {
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct NextParticleId(pub u64);
 
-/// The components every particle entity has.
-type ParticleBundle = (
+/// The components of a particle entity but its contact slot: what it has wherever it is, and
+/// what it takes along when it moves to another process.
+pub(crate) type ParticleComponents = (
     ParticleId,
     Position,
     Velocity,
@@ -229,15 +230,19 @@ type ParticleBundle = (
     Torque,
     Radius,
     Mass,
-    MaterialId,
     Group,
-    ContactSlot,
+    MaterialId,
 );
 
 /// The components of particle `p`: the id `id`, its position wrapped into `domain`, the mass of
 /// `density` (kg/m³), no force, and no contact slot yet.
-fn bundle(p: &ParticleSpec, id: u64, density: f64, domain: &Domain) -> ParticleBundle {
-    (
+fn bundle(
+    p: &ParticleSpec,
+    id: u64,
+    density: f64,
+    domain: &Domain,
+) -> (ParticleComponents, ContactSlot) {
+    let components = (
         ParticleId(id),
         Position(domain.wrap(p.position)),
         Velocity(p.velocity),
@@ -246,10 +251,10 @@ fn bundle(p: &ParticleSpec, id: u64, density: f64, domain: &Domain) -> ParticleB
         Torque::default(),
         Radius(p.radius),
         Mass::sphere(p.radius, density),
-        p.material,
         p.group,
-        ContactSlot::NEW,
-    )
+        p.material,
+    );
+    (components, ContactSlot::NEW)
 }
 
 /// Spawns one particle entity with every component the DEM systems need.
