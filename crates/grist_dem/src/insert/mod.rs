@@ -272,14 +272,14 @@ pub fn spawn_particle(world: &mut World, p: &ParticleSpec) -> Entity {
 
 /// Spawns `list` in order, as [`spawn_particle`] one at a time would (the same ids, entities
 /// and storage order), in one batch: the entity storage grows once, not by doubling.
-pub fn spawn_particles<'a>(world: &mut World, list: impl IntoIterator<Item = &'a ParticleSpec>) {
+pub fn spawn_particles(world: &mut World, list: impl IntoIterator<Item = ParticleSpec>) {
     let materials = world.resource::<Materials>().clone();
     let domain = *world.resource::<Domain>();
     let mut next = world.get_resource_or_init::<NextParticleId>().0;
     let bundles = list.into_iter().map(|p| {
         let id = p.id.unwrap_or(next);
         next = next.max(id + 1);
-        bundle(p, id, materials.get(p.material).density, &domain)
+        bundle(&p, id, materials.get(p.material).density, &domain)
     });
     // Spawns as the iterator is dropped, reserving for its length first.
     drop(world.spawn_batch(bundles));
@@ -356,10 +356,7 @@ fn place_random(
         max_attempts,
     };
     let (spots, placed_volume) = draw_random(rows, &domain, rng, region, template, want);
-    let list: Vec<ParticleSpec> = (spots.iter())
-        .map(|&(x, r)| template.particle(x, r))
-        .collect();
-    spawn_particles(world, &list);
+    spawn_particles(world, spots.iter().map(|&(x, r)| template.particle(x, r)));
     (spots.len() as u64, placed_volume)
 }
 
@@ -530,7 +527,7 @@ fn insert_lattice(
             }
         }
     }
-    spawn_particles(world, &list);
+    spawn_particles(world, list);
 }
 
 /// Spawns the listed particles (command `k`); an id already taken is refused by
@@ -554,6 +551,6 @@ fn insert_list(world: &mut World, k: usize, list: &[ParticleSpec]) -> Result<(),
             ),
         ));
     }
-    spawn_particles(world, list);
+    spawn_particles(world, list.iter().cloned());
     Ok(())
 }
