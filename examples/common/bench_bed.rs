@@ -11,22 +11,22 @@ pub fn build(threads: usize) -> Result<Simulation, SimError> {
     build_wide(threads, 1.0, false)
 }
 
+/// The beads' material (glass, softened as in LIGGGHTS' benchmark).
+const BEAD: Material = Material {
+    density: 2500.0,
+    youngs_modulus: 1e7,
+    poisson_ratio: 0.3,
+    restitution: 0.5,
+    friction: 0.5,
+    rolling_friction: 0.0,
+};
+
 /// The benchmark bed with `area` times the floor area (both sides `sqrt(area)` times as
 /// long; as many more beads), running on `threads` threads; with `lattice`, the beads are
 /// put on a simple cubic lattice of the same solid fraction instead of packed at random.
 pub fn build_wide(threads: usize, area: f64, lattice: bool) -> Result<Simulation, SimError> {
     let mut materials = Materials::default();
-    let bead = materials.add(
-        "bead",
-        Material {
-            density: 2500.0,
-            youngs_modulus: 1e7,
-            poisson_ratio: 0.3,
-            restitution: 0.5,
-            friction: 0.5,
-            rolling_friction: 0.0,
-        },
-    );
+    let bead = materials.add("bead", BEAD);
     let l = 0.025 * area.sqrt();
     Simulation::builder()
         .dt(5e-6)
@@ -67,17 +67,19 @@ pub fn write_bed_file(csv: &str) -> anyhow::Result<std::path::PathBuf> {
 #[allow(dead_code)] // Only `bench_scaling` loads a bed from a file.
 pub fn from_file(threads: usize, area: f64, dir: &std::path::Path) -> anyhow::Result<Simulation> {
     let l = 0.025 * area.sqrt();
+    let m = BEAD;
     let text = format!(
         r#"Scenario(
     name: "bench_bed", seed: 32452867, dt: 5e-6,
     domain: (lo: (0.0, 0.0, 0.0), hi: ({l:e}, {l:e}, 0.08), periodic: (true, true, false)),
-    materials: {{"bead": (density: 2500.0, youngs_modulus: 1e7, poisson_ratio: 0.3,
-        restitution: 0.5, friction: 0.5)}},
+    materials: {{"bead": (density: {:e}, youngs_modulus: {:e}, poisson_ratio: {:e},
+        restitution: {:e}, friction: {:e}, rolling_friction: {:e})}},
     walls: [Plane(id: "floor", material: "bead", point: (0.0, 0.0, 0.0), normal: (0.0, 0.0, 1.0))],
     insert: [FromFile(path: "bed.csv", material: "bead")],
     systems: [Contacts(model: HertzMindlin, skin: 2e-4), Gravity(g: (0.0, 0.0, -9.81))],
     stages: [Run(steps: 1)],
-)"#
+)"#,
+        m.density, m.youngs_modulus, m.poisson_ratio, m.restitution, m.friction, m.rolling_friction
     );
     let loaded = grist::scenario::load_str(&dir.join("bed.ron"), &text, Some(dir));
     loaded

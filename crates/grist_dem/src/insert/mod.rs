@@ -257,15 +257,17 @@ fn bundle(
     (components, ContactSlot::NEW)
 }
 
+/// The id of `p`: its own, or `next`; `next` then stays above every id given.
+fn take_id(next: &mut u64, p: &ParticleSpec) -> u64 {
+    let id = p.id.unwrap_or(*next);
+    *next = (*next).max(id + 1);
+    id
+}
+
 /// Spawns one particle entity with every component the DEM systems need.
 pub fn spawn_particle(world: &mut World, p: &ParticleSpec) -> Entity {
     let density = world.resource::<Materials>().get(p.material).density;
-    let id = {
-        let mut next = world.get_resource_or_init::<NextParticleId>();
-        let id = p.id.unwrap_or(next.0);
-        next.0 = next.0.max(id + 1);
-        id
-    };
+    let id = take_id(&mut world.get_resource_or_init::<NextParticleId>().0, p);
     let domain = *world.resource::<Domain>();
     world.spawn(bundle(p, id, density, &domain)).id()
 }
@@ -277,8 +279,7 @@ pub fn spawn_particles(world: &mut World, list: impl IntoIterator<Item = Particl
     let domain = *world.resource::<Domain>();
     let mut next = world.get_resource_or_init::<NextParticleId>().0;
     let bundles = list.into_iter().map(|p| {
-        let id = p.id.unwrap_or(next);
-        next = next.max(id + 1);
+        let id = take_id(&mut next, &p);
         bundle(&p, id, materials.get(p.material).density, &domain)
     });
     // Spawns as the iterator is dropped, reserving for its length first.
