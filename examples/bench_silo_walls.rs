@@ -90,6 +90,7 @@ fn silo(
         .plugin(ContactPlugin(ContactConfig {
             model: ContactModel::HertzMindlin,
             skin: 2e-4,
+            ..ContactConfig::default()
         }))
         .plugin(GravityPlugin {
             g: DVec3::new(0.0, 0.0, -9.81),

@@ -51,6 +51,7 @@ pub fn main() -> anyhow::Result<()> {
         .plugin(ContactPlugin(ContactConfig {
             model: ContactModel::HertzMindlin,
             skin: 2e-4,
+            ..ContactConfig::default()
         }))
         .plugin(GravityPlugin {
             g: DVec3::new(0.0, 0.0, -9.81),

@@ -12,6 +12,12 @@ fn bed(seed: u64, threads: usize) -> u64 {
 
 /// The bed's state hash with the pair law on `path`.
 fn bed_on(seed: u64, threads: usize, path: KernelPath) -> u64 {
+    bed_sorted(seed, threads, path, ContactConfig::default().sort_every)
+}
+
+/// The bed's state hash with the pair law on `path`, its particles' storage put back into
+/// the neighbour order every `sort_every` steps (0: never).
+fn bed_sorted(seed: u64, threads: usize, path: KernelPath, sort_every: u64) -> u64 {
     let (mats, bead_id) = materials(bead(0.5, 0.5));
     let l = 8e-3;
     let mut sim = Simulation::builder()
@@ -52,7 +58,10 @@ fn bed_on(seed: u64, threads: usize, path: KernelPath) -> u64 {
                 max_attempts: 1000,
             }],
         })
-        .plugin(ContactPlugin::default())
+        .plugin(ContactPlugin(ContactConfig {
+            sort_every,
+            ..ContactConfig::default()
+        }))
         .plugin(earth_gravity())
         .build()
         .unwrap();
@@ -94,4 +103,13 @@ fn every_kernel_path_same_hash() {
         assert_eq!(bed_on(5, 1, path), scalar, "{path:?}, one thread");
         assert_eq!(bed_on(5, 2, path), scalar, "{path:?}, two threads");
     }
+}
+
+/// Sorting the particles' storage changes no bit: never, every 1000 steps (the default) and
+/// at every neighbour build whose order has drifted give the same state.
+#[test]
+fn storage_order_changes_no_bit() {
+    let never = bed_sorted(6, 1, KernelPath::best(), 0);
+    assert_eq!(bed_sorted(6, 1, KernelPath::best(), 1000), never);
+    assert_eq!(bed_sorted(6, 2, KernelPath::best(), 1), never);
 }

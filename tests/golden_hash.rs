@@ -11,8 +11,8 @@ use std::path::Path;
 /// mesh floor.
 const GOLDEN: &[(&str, u64, &str)] = &[
     ("chute.ron", 200, "98f8186593b9ef69"),
-    ("drum_dem_mixing.ron", 200, "35ee6445919913c3"),
-    ("drum_diffusion.ron", 200, "35ee6445919913c3"),
+    ("drum_dem_mixing.ron", 200, "e2efd67e99e0207b"),
+    ("drum_diffusion.ron", 200, "e2efd67e99e0207b"),
     ("drum_extrapolate.ron", 200, "68a5e29bf2353dc7"),
     ("drum_sample.ron", 200, "758860a33e5006d1"),
     ("settle.ron", 200, "fe16171d26ba0ad8"),

@@ -111,6 +111,7 @@ fn hooke_impact_restitution() {
                     characteristic_velocity: 1.0,
                 },
                 skin: 2e-4,
+                ..ContactConfig::default()
             },
             DVec3::ZERO,
             1e-7,

@@ -45,6 +45,7 @@ pub fn build_wide(threads: usize, area: f64, lattice: bool) -> Result<Simulation
         .plugin(ContactPlugin(ContactConfig {
             model: ContactModel::HertzMindlin,
             skin: 2e-4,
+            ..ContactConfig::default()
         }))
         .plugin(GravityPlugin {
             g: DVec3::new(0.0, 0.0, -9.81),

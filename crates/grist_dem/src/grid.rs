@@ -12,6 +12,17 @@ pub struct CellGrid {
     inv_h: DVec3,
     n: [i64; 3],
     periodic: [bool; 3],
+    /// The axes from fastest to slowest in the linear cell index: the axis with the fewest
+    /// cells varies fastest, so that a cell's neighbours along the other two lie as few
+    /// cells (and slots) away as the grid allows. Grids saved before the field index x
+    /// fastest.
+    #[serde(default = "x_fastest")]
+    order: [usize; 3],
+}
+
+/// The index order of grids saved before [`CellGrid`] chose its order: x, then y, then z.
+fn x_fastest() -> [usize; 3] {
+    [0, 1, 2]
 }
 
 impl CellGrid {
@@ -53,11 +64,14 @@ impl CellGrid {
             n[a] = (n[a] / 2).max(1);
         }
         let inv_h = DVec3::new(n[0] as f64 / l[0], n[1] as f64 / l[1], n[2] as f64 / l[2]);
+        let mut order = x_fastest();
+        order.sort_by_key(|&a| n[a]);
         Self {
             lo: origin,
             inv_h,
             n,
             periodic: domain.periodic,
+            order,
         }
     }
 
@@ -87,10 +101,12 @@ impl CellGrid {
         c
     }
 
-    /// Linear index `i + nx·(j + ny·k)` of cell coordinates.
+    /// Linear index `a + na·(b + nb·c)` of cell coordinates, with `a` the fastest axis of
+    /// the grid's order and `c` the slowest.
     #[inline]
     pub fn index(&self, c: [i64; 3]) -> usize {
-        (c[0] + self.n[0] * (c[1] + self.n[1] * c[2])) as usize
+        let [a, b, s] = self.order;
+        (c[a] + self.n[a] * (c[b] + self.n[b] * c[s])) as usize
     }
 
     /// Linear index of the cell holding `x`.
@@ -126,18 +142,20 @@ impl CellGrid {
 
     /// The cells within one cell of `c` (itself included) as runs of consecutive cell
     /// indices `start..end`, written into `out`; returns how many. The cells of a run are
-    /// neighbours along x, whose particles are consecutive in a build's slot order, so a
-    /// pair search visits one range per run (at most 18, usually 9) instead of one per cell.
-    /// The runs hold the cells of [`Self::stencil`], each once.
+    /// neighbours along the fastest axis, whose particles are consecutive in a build's slot
+    /// order, so a pair search visits one range per run (at most 18, usually 9) instead of
+    /// one per cell. The runs hold the cells of [`Self::stencil`], each once.
     #[inline]
     pub fn stencil_runs(&self, c: [i64; 3], out: &mut [(usize, usize); 18]) -> usize {
         let (axis, len) = self.near_coords(c);
-        let mut xs = axis[0];
-        xs[..len[0]].sort_unstable();
-        // The x coordinates as runs of consecutive values (a periodic wrap splits one).
+        let [a, b, s] = self.order;
+        let mut xs = axis[a];
+        xs[..len[a]].sort_unstable();
+        // The fastest axis's coordinates as runs of consecutive values (a periodic wrap
+        // splits one).
         let mut runs = [(0i64, 0i64); 3];
         let mut n_runs = 0;
-        for &x in &xs[..len[0]] {
+        for &x in &xs[..len[a]] {
             if n_runs > 0 && runs[n_runs - 1].1 == x {
                 runs[n_runs - 1].1 = x + 1;
             } else {
@@ -146,11 +164,11 @@ impl CellGrid {
             }
         }
         let mut count = 0;
-        for &z in &axis[2][..len[2]] {
-            for &y in &axis[1][..len[1]] {
-                let row = self.n[0] * (y + self.n[1] * z);
-                for &(a, b) in &runs[..n_runs] {
-                    out[count] = ((row + a) as usize, (row + b) as usize);
+        for &z in &axis[s][..len[s]] {
+            for &y in &axis[b][..len[b]] {
+                let row = self.n[a] * (y + self.n[b] * z);
+                for &(lo, hi) in &runs[..n_runs] {
+                    out[count] = ((row + lo) as usize, (row + hi) as usize);
                     count += 1;
                 }
             }
@@ -164,11 +182,12 @@ impl CellGrid {
     #[inline]
     pub fn stencil(&self, c: [i64; 3], out: &mut [usize; 27]) -> usize {
         let (axis, len) = self.near_coords(c);
+        let [a, b, s] = self.order;
         let mut count = 0;
-        for &z in &axis[2][..len[2]] {
-            for &y in &axis[1][..len[1]] {
-                let row = self.n[0] * (y + self.n[1] * z);
-                for &x in &axis[0][..len[0]] {
+        for &z in &axis[s][..len[s]] {
+            for &y in &axis[b][..len[b]] {
+                let row = self.n[a] * (y + self.n[b] * z);
+                for &x in &axis[a][..len[a]] {
                     out[count] = (row + x) as usize;
                     count += 1;
                 }
@@ -183,22 +202,33 @@ mod tests {
     use super::*;
 
     /// The runs of `stencil_runs` hold exactly the cells of `stencil`, each once, on grids of
-    /// 1, 2, 3 and 5 cells per axis, periodic or not, from every cell.
+    /// 1, 2, 3 and 5 cells along each axis (so every index order), periodic or not, from
+    /// every cell; the index is one to one onto `0..len`, with the fewest cells fastest.
     #[test]
     fn runs_cover_the_stencil_once() {
-        for n in [1usize, 2, 3, 5] {
+        let sizes = [1i64, 2, 3, 5];
+        for shape in sizes
+            .iter()
+            .flat_map(|&a| sizes.iter().flat_map(move |&b| sizes.map(|c| [a, b, c])))
+        {
             for periodic in [
                 [false; 3],
                 [true; 3],
                 [true, false, true],
                 [false, true, false],
             ] {
-                let domain = Domain::new(DVec3::ZERO, DVec3::splat(n as f64), periodic);
-                let grid = CellGrid::new(&domain, 1.0);
-                assert_eq!(grid.len(), n * n * n);
-                for c in 0..grid.len() as i64 {
-                    let n = n as i64;
-                    let coords = [c % n, (c / n) % n, c / (n * n)];
+                let hi = DVec3::new(shape[0] as f64, shape[1] as f64, shape[2] as f64);
+                let grid = CellGrid::new(&Domain::new(DVec3::ZERO, hi, periodic), 1.0);
+                assert_eq!(grid.n, shape);
+                assert!(grid.n[grid.order[0]] <= grid.n[grid.order[1]]);
+                assert!(grid.n[grid.order[1]] <= grid.n[grid.order[2]]);
+                let mut seen = vec![false; grid.len()];
+                for coords in (0..shape[2]).flat_map(|z| {
+                    (0..shape[1]).flat_map(move |y| (0..shape[0]).map(move |x| [x, y, z]))
+                }) {
+                    let at = &mut seen[grid.index(coords)];
+                    assert!(!*at, "{coords:?} shares its index");
+                    *at = true;
                     let mut cells = [0usize; 27];
                     let k = grid.stencil(coords, &mut cells);
                     let mut want = cells[..k].to_vec();
@@ -207,7 +237,10 @@ mod tests {
                     let r = grid.stencil_runs(coords, &mut runs);
                     let mut got: Vec<usize> = runs[..r].iter().flat_map(|&(a, b)| a..b).collect();
                     got.sort_unstable();
-                    assert_eq!(got, want, "n {n}, periodic {periodic:?}, cell {coords:?}");
+                    assert_eq!(
+                        got, want,
+                        "{shape:?}, periodic {periodic:?}, cell {coords:?}"
+                    );
                     assert!(runs[..r].iter().all(|&(a, b)| a < b));
                 }
             }

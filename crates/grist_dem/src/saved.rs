@@ -22,7 +22,7 @@ pub const VERSION: u32 = 1;
 /// The `dem` section.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct DemSaved {
-    /// `(particle id, material, contact slot)`, in particle table order.
+    /// `(particle id, material, contact slot)`, in id order.
     particles: Vec<(u64, u16, u32)>,
     /// The contact working set, when there are contacts.
     contacts: Option<ContactState>,
@@ -91,8 +91,13 @@ impl SaveState for DemState {
             return save_whole(world, &ranks);
         }
         let mut q = world.query::<(&ParticleId, &MaterialId, &ContactSlot)>();
+        let mut particles: Vec<(u64, u16, u32)> =
+            q.iter(world).map(|(id, m, s)| (id.0, m.0, s.0)).collect();
+        // In id order: the file does not depend on how the entities are stored, which the
+        // contact plugin's sorting changes.
+        particles.sort_unstable_by_key(|p| p.0);
         Ok(DemSaved {
-            particles: q.iter(world).map(|(id, m, s)| (id.0, m.0, s.0)).collect(),
+            particles,
             contacts: world.get_resource::<ContactState>().cloned(),
             walls: world.resource::<Walls>().clone(),
             poured: world.resource::<Insertions>().poured.clone(),

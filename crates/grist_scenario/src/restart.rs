@@ -61,7 +61,7 @@ pub struct ParticleRecord {
 pub struct WorldState {
     /// Completed steps.
     pub step: u64,
-    /// Particles in table order.
+    /// Particles in id order.
     pub particles: Vec<ParticleRecord>,
     /// Global scalars.
     pub scalars: Vec<(String, f64)>,
@@ -117,7 +117,7 @@ pub fn capture(world: &mut World) -> Result<WorldState, SimError> {
         .collect();
     let particles = match world.get_resource::<grist_core::ranks::Ranks>() {
         Some(ranks) => gather_records(ranks, particles),
-        None => particles,
+        None => by_id(particles),
     };
     Ok(WorldState {
         step: world.resource::<SimClock>().step,
@@ -130,6 +130,13 @@ pub fn capture(world: &mut World) -> Result<WorldState, SimError> {
         warnings: world.resource::<SimStatus>().warnings.clone(),
         sections: save_sections(world)?,
     })
+}
+
+/// `records` in id order: a file does not depend on the order the entities are stored in,
+/// which the contact plugin's sorting changes ([`grist_dem::contact::sort`]).
+fn by_id(mut records: Vec<ParticleRecord>) -> Vec<ParticleRecord> {
+    records.sort_unstable_by_key(|p| p.id);
+    records
 }
 
 /// Every process's particle records, in id order (a collective of a decomposed run).
@@ -155,7 +162,7 @@ fn gather_records(
             f64::from_bits(w[2]),
         )
     };
-    let mut all: Vec<ParticleRecord> = (ranks.all_gather(&bytes).iter())
+    let all: Vec<ParticleRecord> = (ranks.all_gather(&bytes).iter())
         .flat_map(|b| {
             (grist_core::ranks::words_of(b).chunks_exact(19))
                 .map(|w| ParticleRecord {
@@ -172,8 +179,7 @@ fn gather_records(
                 .collect::<Vec<_>>()
         })
         .collect();
-    all.sort_unstable_by_key(|p| p.id);
-    all
+    by_id(all)
 }
 
 /// Whether the saved state `s` fits `world` (built from its scenario): every plugin's

@@ -12,6 +12,7 @@ mod migrate;
 mod neighbor;
 pub mod ranked;
 mod ranked_restart;
+pub mod sort;
 pub mod state;
 pub mod travel;
 pub mod virial;
@@ -45,6 +46,11 @@ pub struct ContactConfig {
     /// rebuilt when any particle has moved more than `skin/2` since the last build.
     /// Default: 0.2 mm (the LIGGGHTS benchmark value, a fifth of a 1 mm grain).
     pub skin: f64,
+    /// Steps between looks at the particles' storage order (LAMMPS `atom_modify sort`): at
+    /// the first neighbour build after that many steps, the particle entities are put back
+    /// into the neighbour list's order if it has drifted ([`sort`]). 0 never sorts. Sorting
+    /// changes no value. Default: 1000.
+    pub sort_every: u64,
 }
 
 impl Default for ContactConfig {
@@ -52,6 +58,7 @@ impl Default for ContactConfig {
         Self {
             model: ContactModel::HertzMindlin,
             skin: 2e-4,
+            sort_every: 1000,
         }
     }
 }
@@ -130,22 +137,31 @@ impl SimPlugin for ContactPlugin {
         let world = sim.world_mut();
         world.insert_resource(c.clone());
         world.init_resource::<ContactState>();
+        world.init_resource::<sort::StorageOrder>();
         world.init_resource::<Walls>();
         world.init_resource::<Materials>();
         if sim.world().contains_resource::<grist_core::ranks::Ranks>() {
             sim.add_systems_in(
                 SimStep,
                 crate::NeighborSystems::Lists,
-                ranked::update_neighbors_ranked,
+                (ranked::update_neighbors_ranked, sort::sort_particles).chain(),
             )
             .add_systems_in(
                 SimStartup,
                 StartupSystems::Neighbor,
-                ranked::update_neighbors_ranked,
+                (ranked::update_neighbors_ranked, sort::sort_particles).chain(),
             );
         } else {
-            sim.add_systems_in(SimStep, crate::NeighborSystems::Lists, update_neighbors)
-                .add_systems_in(SimStartup, StartupSystems::Neighbor, update_neighbors);
+            sim.add_systems_in(
+                SimStep,
+                crate::NeighborSystems::Lists,
+                (update_neighbors, sort::sort_particles).chain(),
+            )
+            .add_systems_in(
+                SimStartup,
+                StartupSystems::Neighbor,
+                (update_neighbors, sort::sort_particles).chain(),
+            );
         }
         sim.add_systems_in(SimStep, StepSystems::Force, compute_contacts)
             .add_systems_in(SimStartup, StartupSystems::Force, compute_contacts);

@@ -165,7 +165,7 @@ impl SystemKind for InventoryDef {
     }
 }
 
-/// `Contacts(model [HertzMindlin], skin [2e-4])`.
+/// `Contacts(model [HertzMindlin], skin [2e-4], sort_every [1000])`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ContactsDef {
@@ -178,6 +178,10 @@ pub struct ContactsDef {
     /// Neighbour skin, m (> 0). Default 2e-4.
     #[serde(default = "default_skin")]
     pub skin: f64,
+    /// Steps between looks at the particles' storage order, which is put back into the
+    /// neighbour list's order when it has drifted (0: never). Changes no value. Default 1000.
+    #[serde(default = "default_sort_every")]
+    pub sort_every: u64,
 }
 
 fn default_model() -> ContactModel {
@@ -188,6 +192,10 @@ fn default_skin() -> f64 {
     ContactConfig::default().skin
 }
 
+fn default_sort_every() -> u64 {
+    ContactConfig::default().sort_every
+}
+
 impl SystemKind for ContactsDef {
     fn id(&self) -> Option<&str> {
         self.id.as_deref()
@@ -196,6 +204,7 @@ impl SystemKind for ContactsDef {
         let config = ContactConfig {
             model: self.model,
             skin: self.skin,
+            sort_every: self.sort_every,
         };
         cx.check(config.validate(at))?;
         if cx.domain_ok {
