@@ -10,7 +10,8 @@
 //! step.
 //!
 //! `cargo run --release --example bench_scaling -- [AREA...] [--steps STEPS] [--threads T]
-//! [--lattice | --from-file]` (defaults: areas 1 and 10, 3000 steps, one thread). `--lattice`
+//! [--lattice | --from-file] [--sort-every N]` (defaults: areas 1 and 10, 3000 steps, one
+//! thread, the particles' storage sorted as `Contacts` sorts it by default). `--lattice`
 //! puts the beads on a simple cubic lattice of the same solid fraction instead of packing
 //! them at random; `--from-file` writes that lattice bed to a particle CSV and times a
 //! scenario that loads it with `FromFile` (reading and parsing the file, the spawns and the
@@ -20,6 +21,8 @@
 //! freed and skip the page faults a fresh run pays, which flatters the small beds' set-up.
 
 use std::time::Instant;
+
+use grist::dem::ContactConfig;
 
 #[path = "common/args.rs"]
 mod args;
@@ -84,7 +87,14 @@ fn bed_row(
     let start = Instant::now();
     let mut sim = match &load {
         Some(dir) => bench_bed::from_file(threads, area, std::path::Path::new(dir))?,
-        None => bench_bed::build_wide(threads, area, lattice)?,
+        None => {
+            let sort_every = args::named("--sort-every", ContactConfig::default().sort_every);
+            let contacts = ContactConfig {
+                sort_every,
+                ..ContactConfig::default()
+            };
+            bench_bed::build_wide_with(threads, area, lattice, contacts)?
+        }
     };
     sim.run(1)?;
     let setup = start.elapsed().as_secs_f64();

@@ -25,6 +25,17 @@ const BEAD: Material = Material {
 /// long; as many more beads), running on `threads` threads; with `lattice`, the beads are
 /// put on a simple cubic lattice of the same solid fraction instead of packed at random.
 pub fn build_wide(threads: usize, area: f64, lattice: bool) -> Result<Simulation, SimError> {
+    build_wide_with(threads, area, lattice, ContactConfig::default())
+}
+
+/// [`build_wide`] with the contacts configured by `contacts` (the law, the skin, how often
+/// the storage is sorted).
+pub fn build_wide_with(
+    threads: usize,
+    area: f64,
+    lattice: bool,
+    contacts: ContactConfig,
+) -> Result<Simulation, SimError> {
     let mut materials = Materials::default();
     let bead = materials.add("bead", BEAD);
     let l = 0.025 * area.sqrt();
@@ -42,11 +53,7 @@ pub fn build_wide(threads: usize, area: f64, lattice: bool) -> Result<Simulation
             walls: vec![Wall::plane("floor", DVec3::ZERO, DVec3::Z, bead)],
             insert: vec![insertion(l, bead, lattice)],
         })
-        .plugin(ContactPlugin(ContactConfig {
-            model: ContactModel::HertzMindlin,
-            skin: 2e-4,
-            ..ContactConfig::default()
-        }))
+        .plugin(ContactPlugin(contacts))
         .plugin(GravityPlugin {
             g: DVec3::new(0.0, 0.0, -9.81),
         })
