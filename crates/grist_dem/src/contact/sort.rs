@@ -40,7 +40,7 @@ const DRIFT: f64 = 0.25;
 
 /// After a neighbour build, when [`ContactConfig::sort_every`] steps have passed since the
 /// order was last looked at, and the entity order has drifted from the slot order by more than
-/// [`DRIFT`]: moves the particle entities into slot order.
+/// a quarter (`DRIFT`): moves the particle entities into slot order.
 pub fn sort_particles(world: &mut World) {
     let every = world.resource::<ContactConfig>().sort_every;
     let step = world.resource::<SimClock>().step;
