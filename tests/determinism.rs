@@ -43,20 +43,17 @@ fn bed_sorted(seed: u64, threads: usize, path: KernelPath, sort_every: u64) -> u
                 )
                 .rotating(DVec3::new(0.0, 0.0, 20.0)),
             ],
-            insert: vec![Insert::Pack {
-                region: Region::Box {
-                    lo: DVec3::new(0.0, 0.0, 5e-4),
-                    hi: DVec3::new(l, l, 0.02),
-                },
-                target: PackTarget::VolumeFraction(0.3),
-                template: Template {
+            insert: vec![pack_box(
+                DVec3::new(0.0, 0.0, 5e-4),
+                DVec3::new(l, l, 0.02),
+                PackTarget::VolumeFraction(0.3),
+                Template {
                     radius: RadiusDistribution::Uniform(3e-4, 5e-4),
                     material: bead_id,
                     group: Group::default(),
                     velocity: DVec3::new(0.0, 0.0, -0.5),
                 },
-                max_attempts: 1000,
-            }],
+            )],
         })
         .plugin(ContactPlugin(ContactConfig {
             sort_every,

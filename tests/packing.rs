@@ -71,15 +71,12 @@ fn poured_bed_settles_to_random_packing() {
         .plugin(DemPlugin {
             materials: mats,
             walls: vec![Wall::plane("floor", DVec3::ZERO, DVec3::Z, bead_id)],
-            insert: vec![Insert::Pack {
-                region: Region::Box {
-                    lo: DVec3::new(0.0, 0.0, 5e-4),
-                    hi: DVec3::new(l, l, 0.0315),
-                },
-                target: PackTarget::Count(5000),
-                template: Template::new(RadiusDistribution::Constant(5e-4), bead_id),
-                max_attempts: 1000,
-            }],
+            insert: vec![pack_box(
+                DVec3::new(0.0, 0.0, 5e-4),
+                DVec3::new(l, l, 0.0315),
+                PackTarget::Count(5000),
+                Template::new(RadiusDistribution::Constant(5e-4), bead_id),
+            )],
         })
         .plugin(ContactPlugin::default())
         .plugin(earth_gravity())

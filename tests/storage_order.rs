@@ -29,15 +29,12 @@ fn bed(sort_every: u64) -> Simulation {
         .plugin(DemPlugin {
             materials: mats,
             walls: vec![Wall::plane("floor", DVec3::ZERO, DVec3::Z, bead_id)],
-            insert: vec![Insert::Pack {
-                region: Region::Box {
-                    lo: DVec3::new(0.0, 0.0, 5e-4),
-                    hi: DVec3::new(l, l, 0.02),
-                },
-                target: PackTarget::VolumeFraction(0.3),
+            insert: vec![pack_box(
+                DVec3::new(0.0, 0.0, 5e-4),
+                DVec3::new(l, l, 0.02),
+                PackTarget::VolumeFraction(0.3),
                 template,
-                max_attempts: 1000,
-            }],
+            )],
         })
         .plugin(ContactPlugin(ContactConfig {
             sort_every,

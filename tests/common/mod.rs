@@ -39,6 +39,17 @@ pub fn particle(sim: &mut Simulation, id: u64) -> (DVec3, DVec3, DVec3) {
         .expect("particle exists")
 }
 
+/// A random packing of `template` grains in the box `[lo, hi]` (m) to `target`, with the
+/// usual 1000 tries a grain.
+pub fn pack_box(lo: DVec3, hi: DVec3, target: PackTarget, template: Template) -> Insert {
+    Insert::Pack {
+        region: Region::Box { lo, hi },
+        target,
+        template,
+        max_attempts: 1000,
+    }
+}
+
 /// Earth gravity along −z.
 pub fn earth_gravity() -> GravityPlugin {
     GravityPlugin {
