@@ -177,8 +177,7 @@ impl SimPlugin for ContactPlugin {
 /// than half the skin since the last build. A new particle is seen by its slot
 /// (`ContactSlot::NEW`) and by the count, not by change detection: particles respawned from a
 /// restart file keep their slots and must not trigger a rebuild the uninterrupted run did not
-/// have. Then remakes the mesh neighbour lists if they no longer hold every triangle the
-/// particles can touch (after a build, or once a mesh has moved half the skin).
+/// have. Then the wall reach and the mesh neighbour lists (`wall_lists`).
 pub fn update_neighbors(
     mut state: ResMut<ContactState>,
     mut particles: ParamSet<(
@@ -209,11 +208,25 @@ pub fn update_neighbors(
             &mut status,
         );
     }
-    wall_reach::WallReach::refresh(state, &walls.0, &domain, config.skin);
-    let meshes = walls.0.iter().any(|w| w.pose().is_some());
-    if meshes && !state.mesh_near.valid(state, &walls.0) {
+    wall_lists(state, &walls.0, &domain, config.skin, *threads);
+}
+
+/// After the neighbour phase (with or without a build): the walls each slot can reach until
+/// the next build, and the mesh neighbour lists when they no longer hold every triangle the
+/// slots can touch (after a build, or once a mesh has moved half the skin). Both the
+/// one-process and the decomposed neighbour phases end here.
+fn wall_lists(
+    state: &mut ContactState,
+    walls: &[crate::wall::Wall],
+    domain: &Domain,
+    skin: f64,
+    threads: Threads,
+) {
+    wall_reach::WallReach::refresh(state, walls, domain, skin);
+    let meshes = walls.iter().any(|w| w.pose().is_some());
+    if meshes && !state.mesh_near.valid(state, walls) {
         let mut near = std::mem::take(&mut state.mesh_near);
-        near.make(state, &walls.0, config.skin, *threads);
+        near.make(state, walls, skin, threads);
         state.mesh_near = near;
     }
 }

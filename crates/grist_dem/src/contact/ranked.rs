@@ -76,7 +76,7 @@ impl Halo {
 
 /// The neighbour phase of a decomposed run (an exclusive system, in place of
 /// [`super::update_neighbors`]): the ghost exchange every step, migration and a joint rebuild
-/// when any process needs one, then the mesh neighbour lists.
+/// when any process needs one, then the wall reach and the mesh neighbour lists.
 pub fn update_neighbors_ranked(world: &mut World) {
     let ranks = world.resource::<Ranks>().clone();
     world.init_resource::<Halo>();
@@ -101,14 +101,10 @@ pub fn update_neighbors_ranked(world: &mut World) {
         exchange_ghosts(world, &ranks);
     }
     world.resource_scope(|world, mut state: Mut<ContactState>| {
-        let walls = world.resource::<Walls>();
-        let meshes = walls.0.iter().any(|w| w.pose().is_some());
-        if meshes && !state.mesh_near.valid(&state, &walls.0) {
-            let mut near = std::mem::take(&mut state.mesh_near);
-            let skin = world.resource::<ContactConfig>().skin;
-            near.make(&state, &walls.0, skin, *world.resource::<Threads>());
-            state.mesh_near = near;
-        }
+        let (walls, domain) = (world.resource::<Walls>(), world.resource::<Domain>());
+        let skin = world.resource::<ContactConfig>().skin;
+        let threads = *world.resource::<Threads>();
+        super::wall_lists(&mut state, &walls.0, domain, skin, threads);
     });
 }
 

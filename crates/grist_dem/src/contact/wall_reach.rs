@@ -111,3 +111,74 @@ fn followed(wall: &Wall, domain: &Domain) -> Option<WallShape> {
 fn narrow(wall: &Wall, grown: f64) -> bool {
     matches!(wall.shape, WallShape::Cylinder { radius, .. } if radius <= grown)
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use glam::DVec3;
+    use grist_core::ranks::{Alone, Ranks};
+    use grist_core::{Domain, Simulation};
+
+    use crate::DemPlugin;
+    use crate::contact::{ContactConfig, ContactPlugin, ContactState};
+    use crate::insert::{Insert, ParticleSpec};
+    use crate::material::{MaterialId, Materials, test_glass};
+    use crate::wall::{Wall, Walls};
+
+    /// The flags after `steps` steps of a column of beads above a floor, on one process or
+    /// on the decomposed path of one process (`ranks`): whether they hold, and each slot's.
+    fn flags(ranks: Option<Ranks>, steps: u64) -> (bool, Vec<u64>) {
+        let mut materials = Materials::default();
+        let glass = materials.add("glass", test_glass());
+        let beads = (0..40)
+            .map(|k| {
+                let x = DVec3::new(0.5e-3 + 1.1e-3 * (k % 4) as f64, 1.5e-3, 0.0);
+                let z = 4.8e-4 + 1.1e-3 * (k / 4) as f64;
+                ParticleSpec::new(x + DVec3::Z * z, 5e-4, MaterialId(0))
+            })
+            .collect();
+        let mut builder = Simulation::builder()
+            .dt(1e-6)
+            .domain(Domain::new(
+                DVec3::ZERO,
+                DVec3::new(4.4e-3, 3e-3, 0.02),
+                [true, true, false],
+            ))
+            .plugin(DemPlugin {
+                materials,
+                walls: vec![Wall::plane("floor", DVec3::ZERO, DVec3::Z, glass)],
+                insert: vec![Insert::Particles(beads)],
+            })
+            .plugin(ContactPlugin(ContactConfig::default()));
+        if let Some(r) = ranks {
+            builder = builder.ranks(r);
+        }
+        let mut sim = builder.build().unwrap();
+        sim.run(steps).unwrap();
+        let world = sim.world();
+        let (state, walls) = (world.resource::<ContactState>(), world.resource::<Walls>());
+        let mut by_id: Vec<(u64, u64)> = (state.ids.iter().copied())
+            .zip(state.wall_reach.may_touch.clone())
+            .collect();
+        by_id.sort_unstable();
+        let holds = state.wall_reach.holding(state, &walls.0) != 0;
+        (holds, by_id.into_iter().map(|p| p.1).collect())
+    }
+
+    /// Both neighbour phases leave flags that hold, the same for every bead: only the
+    /// bottom row of the column may touch the floor.
+    #[test]
+    fn the_decomposed_neighbour_phase_keeps_the_wall_reach_too() {
+        let one = flags(None, 20);
+        let alone = flags(Some(Ranks::new(Arc::new(Alone), Some([1, 1, 1]))), 20);
+        assert!(
+            one.0 && alone.0,
+            "flags hold: one {} decomposed {}",
+            one.0,
+            alone.0
+        );
+        assert_eq!(one.1, alone.1);
+        assert_eq!(one.1.iter().filter(|&&b| b & 1 == 1).count(), 4);
+    }
+}
