@@ -129,6 +129,34 @@ impl Comm for MpiWorld {
         split(&all, &recv_lengths)
     }
 
+    fn exchange(
+        &self,
+        send: &[u8],
+        send_lengths: &[usize],
+        recv: &mut [u8],
+        recv_lengths: &[usize],
+    ) {
+        let world = Self::world();
+        let (sc, sd) = layout(send_lengths);
+        let (rc, rd) = layout(recv_lengths);
+        // An empty Vec's dangling pointer is 0x1, which Open MPI takes for `MPI_IN_PLACE`: an
+        // empty side is an empty slice of a real one-byte buffer instead.
+        let (mut none_in, none_out) = ([0u8; 1], [0u8; 1]);
+        let send = if send.is_empty() {
+            &none_out[..0]
+        } else {
+            send
+        };
+        let recv = if recv.is_empty() {
+            &mut none_in[..0]
+        } else {
+            recv
+        };
+        let send = Partition::new(send, sc, &sd[..]);
+        let mut recv = PartitionMut::new(recv, rc, &rd[..]);
+        world.all_to_all_varcount_into(&send, &mut recv);
+    }
+
     fn abort(&self, code: i32) -> ! {
         Self::world().abort(code)
     }

@@ -113,6 +113,54 @@ fn lattice_fills_region() {
     assert!(max_overlap(&mut sim) <= 0.0);
 }
 
+/// A simulation built to resume from a restart file (`SimulationBuilder::resuming`) makes no
+/// startup particles, which the restore would replace, but its pour goes on when it steps.
+#[test]
+fn a_resuming_build_inserts_nothing_at_startup_but_pours_on() {
+    let (mats, _) = materials(bead(0.5, 0.5));
+    let lattice = Insert::Lattice {
+        region: Region::Box {
+            lo: DVec3::ZERO,
+            hi: DVec3::new(0.01, 0.01, 0.005),
+        },
+        spacing: 1e-3,
+        template: template(RadiusDistribution::Constant(4e-4)),
+    };
+    let pour = Insert::Pour {
+        region: Region::Box {
+            lo: DVec3::new(0.0, 0.0, 0.01),
+            hi: DVec3::new(0.01, 0.01, 0.02),
+        },
+        rate: 20_000.0,
+        until: 0.005,
+        template: template(RadiusDistribution::Constant(3e-4)),
+    };
+    let builder = || {
+        Simulation::builder()
+            .dt(1e-5)
+            .seed(5)
+            .domain(Domain::new(
+                DVec3::ZERO,
+                DVec3::new(0.01, 0.01, 0.02),
+                [true, true, false],
+            ))
+            .plugin(DemPlugin {
+                materials: mats.clone(),
+                walls: vec![],
+                insert: vec![lattice.clone(), pour.clone()],
+            })
+    };
+    assert_eq!(builder().build().unwrap().particle_count(), 500);
+    let mut sim = builder().resuming().build().unwrap();
+    assert_eq!(sim.particle_count(), 0);
+    assert!(
+        !sim.world()
+            .contains_resource::<grist::core::saved::Resuming>()
+    );
+    sim.run(100).unwrap();
+    assert!(sim.particle_count() > 0, "the pour stopped");
+}
+
 /// Pouring at 20,000 particles/s for 5 ms inserts 100 particles, none overlapping, and stops.
 #[test]
 fn pour_at_rate_until_time() {

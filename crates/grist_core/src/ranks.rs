@@ -26,6 +26,33 @@ pub trait Comm: Send + Sync + 'static {
     /// Sends `to[r]` to rank `r` (one buffer per rank, empty for none); returns what each
     /// rank sent to this one, in rank order (`MPI_Alltoallv`).
     fn all_to_all(&self, to: &[Vec<u8>]) -> Vec<Vec<u8>>;
+    /// Sends `send[offset of r..][..send_lengths[r]]` (the pieces laid end to end, in rank
+    /// order) to rank `r` and fills `recv` with what each rank sent to this one, in rank order,
+    /// when every process knows the lengths it receives (`recv_lengths`, summing to
+    /// `recv.len()`): `MPI_Alltoallv` into the caller's buffers, without the length exchange
+    /// of [`Comm::all_to_all`]. The default goes through [`Comm::all_to_all`].
+    fn exchange(
+        &self,
+        send: &[u8],
+        send_lengths: &[usize],
+        recv: &mut [u8],
+        recv_lengths: &[usize],
+    ) {
+        let mut at = 0;
+        let to: Vec<Vec<u8>> = (send_lengths.iter())
+            .map(|&l| {
+                at += l;
+                send[at - l..at].to_vec()
+            })
+            .collect();
+        let mut at = 0;
+        for (got, &l) in self.all_to_all(&to).iter().zip(recv_lengths) {
+            assert_eq!(got.len(), l, "a piece of the length every process expects");
+            recv[at..at + l].copy_from_slice(got);
+            at += l;
+        }
+    }
+
     /// Ends every process of the group with exit code `code` (`MPI_Abort`): the way out of a
     /// failure the other processes cannot learn of by a collective.
     fn abort(&self, code: i32) -> !;
@@ -145,6 +172,21 @@ impl Ranks {
         let (bytes, messages) = sent.fold((0, 0), |(b, m), (_, buf)| (b + buf.len(), m + 1));
         self.traffic.add(bytes, messages);
         self.traffic.timed(|| self.comm.all_to_all(to))
+    }
+
+    /// [`Comm::exchange`], counted in [`Ranks::traffic`].
+    pub fn exchange(
+        &self,
+        send: &[u8],
+        send_lengths: &[usize],
+        recv: &mut [u8],
+        recv_lengths: &[usize],
+    ) {
+        let me = self.rank();
+        let sent = (send_lengths.iter().enumerate()).filter(|(r, l)| *r != me && **l > 0);
+        let (bytes, messages) = sent.fold((0, 0), |(b, m), (_, l)| (b + l, m + 1));
+        self.traffic.add(bytes, messages);
+        (self.traffic).timed(|| (self.comm).exchange(send, send_lengths, recv, recv_lengths));
     }
 
     /// This process's rank.
@@ -271,5 +313,8 @@ mod tests {
         assert_eq!((each[0].value(), each[1].value()), (s.value(), 0.0));
         let (lo, hi, rm, n) = r.extent(DVec3::ONE, DVec3::splat(2.0), 0.5, 3);
         assert_eq!((lo, hi, rm, n), (DVec3::ONE, DVec3::splat(2.0), 0.5, 3));
+        let mut got = [0u8; 5];
+        r.exchange(b"ghost", &[5], &mut got, &[5]);
+        assert_eq!(&got, b"ghost");
     }
 }

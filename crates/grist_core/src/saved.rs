@@ -14,6 +14,13 @@ use serde::{Deserialize, Serialize, de::DeserializeOwned};
 
 use crate::{SimError, Simulation};
 
+/// Present while a simulation that a restart file's state will replace is built and its
+/// startup runs ([`crate::SimulationBuilder::resuming`]): startup systems that only create
+/// what the restore replaces (the initial insertion of particles) skip their work. Removed
+/// once the startup has run.
+#[derive(Resource, Clone, Copy, Debug, Default)]
+pub struct Resuming;
+
 /// What a plugin's hook says is wrong with its state: `Err("...".into())`.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("{0}")]

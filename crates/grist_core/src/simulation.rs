@@ -71,6 +71,7 @@ pub struct SimulationBuilder {
     seed: u64,
     threads: usize,
     ranks: Option<Ranks>,
+    resuming: bool,
     plugins: Vec<Box<dyn SimPlugin>>,
 }
 
@@ -104,6 +105,16 @@ impl SimulationBuilder {
     /// processes ([`SimPlugin::across_ranks`]) are refused.
     pub fn ranks(mut self, ranks: Ranks) -> Self {
         self.ranks = Some(ranks);
+        self
+    }
+
+    /// Builds a simulation whose state a restart file will replace: [`Resuming`] is present
+    /// while the plugins build and the startup runs, so that the initial insertion creates no
+    /// particles the restore would throw away (at 3·10⁶ beads, a two-minute `Pack`).
+    ///
+    /// [`Resuming`]: crate::saved::Resuming
+    pub fn resuming(mut self) -> Self {
+        self.resuming = true;
         self
     }
 
@@ -154,6 +165,9 @@ impl SimulationBuilder {
         if let Some(ranks) = self.ranks {
             world.insert_resource(ranks);
         }
+        if self.resuming {
+            world.insert_resource(crate::saved::Resuming);
+        }
         world.add_schedule(new_step_schedule());
         world.add_schedule(new_startup_schedule());
         sim.add_systems_in(SimStep, StepSystems::First, advance_clock);
@@ -188,6 +202,7 @@ impl SimulationBuilder {
         }
         sim.record_schedule();
         sim.world.run_schedule(SimStartup);
+        sim.world.remove_resource::<crate::saved::Resuming>();
         agree_on_status(&mut sim.world);
         sim.check_status()
     }
@@ -267,6 +282,7 @@ impl Simulation {
             seed: 0,
             threads: 1,
             ranks: None,
+            resuming: false,
             plugins: Vec::new(),
         }
     }

@@ -43,6 +43,9 @@ pub struct Halo {
     owned: Vec<u64>,
     /// Joint rebuilds since the brick boundaries last moved.
     since_balance: u64,
+    /// The ghost exchange's buffers, kept between steps: what is sent, what is received.
+    out: Vec<u8>,
+    got: Vec<u8>,
 }
 
 impl Halo {
@@ -60,6 +63,8 @@ impl Halo {
             recv,
             owned,
             since_balance: 0,
+            out: Vec::new(),
+            got: Vec::new(),
         }
     }
 
@@ -125,28 +130,37 @@ fn needs_rebuild(world: &mut World) -> bool {
     })
 }
 
+/// Bytes of one ghost's state in the exchange: position, velocity, angular velocity.
+const GHOST_STATE: usize = 9 * 8;
+
 /// Sends the positions and velocities of the owned particles that are ghosts elsewhere and
-/// takes those of this process's ghosts.
+/// takes those of this process's ghosts, through buffers kept in the [`Halo`]: every process
+/// knows from the last build how many it sends to and receives from each rank.
 fn exchange_ghosts(world: &mut World, ranks: &Ranks) {
-    world.resource_scope(|world, mut state: Mut<ContactState>| {
-        let halo = world.resource::<Halo>();
-        let out: Vec<Vec<u8>> = (halo.send.iter())
-            .map(|slots| {
-                let mut words = Vec::with_capacity(9 * slots.len());
-                for &s in slots {
-                    let b = &state.bodies[s as usize];
-                    push_vec3s(&mut words, &[b.x, b.v, b.w]);
+    world.resource_scope(|world, mut halo: Mut<Halo>| {
+        let mut state = world.resource_mut::<ContactState>();
+        let halo = &mut *halo;
+        halo.out.clear();
+        for &s in halo.send.iter().flatten() {
+            let b = &state.bodies[s as usize];
+            for v in [b.x, b.v, b.w] {
+                for c in v.to_array() {
+                    halo.out.extend_from_slice(&c.to_le_bytes());
                 }
-                bytes_of(&words)
-            })
-            .collect();
-        let got = ranks.all_to_all(&out);
-        for (slots, bytes) in halo.recv.iter().zip(got) {
-            let words = words_of(&bytes);
-            for (&s, w) in slots.iter().zip(words.chunks_exact(9)) {
-                let b = &mut state.bodies[s as usize];
-                (b.x, b.v, b.w) = (vec3(&w[0..3]), vec3(&w[3..6]), vec3(&w[6..9]));
             }
+        }
+        let lengths = |slots: &[Vec<u32>]| -> Vec<usize> {
+            slots.iter().map(|s| s.len() * GHOST_STATE).collect()
+        };
+        let (sent, taken) = (lengths(&halo.send), lengths(&halo.recv));
+        halo.got.resize(taken.iter().sum(), 0);
+        ranks.exchange(&halo.out, &sent, &mut halo.got, &taken);
+        let ghosts = halo.recv.iter().flatten();
+        for (&s, bytes) in ghosts.zip(halo.got.chunks_exact(GHOST_STATE)) {
+            let c = |k: usize| f64::from_le_bytes(bytes[8 * k..8 * k + 8].try_into().expect("8"));
+            let v = |k: usize| DVec3::new(c(k), c(k + 1), c(k + 2));
+            let b = &mut state.bodies[s as usize];
+            (b.x, b.v, b.w) = (v(0), v(3), v(6));
         }
     });
 }

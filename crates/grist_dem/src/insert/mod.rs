@@ -417,8 +417,13 @@ fn draw_random(
 }
 
 /// Startup insertion: runs every non-pour command in order. The first that fails stops the
-/// run with its error.
+/// run with its error. Nothing while a run is built to resume from a restart file
+/// ([`grist_core::saved::Resuming`]).
 pub fn insert_initial(world: &mut World) {
+    if world.contains_resource::<grist_core::saved::Resuming>() {
+        // The restart file's particles replace whatever the startup would make.
+        return;
+    }
     let commands = world.resource::<Insertions>().commands.clone();
     let seed = world.resource::<SimSeed>().0;
     for (k, cmd) in commands.iter().enumerate() {

@@ -56,7 +56,7 @@ impl Runner {
             Some(&out),
             kinds,
         )?;
-        let mut builder = loaded.builder(threads);
+        let mut builder = loaded.builder(threads).resuming();
         if let Some(r) = ranks {
             builder = builder.ranks(r);
         }
