@@ -158,7 +158,7 @@ fn stepped(
     grid: [usize; 3],
     steps: usize,
 ) -> (Vec<Gathered>, usize, usize) {
-    use super::migrate::{export, import};
+    use super::migrate::{Owned, export, import};
     let mut materials = Materials::default();
     let glass = materials.add("glass", test_glass());
     let walls = [Wall::plane("floor", DVec3::ZERO, DVec3::Z, glass)];
@@ -211,8 +211,9 @@ fn stepped(
                 let was = std::mem::take(&mut part.owned);
                 let was_owned = |id: u64| was.binary_search(&id).is_ok();
                 let owns = |id: u64| owner[rows.binary_search_by_key(&id, |g| g.id).unwrap()] == r;
-                import(&mut part.state, &all, |a, b| {
-                    !was_owned(a) && !was_owned(b) && (owns(a) || owns(b))
+                import(&mut part.state, &all, |id| Owned {
+                    was: was_owned(id),
+                    now: owns(id),
                 });
                 part.slots = local.iter().zip(slots).map(|(g, s)| (g.id, s)).collect();
                 part.owned = (local.iter().map(|g| g.id))

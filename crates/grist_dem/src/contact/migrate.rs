@@ -63,22 +63,34 @@ pub(crate) fn export(state: &ContactState, leaving: &[u64]) -> Brought {
     Brought { pairs, walls }
 }
 
-/// Sets, in `state` just rebuilt, the history of every listed pair for which `takes(id_i,
-/// id_j)` holds (a pair of particles this process did not own, one of which it owns now) to
-/// the one `brought` has (in either orientation), or to zero when it has none: the pair is
-/// new. The other pairs keep what the build carried. A particle for which `takes(id, id)`
-/// holds (one it owns now and did not) takes its brought wall histories. Returns how many
-/// pair histories were brought.
+/// Whether this process owned a particle at the last build, and whether it owns it now.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Owned {
+    pub was: bool,
+    pub now: bool,
+}
+
+/// Sets, in `state` just rebuilt, the history of every listed pair of particles this
+/// process did not own (`owned(id).was` false for both), one of which it owns now, to the one
+/// `brought` has (in either orientation), or to zero when it has none: the pair is new. The
+/// other pairs keep what the build carried. A particle it owns now and did not takes its
+/// brought wall histories. `owned` is asked once per slot. Returns how many pair histories
+/// were brought.
 pub(crate) fn import(
     state: &mut ContactState,
     brought: &Brought,
-    takes: impl Fn(u64, u64) -> bool,
+    owned: impl Fn(u64) -> Owned,
 ) -> usize {
     let nw = state.n_walls;
+    let by_slot: Vec<Owned> = state.ids.iter().map(|&id| owned(id)).collect();
+    let fresh = |s: usize| !by_slot[s].was && by_slot[s].now;
+    let takes = |i: usize, j: usize| !by_slot[i].was && !by_slot[j].was && (fresh(i) || fresh(j));
     let mut slot_of: Vec<(u64, usize)> = state.ids.iter().copied().zip(0..).collect();
     slot_of.sort_unstable();
-    for (id, row) in (brought.walls.iter()).filter(|(id, row)| takes(*id, *id) && row.len() == nw) {
-        if let Ok(p) = slot_of.binary_search_by_key(id, |e| e.0) {
+    for (id, row) in (brought.walls.iter()).filter(|(_, row)| row.len() == nw) {
+        if let Ok(p) = slot_of.binary_search_by_key(id, |e| e.0)
+            && fresh(slot_of[p].1)
+        {
             let s = slot_of[p].1;
             state.wall_shear[s * nw..(s + 1) * nw].copy_from_slice(row);
         }
@@ -94,12 +106,10 @@ pub(crate) fn import(
         .collect();
     by_pair.sort_unstable_by_key(|p| p.0);
     let mut set = 0;
-    let pairs: Vec<(usize, usize, usize)> = state.pairs().collect();
+    let pairs: Vec<(usize, usize, usize)> =
+        (state.pairs()).filter(|&(i, j, _)| takes(i, j)).collect();
     for (i, j, k) in pairs {
         let (a, b) = (state.ids[i], state.ids[j]);
-        if !takes(a, b) {
-            continue;
-        }
         let key = (a.min(b), a.max(b));
         state.shear[k] = match by_pair.binary_search_by_key(&key, |p| p.0) {
             Ok(p) => {
@@ -187,8 +197,12 @@ mod tests {
         new.wall_shear
             .iter_mut()
             .for_each(|h| *h = DVec3::splat(-7.0));
-        let takes = |a: u64, b: u64| a != 2 && b != 2;
-        assert_eq!(import(&mut new, &brought, takes), 1);
+        // Bead 2 was the new owner's before; 5 and 9 come to it now.
+        let owned = |id: u64| Owned {
+            was: id == 2,
+            now: true,
+        };
+        assert_eq!(import(&mut new, &brought, owned), 1);
         let want = history(&old, 5, 9);
         assert_eq!(history(&new, 5, 9), want);
         assert_eq!(history(&new, 9, 5), -want);
@@ -200,7 +214,11 @@ mod tests {
         // A pair that takes a history and was not brought one is new: zero.
         let (mut fresh, _) = row([2, 9, 5]);
         fresh.shear.iter_mut().for_each(|h| *h = DVec3::splat(-7.0));
-        import(&mut fresh, &Brought::default(), |_, _| true);
+        let arriving = |_| Owned {
+            was: false,
+            now: true,
+        };
+        import(&mut fresh, &Brought::default(), arriving);
         assert!(fresh.shear.iter().all(|h| *h == DVec3::ZERO));
     }
 }

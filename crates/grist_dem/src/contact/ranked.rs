@@ -21,7 +21,7 @@ use grist_core::{
     Torque, Velocity, bricks::Bricks, ranks::Ranks, ranks::words_of,
 };
 
-use super::migrate::{Brought, PairHistory, export, import};
+use super::migrate::{Brought, Owned, PairHistory, export, import};
 use super::neighbor::{Frame, Gathered, rebuild_with_ghosts};
 use super::travel::Travelling;
 use super::{ContactConfig, ContactSlot, ContactState};
@@ -256,8 +256,10 @@ fn rebuild_ranked(world: &mut World, ranks: &Ranks, first: bool) -> Result<(), S
     let mut state = world.resource_mut::<ContactState>();
     let was = |id: u64| halo_was.binary_search(&id).is_ok();
     let owns = |id: u64| owned.binary_search(&id).is_ok();
-    import(&mut state, &brought, |a, b| {
-        !first && !was(a) && !was(b) && (owns(a) || owns(b))
+    // At the first build nothing is brought, and every particle counts as owned before.
+    import(&mut state, &brought, |id| Owned {
+        was: first || was(id),
+        now: owns(id),
     });
     let mut halo = world.resource_mut::<Halo>();
     halo.send = sent
