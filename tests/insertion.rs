@@ -14,9 +14,10 @@ fn template(radius: RadiusDistribution) -> Template {
     }
 }
 
-fn build(insert: Vec<Insert>, steps: u64) -> Simulation {
+/// A 10 × 10 × 20 mm box periodic in x and y, of glass beads inserted by `insert`.
+fn builder(insert: Vec<Insert>) -> SimulationBuilder {
     let (mats, _) = materials(bead(0.5, 0.5));
-    let mut sim = Simulation::builder()
+    Simulation::builder()
         .dt(1e-5)
         .seed(5)
         .domain(Domain::new(
@@ -29,8 +30,10 @@ fn build(insert: Vec<Insert>, steps: u64) -> Simulation {
             walls: vec![],
             insert,
         })
-        .build()
-        .unwrap();
+}
+
+fn build(insert: Vec<Insert>, steps: u64) -> Simulation {
+    let mut sim = builder(insert).build().unwrap();
     sim.run(steps).unwrap();
     sim
 }
@@ -117,7 +120,6 @@ fn lattice_fills_region() {
 /// startup particles, which the restore would replace, but its pour goes on when it steps.
 #[test]
 fn a_resuming_build_inserts_nothing_at_startup_but_pours_on() {
-    let (mats, _) = materials(bead(0.5, 0.5));
     let lattice = Insert::Lattice {
         region: Region::Box {
             lo: DVec3::ZERO,
@@ -135,23 +137,9 @@ fn a_resuming_build_inserts_nothing_at_startup_but_pours_on() {
         until: 0.005,
         template: template(RadiusDistribution::Constant(3e-4)),
     };
-    let builder = || {
-        Simulation::builder()
-            .dt(1e-5)
-            .seed(5)
-            .domain(Domain::new(
-                DVec3::ZERO,
-                DVec3::new(0.01, 0.01, 0.02),
-                [true, true, false],
-            ))
-            .plugin(DemPlugin {
-                materials: mats.clone(),
-                walls: vec![],
-                insert: vec![lattice.clone(), pour.clone()],
-            })
-    };
-    assert_eq!(builder().build().unwrap().particle_count(), 500);
-    let mut sim = builder().resuming().build().unwrap();
+    let both = || builder(vec![lattice.clone(), pour.clone()]);
+    assert_eq!(both().build().unwrap().particle_count(), 500);
+    let mut sim = both().resuming().build().unwrap();
     assert_eq!(sim.particle_count(), 0);
     assert!(
         !sim.world()
