@@ -57,27 +57,11 @@ fn solid_fraction(sim: &mut Simulation, lo: DVec3, hi: DVec3, h: f64) -> f64 {
 /// at least 3 diameters from the floor and from the free surface.
 #[test]
 fn poured_bed_settles_to_random_packing() {
-    let (mats, bead_id) = materials(bead(0.5, 0.5));
     let l = 16e-3;
-    let mut sim = Simulation::builder()
-        .dt(5e-6)
+    let template = Template::new(RadiusDistribution::Constant(5e-4), MaterialId(0));
+    let mut sim = floored_box(l, 0.0315, PackTarget::Count(5000), template)
         .seed(3)
         .threads(2)
-        .domain(Domain::new(
-            DVec3::ZERO,
-            DVec3::new(l, l, 0.04),
-            [true, true, false],
-        ))
-        .plugin(DemPlugin {
-            materials: mats,
-            walls: vec![Wall::plane("floor", DVec3::ZERO, DVec3::Z, bead_id)],
-            insert: vec![pack_box(
-                DVec3::new(0.0, 0.0, 5e-4),
-                DVec3::new(l, l, 0.0315),
-                PackTarget::Count(5000),
-                Template::new(RadiusDistribution::Constant(5e-4), bead_id),
-            )],
-        })
         .plugin(ContactPlugin::default())
         .plugin(earth_gravity())
         .build()

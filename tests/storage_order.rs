@@ -10,32 +10,10 @@ use grist::prelude::*;
 /// A random packing of about 2,000 beads falling onto a floor, with the storage sorted every
 /// `sort_every` steps (0: never).
 fn bed(sort_every: u64) -> Simulation {
-    let (mats, bead_id) = materials(bead(0.5, 0.5));
     let l = 1e-2;
-    let template = Template {
-        radius: RadiusDistribution::Uniform(3e-4, 4e-4),
-        material: bead_id,
-        group: Group::default(),
-        velocity: DVec3::ZERO,
-    };
-    Simulation::builder()
-        .dt(5e-6)
+    let template = Template::new(RadiusDistribution::Uniform(3e-4, 4e-4), MaterialId(0));
+    floored_box(l, 0.02, PackTarget::VolumeFraction(0.3), template)
         .seed(11)
-        .domain(Domain::new(
-            DVec3::ZERO,
-            DVec3::new(l, l, 0.04),
-            [true, true, false],
-        ))
-        .plugin(DemPlugin {
-            materials: mats,
-            walls: vec![Wall::plane("floor", DVec3::ZERO, DVec3::Z, bead_id)],
-            insert: vec![pack_box(
-                DVec3::new(0.0, 0.0, 5e-4),
-                DVec3::new(l, l, 0.02),
-                PackTarget::VolumeFraction(0.3),
-                template,
-            )],
-        })
         .plugin(ContactPlugin(ContactConfig {
             sort_every,
             ..ContactConfig::default()

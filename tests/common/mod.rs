@@ -50,6 +50,30 @@ pub fn pack_box(lo: DVec3, hi: DVec3, target: PackTarget, template: Template) ->
     }
 }
 
+/// A box `l` × `l` × 40 mm (m) periodic in x and y, with a floor at z = 0, packed with
+/// `target` grains of `template` between 0.5 mm and `top` (m), all of `bead(0.5, 0.5)`
+/// (material 0), at steps of 5 µs. Contacts and gravity are the caller's.
+pub fn floored_box(l: f64, top: f64, target: PackTarget, template: Template) -> SimulationBuilder {
+    let (mats, bead_id) = materials(bead(0.5, 0.5));
+    Simulation::builder()
+        .dt(5e-6)
+        .domain(Domain::new(
+            DVec3::ZERO,
+            DVec3::new(l, l, 0.04),
+            [true, true, false],
+        ))
+        .plugin(DemPlugin {
+            materials: mats,
+            walls: vec![Wall::plane("floor", DVec3::ZERO, DVec3::Z, bead_id)],
+            insert: vec![pack_box(
+                DVec3::new(0.0, 0.0, 5e-4),
+                DVec3::new(l, l, top),
+                target,
+                template,
+            )],
+        })
+}
+
 /// Earth gravity along −z.
 pub fn earth_gravity() -> GravityPlugin {
     GravityPlugin {
