@@ -2,6 +2,12 @@
 
 use std::collections::HashMap;
 
+use bevy_ecs::{
+    intern::Interned,
+    prelude::*,
+    schedule::{ScheduleConfigs, ScheduleLabel},
+    system::ScheduleSystem,
+};
 use glam::DVec3;
 
 use crate::{
@@ -14,12 +20,6 @@ use crate::{
     schedule::{
         SimClock, SimStartup, SimStep, StepSystems, new_startup_schedule, new_step_schedule,
     },
-};
-use bevy_ecs::{
-    intern::Interned,
-    prelude::*,
-    schedule::{ScheduleConfigs, ScheduleLabel},
-    system::ScheduleSystem,
 };
 
 mod census;
