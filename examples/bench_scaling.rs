@@ -10,12 +10,14 @@
 //! step.
 //!
 //! `cargo run --release --example bench_scaling -- [AREA...] [--steps STEPS] [--threads T]
-//! [--lattice | --from-file] [--sort-every N]` (defaults: areas 1 and 10, 3000 steps, one
+//! [--lattice | --from-file] [--sort-every N] [--save-bed DIR]` (defaults: areas 1 and 10, 3000 steps, one
 //! thread, the particles' storage sorted as `Contacts` sorts it by default). `--lattice`
 //! puts the beads on a simple cubic lattice of the same solid fraction instead of packing
 //! them at random; `--from-file` writes that lattice bed to a particle CSV and times a
 //! scenario that loads it with `FromFile` (reading and parsing the file, the spawns and the
-//! first neighbour build). Areas 1, 10 and 100 are beds of about 3·10⁴, 3·10⁵ and 3·10⁶
+//! first neighbour build). `--save-bed DIR` writes each bed, once set up, to
+//! `DIR/area-AREA/bed.csv`, for `bench_interleaved --beds DIR` to step again without packing
+//! it anew (the packing of 3·10⁶ beads takes minutes). Areas 1, 10 and 100 are beds of about 3·10⁴, 3·10⁵ and 3·10⁶
 //! beads. Each bed runs in a process of its own (this example started again with
 //! `--bed-only`): a bed built after another in one process would reuse the memory the other
 //! freed and skip the page faults a fresh run pays, which flatters the small beds' set-up.
@@ -98,6 +100,12 @@ fn bed_row(
     };
     sim.run(1)?;
     let setup = start.elapsed().as_secs_f64();
+    if let Some(dir) = args::text("--save-bed") {
+        let csv = grist::io::particles_csv::particles_csv(sim.world_mut(), &[]);
+        let dir = std::path::Path::new(&dir).join(format!("area-{area}"));
+        std::fs::create_dir_all(&dir)?;
+        std::fs::write(dir.join("bed.csv"), csv)?;
+    }
     if from_file && load.is_none() {
         let dir = bench_bed::write_bed_file(&grist::io::particles_csv::particles_csv(
             sim.world_mut(),
@@ -112,12 +120,29 @@ fn bed_row(
     let start = Instant::now();
     sim.run(steps)?;
     let per_step = start.elapsed().as_secs_f64() / (n * steps as f64);
+    print_phases(&sim, area, n * steps as f64);
     let rss = resident_bytes().map_or(f64::NAN, |b| b / n);
     Ok(format!(
         "{area},{n},{setup:.2},{:.1},{:.1},{rss:.0}",
         setup / n * 1e6,
         per_step * 1e9
     ))
+}
+
+/// Writes to standard error the wall time of each phase of the step that took any, ns per
+/// particle-step over `particle_steps` (the set-up's step included: one in hundreds).
+fn print_phases(sim: &grist::core::Simulation, area: f64, particle_steps: f64) {
+    let times = sim
+        .world()
+        .resource::<grist::core::phase_times::PhaseTimes>();
+    let phases: Vec<String> = (times.named())
+        .filter(|(_, s)| *s > 0.0)
+        .map(|(p, s)| format!("{p} {:.1}", s / particle_steps * 1e9))
+        .collect();
+    eprintln!(
+        "area {area}, ns a particle-step by phase: {}",
+        phases.join(", ")
+    );
 }
 
 fn main() -> anyhow::Result<()> {

@@ -1,0 +1,106 @@
+//! Measures the step of the settle bed at several sizes in one process, their steps interleaved.
+//!
+//! `bench_scaling` runs each bed in a process of its own, minutes apart, and this machine's
+//! speed moves by tens of percent in that time (other tenants share its memory and its last
+//! cache), so its ratio of a large bed's step to a small one's moves as much. Here every bed
+//! is held at once and the rounds alternate: each bed runs `W` steps untimed (so that a bed
+//! that fits the caches finds itself in them, as it would running alone), then one step timed.
+//! One untimed step is not enough: a 3·10⁴ bed's step after one step of its own that followed
+//! a 3·10⁶ bed's was 7 % slower than after two of its own; after two, 1 % (BENCHMARKS.md).
+//! Every bed so goes through the same step numbers, and a slow moment of the machine falls on
+//! every bed of a round alike. Reported: each bed's mean cost per particle-step, and its
+//! ratio to the first bed's, as the ratio of the sums and as the median of the rounds' ratios.
+//!
+//! `cargo run --release --example bench_interleaved -- [AREA...] [--rounds R] [--threads T]
+//! [--warm W] [--beds DIR]` (defaults: areas 1 and 100, 60 rounds, 3 untimed steps, one
+//! thread). The beds are packed as
+//! `bench_scaling` packs them, or, with `--beds DIR`, loaded (`FromFile`) from the
+//! `DIR/area-AREA/bed.csv` that `bench_scaling AREA --save-bed DIR` wrote.
+
+use std::time::Instant;
+
+use grist::dem::ContactConfig;
+
+#[path = "common/args.rs"]
+mod args;
+#[path = "common/bench_bed.rs"]
+mod bench_bed;
+
+/// One bed: its area, its simulation, its particle count and its timed steps' seconds.
+struct Bed {
+    area: f64,
+    sim: grist::Simulation,
+    n: f64,
+    seconds: Vec<f64>,
+}
+
+/// The bed of `area`, packed, or loaded from `beds/area-AREA` when `beds` is given, and
+/// stepped once (its set-up step).
+fn bed(area: f64, threads: usize, beds: Option<&str>) -> anyhow::Result<Bed> {
+    let mut sim = match beds {
+        Some(dir) => {
+            let dir = std::path::Path::new(dir).join(format!("area-{area}"));
+            bench_bed::from_file(threads, area, &dir)?
+        }
+        None => bench_bed::build_wide_with(threads, area, false, ContactConfig::default())?,
+    };
+    sim.run(1)?;
+    let n = sim.particle_count() as f64;
+    Ok(Bed {
+        area,
+        sim,
+        n,
+        seconds: Vec::new(),
+    })
+}
+
+/// The median of `v` (sorted in place).
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() -> anyhow::Result<()> {
+    let rounds = args::named("--rounds", 60) as usize;
+    let warm = args::named("--warm", 3);
+    let threads = args::named("--threads", 1) as usize;
+    let beds_dir = args::text("--beds");
+    let mut areas: Vec<f64> = std::env::args()
+        .skip(1)
+        .take_while(|a| !a.starts_with("--"))
+        .filter_map(|a| a.parse().ok())
+        .collect();
+    if areas.is_empty() {
+        areas = vec![1.0, 100.0];
+    }
+    let mut beds = Vec::new();
+    for &area in &areas {
+        beds.push(bed(area, threads, beds_dir.as_deref())?);
+    }
+    for _ in 0..rounds {
+        for b in &mut beds {
+            b.sim.run(warm)?;
+            let start = Instant::now();
+            b.sim.run(1)?;
+            b.seconds.push(start.elapsed().as_secs_f64());
+        }
+    }
+    println!("area,particles,ns_per_particle_step,ratio_of_sums,median_ratio_of_rounds");
+    let (first_n, first) = (beds[0].n, beds[0].seconds.clone());
+    let first_sum: f64 = first.iter().sum();
+    for b in &beds {
+        let mean = b.seconds.iter().sum::<f64>() / (b.n * rounds as f64);
+        let sums = (b.seconds.iter().sum::<f64>() / b.n) / (first_sum / first_n);
+        let mut per_round: Vec<f64> = (b.seconds.iter().zip(&first))
+            .map(|(s, f)| (s / b.n) / (f / first_n))
+            .collect();
+        println!(
+            "{},{},{:.1},{sums:.3},{:.3}",
+            b.area,
+            b.n,
+            mean * 1e9,
+            median(&mut per_round)
+        );
+    }
+    Ok(())
+}
