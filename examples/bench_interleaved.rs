@@ -65,14 +65,7 @@ fn main() -> anyhow::Result<()> {
     let warm = args::named("--warm", 3);
     let threads = args::named("--threads", 1) as usize;
     let beds_dir = args::text("--beds");
-    let mut areas: Vec<f64> = std::env::args()
-        .skip(1)
-        .take_while(|a| !a.starts_with("--"))
-        .filter_map(|a| a.parse().ok())
-        .collect();
-    if areas.is_empty() {
-        areas = vec![1.0, 100.0];
-    }
+    let areas = args::leading_numbers(&[1.0, 100.0]);
     let mut beds = Vec::new();
     for &area in &areas {
         beds.push(bed(area, threads, beds_dir.as_deref())?);

@@ -150,14 +150,7 @@ fn main() -> anyhow::Result<()> {
     let threads = args::named("--threads", 1) as usize;
     let from_file = std::env::args().any(|a| a == "--from-file");
     let lattice = from_file || std::env::args().any(|a| a == "--lattice");
-    let mut areas: Vec<f64> = std::env::args()
-        .skip(1)
-        .take_while(|a| !a.starts_with("--"))
-        .filter_map(|a| a.parse().ok())
-        .collect();
-    if areas.is_empty() {
-        areas = vec![1.0, 10.0];
-    }
+    let areas = args::leading_numbers(&[1.0, 10.0]);
     // A bed alone (`--bed-only`, as the runs below start it): its row, nothing else.
     if std::env::args().any(|a| a == "--bed-only") {
         for area in areas {

@@ -28,3 +28,18 @@ pub fn text(name: &str) -> Option<String> {
     let k = args.iter().position(|a| a == name)?;
     args.get(k + 1).cloned()
 }
+
+/// The numbers before the first `--` argument (`bench_scaling 1 10 100 --steps 300`), or
+/// `default` when there are none.
+pub fn leading_numbers(default: &[f64]) -> Vec<f64> {
+    let numbers: Vec<f64> = std::env::args()
+        .skip(1)
+        .take_while(|a| !a.starts_with("--"))
+        .filter_map(|a| a.parse().ok())
+        .collect();
+    if numbers.is_empty() {
+        default.to_vec()
+    } else {
+        numbers
+    }
+}
