@@ -82,8 +82,9 @@ fn main() -> anyhow::Result<()> {
     let (first_n, first) = (beds[0].n, beds[0].seconds.clone());
     let first_sum: f64 = first.iter().sum();
     for b in &beds {
-        let mean = b.seconds.iter().sum::<f64>() / (b.n * rounds as f64);
-        let sums = (b.seconds.iter().sum::<f64>() / b.n) / (first_sum / first_n);
+        let sum: f64 = b.seconds.iter().sum();
+        let mean = sum / (b.n * rounds as f64);
+        let sums = (sum / b.n) / (first_sum / first_n);
         let mut per_round: Vec<f64> = (b.seconds.iter().zip(&first))
             .map(|(s, f)| (s / b.n) / (f / first_n))
             .collect();

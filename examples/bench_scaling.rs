@@ -10,17 +10,17 @@
 //! step.
 //!
 //! `cargo run --release --example bench_scaling -- [AREA...] [--steps STEPS] [--threads T]
-//! [--lattice | --from-file] [--sort-every N] [--save-bed DIR]` (defaults: areas 1 and 10, 3000 steps, one
-//! thread, the particles' storage sorted as `Contacts` sorts it by default). `--lattice`
-//! puts the beads on a simple cubic lattice of the same solid fraction instead of packing
-//! them at random; `--from-file` writes that lattice bed to a particle CSV and times a
-//! scenario that loads it with `FromFile` (reading and parsing the file, the spawns and the
-//! first neighbour build). `--save-bed DIR` writes each bed, once set up, to
-//! `DIR/area-AREA/bed.csv`, for `bench_interleaved --beds DIR` to step again without packing
-//! it anew (the packing of 3·10⁶ beads takes minutes). Areas 1, 10 and 100 are beds of about 3·10⁴, 3·10⁵ and 3·10⁶
-//! beads. Each bed runs in a process of its own (this example started again with
-//! `--bed-only`): a bed built after another in one process would reuse the memory the other
-//! freed and skip the page faults a fresh run pays, which flatters the small beds' set-up.
+//! [--lattice | --from-file] [--sort-every N] [--save-bed DIR]` (defaults: areas 1 and 10, 3000
+//! steps, one thread, the particles' storage sorted as `Contacts` sorts it by default). `--lattice`
+//! puts the beads on a simple cubic lattice of the same solid fraction instead of packing them at
+//! random; `--from-file` writes that lattice bed to a particle CSV and times a scenario that loads
+//! it with `FromFile` (reading and parsing the file, the spawns and the first neighbour build).
+//! `--save-bed DIR` writes each bed, once set up, to `DIR/area-AREA/bed.csv`, for
+//! `bench_interleaved --beds DIR` to step again without packing it anew (the packing of 3·10⁶ beads
+//! takes minutes). Areas 1, 10 and 100 are beds of about 3·10⁴, 3·10⁵ and 3·10⁶ beads. Each bed
+//! runs in a process of its own (this example started again with `--bed-only`): a bed built after
+//! another in one process would reuse the memory the other freed and skip the page faults a fresh
+//! run pays, which flatters the small beds' set-up.
 
 use std::time::Instant;
 
@@ -172,7 +172,8 @@ fn main() -> anyhow::Result<()> {
     println!("one-thread triad bandwidth: {:.1} GB/s", bandwidth / 1e9);
     for (area, rss) in resident {
         println!(
-            "area {area}: one pass over its {rss:.0} resident bytes per particle at that bandwidth (the least a step costs once the bed outgrows the caches): {:.1} ns",
+            "area {area}: one pass over its {rss:.0} resident bytes per particle at that \
+             bandwidth (the least a step costs once the bed outgrows the caches): {:.1} ns",
             rss / bandwidth * 1e9
         );
     }

@@ -44,10 +44,6 @@ fn main() -> anyhow::Result<()> {
             "initial_integrate",
             world.register_system(integrate::initial_integrate),
         ),
-        (
-            "wrap_periodic",
-            world.register_system(integrate::wrap_periodic),
-        ),
         ("move_walls", world.register_system(wall::move_walls)),
         (
             "update_neighbors",

@@ -54,6 +54,30 @@ fn non_finite_velocity_names_particle_and_step() {
     assert!(sim.step().is_err());
 }
 
+/// A position set to -∞ between steps (along an axis that is not periodic, where the drift's
+/// test has no box to compare with) stops the next step, naming the position.
+#[test]
+fn infinite_position_names_particle_and_step() {
+    let mut sim = one_particle(1e-6, bead(0.5, 0.5)).unwrap();
+    sim.run(3).unwrap();
+    {
+        let world = sim.world_mut();
+        let mut q = world.query::<&mut Position>();
+        for mut x in q.iter_mut(world) {
+            x.0.y = f64::NEG_INFINITY;
+        }
+    }
+    let err = sim.step().unwrap_err();
+    assert_eq!(
+        err,
+        SimError::NonFinite {
+            id: 0,
+            step: 4,
+            quantity: "position"
+        }
+    );
+}
+
 /// dt above the Rayleigh time is refused; above 20 % of it, warned about.
 #[test]
 fn rayleigh_time_check() {

@@ -71,3 +71,52 @@ fn free_rotation_is_conserved() {
     sim.run(100).unwrap();
     assert_eq!(particle(&mut sim, 0).2, w0);
 }
+
+/// Beads drifting across the faces of a box periodic along x and y come back in at the
+/// opposite face: after 1000 steps at constant velocity each lies at `x0 + v·t` wrapped into
+/// `[lo, hi)` along x and y to 1e-12 m, and unwrapped along z (not periodic).
+#[test]
+fn drift_wraps_across_periodic_faces() {
+    let (mats, bead_id) = materials(bead(0.5, 0.5));
+    let domain = Domain::new(
+        DVec3::new(0.0, 0.0, -1.0),
+        DVec3::new(0.05, 0.05, 1.0),
+        [true, true, false],
+    );
+    // Far apart, so that no contact ever changes a velocity; each crosses one face or more.
+    let starts = [
+        (DVec3::new(0.045, 0.01, 0.0), DVec3::new(2.0, 0.0, 0.3)),
+        (DVec3::new(0.005, 0.04, 0.2), DVec3::new(-3.0, 1.5, 0.0)),
+        (DVec3::new(0.025, 0.025, -0.2), DVec3::new(0.0, -7.3, -0.4)),
+    ];
+    let mut sim = Simulation::builder()
+        .dt(1e-5)
+        .domain(domain)
+        .plugin(DemPlugin {
+            materials: mats,
+            walls: vec![],
+            insert: vec![Insert::Particles(
+                (starts.iter())
+                    .map(|&(x, v)| ParticleSpec::new(x, 5e-4, bead_id).with_velocity(v))
+                    .collect(),
+            )],
+        })
+        .plugin(ContactPlugin::default())
+        .build()
+        .unwrap();
+    sim.run(1000).unwrap();
+    let t = 1000.0 * 1e-5;
+    for (id, &(x0, v0)) in starts.iter().enumerate() {
+        let (x, v, _) = particle(&mut sim, id as u64);
+        assert_eq!(v, v0, "bead {id} touched something");
+        let mut want = x0 + v0 * t;
+        for a in 0..2 {
+            want[a] = want[a].rem_euclid(0.05);
+        }
+        assert!(
+            (x - want).abs().max_element() < 1e-12,
+            "bead {id}: {x} vs {want}"
+        );
+        assert!(domain.contains_half_open(x), "bead {id} at {x}");
+    }
+}

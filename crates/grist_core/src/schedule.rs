@@ -38,8 +38,9 @@ pub struct SimStartup;
 ///
 /// 0. `First`: advance [`SimClock`].
 /// 1. `InitialIntegrate` (LAMMPS `initial_integrate`): half kick, drift (translation and
-///    rotation), then the forces and torques cleared for this step's phases to add into.
-/// 2. `PostIntegrate` (LAMMPS `post_integrate`): periodic wrap, moving-wall update.
+///    rotation) with the periodic wrap, then the forces and torques cleared for this step's
+///    phases to add into.
+/// 2. `PostIntegrate` (LAMMPS `post_integrate`): moving-wall update.
 /// 3. `Neighbor` (LAMMPS `pre_neighbor`), in two sub-phases (`grist_dem::NeighborSystems`):
 ///    `Insert`, pouring; `Lists`, the neighbour rebuild when a particle has moved more than
 ///    half the skin.
@@ -56,7 +57,7 @@ pub enum StepSystems {
     First,
     /// Half kick and drift.
     InitialIntegrate,
-    /// Periodic wrap and wall motion.
+    /// Wall motion.
     PostIntegrate,
     /// Insertion and neighbour lists.
     Neighbor,

@@ -91,6 +91,7 @@ impl SimPlugin for DemPlugin {
         );
         world.insert_resource(insertions);
         world.init_resource::<insert::NextParticleId>();
+        world.init_resource::<integrate::DriftLeftNonFinite>();
         sim.save_state("dem", saved::VERSION, saved::DemState)?;
         let world = sim.world_mut();
         world.schedule_scope(SimStep, |_, s| {
@@ -105,11 +106,7 @@ impl SimPlugin for DemPlugin {
             StepSystems::InitialIntegrate,
             integrate::initial_integrate,
         )
-        .add_systems_in(
-            SimStep,
-            StepSystems::PostIntegrate,
-            (integrate::wrap_periodic, wall::move_walls).chain(),
-        )
+        .add_systems_in(SimStep, StepSystems::PostIntegrate, wall::move_walls)
         .add_systems_in(
             SimStep,
             NeighborSystems::Insert,
