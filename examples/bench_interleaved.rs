@@ -9,7 +9,8 @@
 //! a 3·10⁶ bed's was 7 % slower than after two of its own; after two, 1 % (BENCHMARKS.md).
 //! Every bed so goes through the same step numbers, and a slow moment of the machine falls on
 //! every bed of a round alike. Reported: each bed's mean cost per particle-step, and its
-//! ratio to the first bed's, as the ratio of the sums and as the median of the rounds' ratios.
+//! ratio to the first bed's, as the ratio of the sums and as the median of the rounds' ratios;
+//! and, on standard error, each bed's timed steps by phase of the step.
 //!
 //! `cargo run --release --example bench_interleaved -- [AREA...] [--rounds R] [--threads T]
 //! [--warm W] [--beds DIR]` (defaults: areas 1 and 100, 60 rounds, 3 untimed steps, one
@@ -26,12 +27,38 @@ mod args;
 #[path = "common/bench_bed.rs"]
 mod bench_bed;
 
-/// One bed: its area, its simulation, its particle count and its timed steps' seconds.
+/// One bed: its area, its simulation, its particle count, its timed steps' seconds and their
+/// sum by phase of the step.
 struct Bed {
     area: f64,
     sim: grist::Simulation,
     n: f64,
     seconds: Vec<f64>,
+    phases: Vec<(String, f64)>,
+}
+
+impl Bed {
+    /// Each phase's seconds so far (the simulation's `PhaseTimes`), in timestep order.
+    fn phase_seconds(&self) -> Vec<(String, f64)> {
+        let times = (self.sim.world()).resource::<grist::core::phase_times::PhaseTimes>();
+        times.named().collect()
+    }
+
+    /// Runs one timed step, adding its seconds and its phases' seconds to the bed's.
+    fn timed_step(&mut self) -> anyhow::Result<()> {
+        let before = self.phase_seconds();
+        let start = Instant::now();
+        self.sim.run(1)?;
+        self.seconds.push(start.elapsed().as_secs_f64());
+        let after = self.phase_seconds();
+        if self.phases.is_empty() {
+            self.phases = after.iter().map(|(p, _)| (p.clone(), 0.0)).collect();
+        }
+        for ((total, (_, b)), (_, a)) in self.phases.iter_mut().zip(&before).zip(&after) {
+            total.1 += a - b;
+        }
+        Ok(())
+    }
 }
 
 /// The bed of `area`, packed, or loaded from `beds/area-AREA` when `beds` is given, and
@@ -51,6 +78,7 @@ fn bed(area: f64, threads: usize, beds: Option<&str>) -> anyhow::Result<Bed> {
         sim,
         n,
         seconds: Vec::new(),
+        phases: Vec::new(),
     })
 }
 
@@ -73,9 +101,7 @@ fn main() -> anyhow::Result<()> {
     for _ in 0..rounds {
         for b in &mut beds {
             b.sim.run(warm)?;
-            let start = Instant::now();
-            b.sim.run(1)?;
-            b.seconds.push(start.elapsed().as_secs_f64());
+            b.timed_step()?;
         }
     }
     println!("area,particles,ns_per_particle_step,ratio_of_sums,median_ratio_of_rounds");
@@ -94,6 +120,15 @@ fn main() -> anyhow::Result<()> {
             b.n,
             mean * 1e9,
             median(&mut per_round)
+        );
+        let phases: Vec<String> = (b.phases.iter())
+            .filter(|(_, s)| *s > 0.0)
+            .map(|(p, s)| format!("{p} {:.1}", s / (b.n * rounds as f64) * 1e9))
+            .collect();
+        eprintln!(
+            "area {}, timed steps, ns a particle-step by phase: {}",
+            b.area,
+            phases.join(", ")
         );
     }
     Ok(())
