@@ -28,18 +28,21 @@ fn one_particle(dt: f64, m: Material) -> Result<Simulation, SimError> {
         .build()
 }
 
+/// Changes every particle's position and velocity between two steps, by `spoil(x, v)`.
+fn spoil(sim: &mut Simulation, spoil: impl Fn(&mut DVec3, &mut DVec3)) {
+    let world = sim.world_mut();
+    let mut q = world.query::<(&mut Position, &mut Velocity)>();
+    for (mut x, mut v) in q.iter_mut(world) {
+        spoil(&mut x.0, &mut v.0);
+    }
+}
+
 /// A non-finite velocity stops the run with an error naming the particle id and the step.
 #[test]
 fn non_finite_velocity_names_particle_and_step() {
     let mut sim = one_particle(1e-6, bead(0.5, 0.5)).unwrap();
     sim.run(5).unwrap();
-    {
-        let world = sim.world_mut();
-        let mut q = world.query::<&mut Velocity>();
-        for mut v in q.iter_mut(world) {
-            v.0.x = f64::NAN;
-        }
-    }
+    spoil(&mut sim, |_, v| v.x = f64::NAN);
     let err = sim.step().unwrap_err();
     assert_eq!(
         err,
@@ -60,13 +63,7 @@ fn non_finite_velocity_names_particle_and_step() {
 fn infinite_position_names_particle_and_step() {
     let mut sim = one_particle(1e-6, bead(0.5, 0.5)).unwrap();
     sim.run(3).unwrap();
-    {
-        let world = sim.world_mut();
-        let mut q = world.query::<&mut Position>();
-        for mut x in q.iter_mut(world) {
-            x.0.y = f64::NEG_INFINITY;
-        }
-    }
+    spoil(&mut sim, |x, _| x.y = f64::NEG_INFINITY);
     let err = sim.step().unwrap_err();
     assert_eq!(
         err,

@@ -115,7 +115,12 @@ impl Scratch {
         self.touching = touching;
         self.crossing = c > 0;
         for &k in &self.apart[..apart] {
-            shear[k as usize - base] = DVec3::ZERO;
+            let h = &mut shear[k as usize - base];
+            // Written only when not already +0 in every bit: most apart pairs hold no history,
+            // and a line of them left unwritten is not written back to memory.
+            if (h.x.to_bits() | h.y.to_bits() | h.z.to_bits()) != 0 {
+                *h = DVec3::ZERO;
+            }
         }
     }
 
