@@ -32,9 +32,11 @@ const BLOCK: usize = 128;
 const COLUMNS: usize = 13;
 /// Room past the last pair for a whole vector of the widest path.
 const PAD: usize = 8;
-/// How many listed pairs ahead the compaction prefetches a partner's record and a history
-/// (40 and 64 were no better, BENCHMARKS.md).
-const AHEAD: usize = 24;
+/// How many listed pairs ahead the compaction prefetches a partner's record and a history: a
+/// block, so that a line asked for has the rest of this block's compaction and its law and
+/// sums to arrive in. 24 (a fetch only as far ahead as the compaction itself) left the step at
+/// 3·10⁶ beads waiting on memory; 256 was no better than 128 (BENCHMARKS.md).
+const AHEAD: usize = BLOCK;
 
 /// The working lists of one chunk's blocks (kept between steps: no allocation once grown).
 #[derive(Clone, Debug, Default)]
@@ -88,10 +90,10 @@ impl Scratch {
                 c += 1;
                 continue;
             }
-            // The partner 24 pairs ahead, fetched while this one is tested: its record is
-            // this step's first read of it (-10 % of the kernel's time, BENCHMARKS.md). Both
-            // ends of the record, as it may span two lines (`x` for this test, `w` for the
-            // law), and the pair's history for the law: on a bed larger than the caches
+            // The partner `AHEAD` pairs on, fetched while this one is tested: its record is
+            // often this step's first read of it (-10 % of the kernel's time, BENCHMARKS.md).
+            // Both ends of the record, as it may span two lines (`x` for this test, `w` for
+            // the law), and the pair's history for the law: on a bed larger than the caches
             // these took the step at 3·10⁶ beads from ~1.45x to ~1.28x the 3·10⁴ bed's.
             if let Some(&ahead) = s.nbr.get(k + AHEAD) {
                 prefetch(&s.b[ahead as usize].x);

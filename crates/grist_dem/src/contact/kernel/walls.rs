@@ -11,7 +11,12 @@ use crate::contact::virial::{Sym6, sym_outer};
 impl Shared<'_> {
     /// Adds the wall contacts of slot `i` to `f`, `t` (and their virial to `vir` when
     /// `VIRIAL`); `shear` is its row of wall histories, `loads` its row of mesh loads.
-    #[inline]
+    ///
+    /// Inlined into the slot loop: most slots have no wall in reach, and for them this is one
+    /// test of their reach bits. The slots that do go out of line to [`Self::walls_in_reach`]
+    /// (a call for every slot, with the large frame the wall loop needs, cost ~2 ns per
+    /// particle-step on the settled bed, BENCHMARKS.md).
+    #[inline(always)]
     pub(super) fn walls<const VIRIAL: bool>(
         &self,
         i: usize,
@@ -25,11 +30,26 @@ impl Shared<'_> {
             .checked_shr(64 - self.walls.len().min(64) as u32)
             .unwrap_or(0);
         let may = self.reach.of(i, self.reach_holds) & every;
-        if may == 0 {
-            // No wall in reach until the next build (so no mesh, whose bit is always set,
-            // and no load to clear): nothing to add, and every history is already zero.
-            return;
+        if may != 0 {
+            self.walls_in_reach::<VIRIAL>(i, may, f, t, vir, shear, loads);
         }
+        // Else no wall in reach until the next build (so no mesh, whose bit is always set,
+        // and no load to clear): nothing to add, and every history is already zero.
+    }
+
+    /// [`Self::walls`] for a slot with the walls `may` (bit `w` for wall `w`) in reach.
+    #[inline(never)]
+    #[allow(clippy::too_many_arguments)]
+    fn walls_in_reach<const VIRIAL: bool>(
+        &self,
+        i: usize,
+        may: u64,
+        f: &mut DVec3,
+        t: &mut DVec3,
+        vir: &mut Sym6,
+        shear: &mut [DVec3],
+        loads: &mut [[DVec3; 2]],
+    ) {
         let Body { x, v, w, r, m, mat } = self.b[i];
         let mut rest = shear;
         loads.fill([DVec3::ZERO; 2]);
