@@ -23,7 +23,7 @@ pub(crate) fn unmarked<'a, T: Component>(m: &'a mut Mut<'_, T>) -> &'a mut T {
 /// Whether the last drift left a position NaN or infinite: set by [`initial_integrate`], which
 /// holds every position as it drifts it, and read by [`final_integrate`], which reports the
 /// error, so that the second half kick need not read the positions again (24 bytes a
-/// particle-step, ~1 ns at 3·10⁶ particles).
+/// particle-step, ~1.4 ns at 3·10⁶ particles).
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct DriftLeftNonFinite(pub bool);
 
@@ -34,8 +34,8 @@ pub struct DriftLeftNonFinite(pub bool);
 /// position is NaN or infinite.
 ///
 /// The wrap is part of this pass rather than a pass of its own: it then costs a comparison on
-/// a position already in a register, where a separate pass read every position again (~2 ns
-/// per particle-step on a bed larger than the caches).
+/// a position already in a register, where a separate pass read every position again
+/// (2.1-2.7 ns per particle-step on a bed larger than the caches).
 pub fn initial_integrate(
     mut particles: Query<(
         &mut Position,
