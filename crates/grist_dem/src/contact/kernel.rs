@@ -293,7 +293,7 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
     let chunks = slot_chunks::<VIRIAL>(&state.plan, &shared, slots).zip(&mut state.scratch);
     let crossed = Crossed::of(&state.plan);
     let path = state.kernel;
-    #[allow(unsafe_code)] // The AVX2 entry, after detection.
+    #[allow(unsafe_code)] // The AVX2 and AVX-512 entries, after detection.
     threads.run_chunks(chunks, |(mut c, scratch)| {
         c.fold_reactions::<VIRIAL>(&shared, &crossed);
         match path {
@@ -301,6 +301,11 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
             // SAFETY: `KernelPath::Avx2` is only chosen where the CPU has AVX2.
             KernelPath::Avx2 => unsafe {
                 own_pairs_avx2::<VIRIAL>(&mut c, &shared, crossed.out, scratch);
+            },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `KernelPath::Avx512` is only chosen where the CPU has AVX-512F.
+            KernelPath::Avx512 => unsafe {
+                own_pairs_avx512::<VIRIAL>(&mut c, &shared, crossed.out, scratch);
             },
             _ => c.own_pairs::<VIRIAL>(&shared, crossed.out),
         }
@@ -317,6 +322,18 @@ fn own_pairs_avx2<const VIRIAL: bool>(
     scratch: &mut Scratch,
 ) {
     c.own_pairs_lanes::<super::lanes::avx2::F64x4, VIRIAL>(shared, cross_out, scratch);
+}
+
+/// The chunk's own pairs with the law on AVX-512 lanes.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn own_pairs_avx512<const VIRIAL: bool>(
+    c: &mut SlotChunk,
+    shared: &Shared,
+    cross_out: &[PairResult],
+    scratch: &mut Scratch,
+) {
+    c.own_pairs_lanes::<super::lanes::avx512::F64x8, VIRIAL>(shared, cross_out, scratch);
 }
 
 /// Phase 1: the pairs that cross into a later chunk, each computed by the chunk of its first

@@ -172,6 +172,12 @@ fn compare_avx2(s: &Shared, shear: &[DVec3]) -> usize {
     compare::<crate::contact::lanes::avx2::F64x4>(s, shear)
 }
 
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn compare_avx512(s: &Shared, shear: &[DVec3]) -> usize {
+    compare::<crate::contact::lanes::avx512::F64x8>(s, shear)
+}
+
 fn models() -> [ContactModel; 2] {
     [
         ContactModel::HertzMindlin,
@@ -199,6 +205,14 @@ fn lanes_give_the_scalar_law_bits_on_random_pairs() {
             #[allow(unsafe_code)]
             unsafe {
                 compare_avx2(&s, &shear)
+            };
+        }
+        #[cfg(target_arch = "x86_64")]
+        if KernelPath::Avx512.supported() {
+            // SAFETY: the CPU has AVX-512F.
+            #[allow(unsafe_code)]
+            unsafe {
+                compare_avx512(&s, &shear)
             };
         }
     }

@@ -9,11 +9,13 @@ pub enum KernelPath {
     Scalar,
     /// Four pairs at a time in AVX2 registers (x86-64 only).
     Avx2,
+    /// Eight pairs at a time in AVX-512 registers (x86-64 with AVX-512F only).
+    Avx512,
 }
 
 impl KernelPath {
     /// Every path, narrowest first.
-    pub const ALL: [KernelPath; 2] = [KernelPath::Scalar, KernelPath::Avx2];
+    pub const ALL: [KernelPath; 3] = [KernelPath::Scalar, KernelPath::Avx2, KernelPath::Avx512];
 
     /// Whether this CPU can run the path.
     pub fn supported(self) -> bool {
@@ -21,8 +23,10 @@ impl KernelPath {
             KernelPath::Scalar => true,
             #[cfg(target_arch = "x86_64")]
             KernelPath::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            KernelPath::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
             #[cfg(not(target_arch = "x86_64"))]
-            KernelPath::Avx2 => false,
+            KernelPath::Avx2 | KernelPath::Avx512 => false,
         }
     }
 
@@ -35,7 +39,7 @@ impl KernelPath {
             .unwrap_or(KernelPath::Scalar)
     }
 
-    /// The path named by `GRIST_KERNEL` (`scalar`, `avx2`) when set and supported, else
+    /// The path named by `GRIST_KERNEL` (`scalar`, `avx2`, `avx512`) when set and supported, else
     /// [`Self::best`]: for comparing paths in one build.
     pub fn from_env() -> Self {
         let named = std::env::var("GRIST_KERNEL").ok().and_then(|v| {
