@@ -303,7 +303,7 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
                 own_pairs_avx2::<VIRIAL>(&mut c, &shared, crossed.out, scratch);
             },
             #[cfg(target_arch = "x86_64")]
-            // SAFETY: `KernelPath::Avx512` is only chosen where the CPU has AVX-512F.
+            // SAFETY: `KernelPath::Avx512` is only chosen where the CPU has AVX-512F and VL.
             KernelPath::Avx512 => unsafe {
                 own_pairs_avx512::<VIRIAL>(&mut c, &shared, crossed.out, scratch);
             },
@@ -326,7 +326,7 @@ fn own_pairs_avx2<const VIRIAL: bool>(
 
 /// The chunk's own pairs with the law on AVX-512 lanes.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
+#[target_feature(enable = "avx512f,avx512vl")]
 fn own_pairs_avx512<const VIRIAL: bool>(
     c: &mut SlotChunk,
     shared: &Shared,

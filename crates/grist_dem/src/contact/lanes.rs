@@ -41,6 +41,32 @@ pub(crate) trait Lanes: Copy {
     fn abs(self) -> Self;
     /// Lanes where `a > b` (false where either is NaN).
     fn gt(self, b: Self) -> Self::Mask;
+    /// Lanes where `a >= b` (false where either is NaN).
+    fn ge(self, b: Self) -> Self::Mask;
+    /// The mask as bits, lane `l` in bit `l`.
+    fn bits(m: Self::Mask) -> u32;
+    /// Writes `src[l]` for each lane `l` set in `bits` (`bits < 2^N`), in lane order, to the
+    /// start of `out` (which has room for `N`; what lies past the written values is left
+    /// undefined).
+    #[inline(always)]
+    fn compress(bits: u32, src: &[u32], out: &mut [u32]) {
+        let mut n = 0;
+        for l in 0..Self::N {
+            if l < src.len() {
+                out[n] = src[l];
+            }
+            n += (bits >> l & 1) as usize;
+        }
+    }
+    /// As [`Self::compress`] with `src[l] = start + l`.
+    #[inline(always)]
+    fn compress_range(bits: u32, start: u32, out: &mut [u32]) {
+        let mut n = 0;
+        for l in 0..Self::N {
+            out[n] = start + l as u32;
+            n += (bits >> l & 1) as usize;
+        }
+    }
     /// Lanes true in both masks.
     fn and(a: Self::Mask, b: Self::Mask) -> Self::Mask;
     /// Whether any lane of the mask is true.
@@ -120,6 +146,14 @@ pub(crate) mod avx2 {
             unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(self.0, b.0) }
         }
         #[inline(always)]
+        fn ge(self, b: Self) -> __m256d {
+            unsafe { _mm256_cmp_pd::<_CMP_GE_OQ>(self.0, b.0) }
+        }
+        #[inline(always)]
+        fn bits(m: __m256d) -> u32 {
+            unsafe { _mm256_movemask_pd(m) as u32 }
+        }
+        #[inline(always)]
         fn and(a: __m256d, b: __m256d) -> __m256d {
             unsafe { _mm256_and_pd(a, b) }
         }
@@ -168,7 +202,8 @@ pub(crate) mod avx512 {
     use super::Lanes;
 
     /// Eight `f64` lanes in an AVX-512 register. Values of this type are only made inside
-    /// functions compiled with AVX-512F, which are entered after `is_x86_feature_detected!`.
+    /// functions compiled with AVX-512F and VL, which are entered after
+    /// `is_x86_feature_detected!`.
     #[derive(Clone, Copy)]
     pub(crate) struct F64x8(__m512d);
 
@@ -199,7 +234,8 @@ pub(crate) mod avx512 {
     }
 
     // SAFETY (every `unsafe` block below): the instructions are AVX-512F (and AVX), and a
-    // value of this type only exists in code the dispatcher enters after detecting AVX-512F.
+    // value of this type only exists in code the dispatcher enters after detecting AVX-512F
+    // and VL.
     impl Lanes for F64x8 {
         const N: usize = 8;
         type Mask = __mmask8;
@@ -252,6 +288,38 @@ pub(crate) mod avx512 {
         #[inline(always)]
         fn gt(self, b: Self) -> __mmask8 {
             unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.0, b.0) }
+        }
+        #[inline(always)]
+        fn ge(self, b: Self) -> __mmask8 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_GE_OQ>(self.0, b.0) }
+        }
+        #[inline(always)]
+        fn bits(m: __mmask8) -> u32 {
+            m as u32
+        }
+        #[inline(always)]
+        fn compress(bits: u32, src: &[u32], out: &mut [u32]) {
+            assert!(out.len() >= 8 && (bits >> src.len().min(8)) == 0);
+            // SAFETY: the masked load reads only the lanes set in `bits`, inside `src`; the
+            // store writes 8 values of `out`. The instructions are AVX-512F and VL.
+            unsafe {
+                let v = _mm256_maskz_loadu_epi32(bits as __mmask8, src.as_ptr().cast());
+                let c = _mm256_maskz_compress_epi32(bits as __mmask8, v);
+                _mm256_storeu_si256(out.as_mut_ptr().cast(), c);
+            }
+        }
+        #[inline(always)]
+        fn compress_range(bits: u32, start: u32, out: &mut [u32]) {
+            assert!(out.len() >= 8);
+            // SAFETY: the store writes 8 values of `out`. The instructions are AVX-512F, VL.
+            unsafe {
+                let v = _mm256_add_epi32(
+                    _mm256_set1_epi32(start as i32),
+                    _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+                );
+                let c = _mm256_maskz_compress_epi32(bits as __mmask8, v);
+                _mm256_storeu_si256(out.as_mut_ptr().cast(), c);
+            }
         }
         #[inline(always)]
         fn and(a: __mmask8, b: __mmask8) -> __mmask8 {
@@ -359,6 +427,14 @@ impl<const N: usize> Lanes for Plain<N> {
     #[inline(always)]
     fn gt(self, b: Self) -> [bool; N] {
         std::array::from_fn(|l| self.0[l] > b.0[l])
+    }
+    #[inline(always)]
+    fn ge(self, b: Self) -> [bool; N] {
+        std::array::from_fn(|l| self.0[l] >= b.0[l])
+    }
+    #[inline(always)]
+    fn bits(m: [bool; N]) -> u32 {
+        m.iter().rev().fold(0, |acc, &t| (acc << 1) | t as u32)
     }
     #[inline(always)]
     fn and(a: [bool; N], b: [bool; N]) -> [bool; N] {

@@ -69,11 +69,12 @@ impl Scratch {
         }
     }
 
-    /// Pass 1 over `slots`: sorts the listed pairs that are not crossing pairs (`cross_k`,
-    /// increasing, from the first pair of the block on) into touching and apart, with the
-    /// scalar loop's test (`dsq >= rsum²` is apart), and clears the histories of the apart
-    /// (`shear` is the chunk's part, from pair `base`).
-    fn compact(
+    /// Pass 1 over `slots`, `L::N` listed pairs at a time: sorts the listed pairs that are
+    /// not crossing pairs (`cross_k`, increasing, from the first pair of the block on) into
+    /// touching and apart, with the scalar loop's test (`dsq >= rsum²` is apart), and clears
+    /// the histories of the apart (`shear` is the chunk's part, from pair `base`).
+    #[inline(always)]
+    fn compact<L: Lanes>(
         &mut self,
         s: &Shared,
         slots: Range<usize>,
@@ -83,36 +84,36 @@ impl Scratch {
     ) {
         let pairs = s.first[slots.start] as usize..s.first[slots.end] as usize;
         self.reserve(pairs.len());
+        let (owner, nbr) = (&s.owner[pairs.clone()], &s.nbr[pairs.clone()]);
         let (mut touching, mut apart, mut c) = (0, 0, 0);
-        // One loop over the block's pairs, not a loop per slot: its trip count is known.
-        for k in pairs {
-            if cross_k.get(c) == Some(&(k as u32)) {
+        let mut g = 0;
+        while g < owner.len() {
+            let k0 = pairs.start + g;
+            let valid = (owner.len() - g).min(L::N);
+            prefetch_ahead(s, shear, k0, L::N, base);
+            let (mut i, mut j) = ([0usize; 8], [0usize; 8]);
+            for l in 0..L::N {
+                let p = g + l.min(valid - 1);
+                (i[l], j[l]) = (owner[p] as usize, nbr[p] as usize);
+            }
+            // The lanes to sort: the valid ones, less the crossing pairs (left to phase 1).
+            let mut sort = (1u32 << valid) - 1;
+            while c < cross_k.len() && (cross_k[c] as usize) < k0 + valid {
+                sort &= !(1 << (cross_k[c] as usize - k0));
                 c += 1;
-                continue;
             }
-            // The partner `AHEAD` pairs on, fetched while this one is tested: its record is
-            // often this step's first read of it (-10 % of the kernel's time, BENCHMARKS.md).
-            // Both ends of the record, as it may span two lines (`x` for this test, `w` for
-            // the law), and the pair's history for the law: on a bed larger than the caches
-            // these took the step at 3·10⁶ beads from ~1.45x to ~1.28x the 3·10⁴ bed's.
-            if let Some(&ahead) = s.nbr.get(k + AHEAD) {
-                prefetch(&s.b[ahead as usize].x);
-                prefetch(&s.b[ahead as usize].w);
-            }
-            if let Some(h) = shear.get(k + AHEAD - base) {
-                prefetch(h);
-            }
-            let (i, j) = (s.owner[k], s.nbr[k]);
-            let (bi, bj) = (&s.b[i as usize], &s.b[j as usize]);
-            let d = s.image.apply(bi.x - bj.x);
-            let rsum = bi.r + bj.r;
-            // Negated as in `Shared::contact`: a NaN separation counts as touching there.
-            #[allow(clippy::neg_cmp_op_on_partial_ord)]
-            let near = !(d.length_squared() >= rsum * rsum);
-            (self.k[touching], self.i[touching], self.j[touching]) = (k as u32, i, j);
-            self.apart[apart] = k as u32;
-            touching += near as usize;
-            apart += !near as usize;
+            let far = L::bits(separated::<L>(s, &i[..L::N], &j[..L::N])) & sort;
+            let near = !far & sort;
+            // The touching pairs' indices and slots, and the apart pairs' indices, each list
+            // moved on by its own lanes.
+            let at = g..owner.len().min(g + L::N);
+            L::compress_range(near, k0 as u32, &mut self.k[touching..]);
+            L::compress(near, &owner[at.clone()], &mut self.i[touching..]);
+            L::compress(near, &nbr[at], &mut self.j[touching..]);
+            L::compress_range(far, k0 as u32, &mut self.apart[apart..]);
+            touching += near.count_ones() as usize;
+            apart += far.count_ones() as usize;
+            g += L::N;
         }
         self.touching = touching;
         self.crossing = c > 0;
@@ -274,19 +275,79 @@ fn side<L: Lanes>(b: &[Body], slots: &[usize]) -> Side<L> {
     }
 }
 
+/// Asks for what the law will read of the `n` listed pairs `AHEAD` on from pair `k0`: the
+/// partners' records and the pairs' histories. The partner's record is often this step's first
+/// read of it (-10 % of the kernel's time, BENCHMARKS.md). Both ends of the record, as it may
+/// span two lines (`x` for the overlap test, `w` for the law): on a bed larger than the caches
+/// these took the step at 3·10⁶ beads from ~1.45x to ~1.28x the 3·10⁴ bed's.
+#[inline(always)]
+fn prefetch_ahead(s: &Shared, shear: &[DVec3], k0: usize, n: usize, base: usize) {
+    // One bounds check for the whole vector where it can; lane by lane near the end.
+    let ahead = k0 + AHEAD;
+    match s.nbr.get(ahead..ahead + n) {
+        Some(partners) => {
+            for &j in partners {
+                prefetch(&s.b[j as usize].x);
+                prefetch(&s.b[j as usize].w);
+            }
+        }
+        None => {
+            for &j in s.nbr.get(ahead..).unwrap_or_default() {
+                prefetch(&s.b[j as usize].x);
+                prefetch(&s.b[j as usize].w);
+            }
+        }
+    }
+    // The histories are contiguous: every other one (24 bytes apart) meets each line.
+    for l in (0..n).step_by(2).chain([n - 1]) {
+        if let Some(h) = shear.get(ahead + l - base) {
+            prefetch(h);
+        }
+    }
+}
+
+/// Position and radius of `slots[l]`, as rows transposed into lanes.
+#[inline(always)]
+fn position<L: Lanes>(b: &[Body], slots: &[usize]) -> (V3<L>, L) {
+    let mut rows = [std::ptr::null::<f64>(); 8];
+    for l in 0..L::N {
+        rows[l] = (&b[slots[l]] as *const Body).cast::<f64>();
+    }
+    // SAFETY: `Body` is `repr(C)` and starts with x and r, four consecutive f64.
+    let [x, y, z, r] = unsafe { L::columns(&rows[..L::N], false) };
+    ([x, y, z], r)
+}
+
+/// The separations `d` in the minimum image, per lane as `MinimumImage::apply`:
+/// `if d > half { d -= L } else if d < -half { d += L }`.
+#[inline(always)]
+fn minimum_image<L: Lanes>(s: &Shared, mut d: V3<L>) -> V3<L> {
+    for (a, half, length) in s.image.periodic_axes() {
+        let (h, len) = (L::splat(half), L::splat(length));
+        let below = L::select(h.neg().gt(d[a]), d[a].add(len), d[a]);
+        d[a] = L::select(d[a].gt(h), d[a].sub(len), below);
+    }
+    d
+}
+
+/// Per lane, whether pair `(i[l], j[l])` is apart: `Shared::contact`'s `dsq >= rsum²` (false
+/// for a NaN separation, which counts as touching there).
+#[inline(always)]
+fn separated<L: Lanes>(s: &Shared, i: &[usize], j: &[usize]) -> L::Mask {
+    let (xi, ri) = position::<L>(s.b, i);
+    let (xj, rj) = position::<L>(s.b, j);
+    let d = minimum_image(s, [xi[0].sub(xj[0]), xi[1].sub(xj[1]), xi[2].sub(xj[2])]);
+    let rsum = ri.add(rj);
+    lane_law::dot(d, d).ge(rsum.mul(rsum))
+}
+
 /// The two particles of each lane's pair (`i[l]`, `j[l]`); the separation in the minimum
 /// image.
 #[inline(always)]
 pub(super) fn gather<L: Lanes>(s: &Shared, i: &[usize], j: &[usize]) -> PairLanes<L> {
     let (xi, ri, vi, mi, wi) = side::<L>(s.b, i);
     let (xj, rj, vj, mj, wj) = side::<L>(s.b, j);
-    let mut d: V3<L> = [xi[0].sub(xj[0]), xi[1].sub(xj[1]), xi[2].sub(xj[2])];
-    // MinimumImage::apply: `if d > half { d -= L } else if d < -half { d += L }`.
-    for (a, half, length) in s.image.periodic_axes() {
-        let (h, len) = (L::splat(half), L::splat(length));
-        let below = L::select(h.neg().gt(d[a]), d[a].add(len), d[a]);
-        d[a] = L::select(d[a].gt(h), d[a].sub(len), below);
-    }
+    let d = minimum_image(s, [xi[0].sub(xj[0]), xi[1].sub(xj[1]), xi[2].sub(xj[2])]);
     PairLanes {
         d,
         ri,
@@ -322,7 +383,7 @@ impl SlotChunk<'_> {
             {
                 to += 1;
             }
-            scratch.compact(s, a + from..a + to, &cross_k[cursor..], self.shear, base);
+            scratch.compact::<L>(s, a + from..a + to, &cross_k[cursor..], self.shear, base);
             scratch.evaluate::<L>(s, self.shear, base);
             if scratch.crossing {
                 let mut p = 0;

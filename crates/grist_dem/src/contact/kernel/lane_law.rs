@@ -30,7 +30,7 @@ fn scale<L: Lanes>(s: L, a: V3<L>) -> V3<L> {
 
 /// `a·b` in glam's order, `(x·x' + y·y') + z·z'`.
 #[inline(always)]
-fn dot<L: Lanes>(a: V3<L>, b: V3<L>) -> L {
+pub(crate) fn dot<L: Lanes>(a: V3<L>, b: V3<L>) -> L {
     a[0].mul(b[0]).add(a[1].mul(b[1])).add(a[2].mul(b[2]))
 }
 

@@ -173,7 +173,7 @@ fn compare_avx2(s: &Shared, shear: &[DVec3]) -> usize {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
+#[target_feature(enable = "avx512f,avx512vl")]
 fn compare_avx512(s: &Shared, shear: &[DVec3]) -> usize {
     compare::<crate::contact::lanes::avx512::F64x8>(s, shear)
 }
@@ -209,7 +209,7 @@ fn lanes_give_the_scalar_law_bits_on_random_pairs() {
         }
         #[cfg(target_arch = "x86_64")]
         if KernelPath::Avx512.supported() {
-            // SAFETY: the CPU has AVX-512F.
+            // SAFETY: the CPU has AVX-512F and VL.
             #[allow(unsafe_code)]
             unsafe {
                 compare_avx512(&s, &shear)

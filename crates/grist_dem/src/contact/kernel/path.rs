@@ -9,7 +9,7 @@ pub enum KernelPath {
     Scalar,
     /// Four pairs at a time in AVX2 registers (x86-64 only).
     Avx2,
-    /// Eight pairs at a time in AVX-512 registers (x86-64 with AVX-512F only).
+    /// Eight pairs at a time in AVX-512 registers (x86-64 with AVX-512F and VL only).
     Avx512,
 }
 
@@ -24,7 +24,10 @@ impl KernelPath {
             #[cfg(target_arch = "x86_64")]
             KernelPath::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
             #[cfg(target_arch = "x86_64")]
-            KernelPath::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            KernelPath::Avx512 => {
+                std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("avx512vl")
+            }
             #[cfg(not(target_arch = "x86_64"))]
             KernelPath::Avx2 | KernelPath::Avx512 => false,
         }
