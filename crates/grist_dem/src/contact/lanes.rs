@@ -50,13 +50,7 @@ pub(crate) trait Lanes: Copy {
     /// undefined).
     #[inline(always)]
     fn compress(bits: u32, src: &[u32], out: &mut [u32]) {
-        let mut n = 0;
-        for l in 0..Self::N {
-            if l < src.len() {
-                out[n] = src[l];
-            }
-            n += (bits >> l & 1) as usize;
-        }
+        compress_lanes(bits, src, out)
     }
     /// As [`Self::compress`] with `src[l] = start + l`.
     #[inline(always)]
@@ -82,12 +76,48 @@ pub(crate) trait Lanes: Copy {
     unsafe fn columns(rows: &[*const f64], three: bool) -> [Self; 4];
 }
 
+/// [`Lanes::compress`] one lane at a time, without branching on the bits.
+#[inline(always)]
+fn compress_lanes(bits: u32, src: &[u32], out: &mut [u32]) {
+    let mut n = 0;
+    for (l, &v) in src.iter().enumerate() {
+        out[n] = v;
+        n += (bits >> l & 1) as usize;
+    }
+}
+
 /// The AVX2 path: four lanes of `__m256d`.
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod avx2 {
     use std::arch::x86_64::*;
 
-    use super::Lanes;
+    use super::{Lanes, compress_lanes};
+
+    /// For each mask of four lanes, the byte shuffle that moves the set lanes' `u32`s, in
+    /// order, to the front.
+    static COMPRESS: [[u8; 16]; 16] = compress_table();
+
+    /// [`COMPRESS`], built at compile time.
+    const fn compress_table() -> [[u8; 16]; 16] {
+        let mut t = [[0x80u8; 16]; 16];
+        let mut bits = 0;
+        while bits < 16 {
+            let (mut lane, mut n) = (0, 0);
+            while lane < 4 {
+                if bits >> lane & 1 == 1 {
+                    let mut b = 0;
+                    while b < 4 {
+                        t[bits][4 * n + b] = (4 * lane + b) as u8;
+                        b += 1;
+                    }
+                    n += 1;
+                }
+                lane += 1;
+            }
+            bits += 1;
+        }
+        t
+    }
 
     /// Four `f64` lanes in an AVX register. Values of this type are only made inside
     /// functions compiled with AVX2, which are entered after `is_x86_feature_detected!`.
@@ -152,6 +182,32 @@ pub(crate) mod avx2 {
         #[inline(always)]
         fn bits(m: __m256d) -> u32 {
             unsafe { _mm256_movemask_pd(m) as u32 }
+        }
+        #[inline(always)]
+        fn compress(bits: u32, src: &[u32], out: &mut [u32]) {
+            assert!(out.len() >= 4 && bits < 16);
+            if src.len() < 4 {
+                return compress_lanes(bits, src, out);
+            }
+            // SAFETY: four values of `src` read and four of `out` written; SSSE3 is part of
+            // AVX2.
+            unsafe {
+                let v = _mm_loadu_si128(src.as_ptr().cast());
+                let c =
+                    _mm_shuffle_epi8(v, _mm_loadu_si128(COMPRESS[bits as usize].as_ptr().cast()));
+                _mm_storeu_si128(out.as_mut_ptr().cast(), c);
+            }
+        }
+        #[inline(always)]
+        fn compress_range(bits: u32, start: u32, out: &mut [u32]) {
+            assert!(out.len() >= 4 && bits < 16);
+            // SAFETY: four values of `out` written; SSSE3 is part of AVX2.
+            unsafe {
+                let v = _mm_add_epi32(_mm_set1_epi32(start as i32), _mm_setr_epi32(0, 1, 2, 3));
+                let c =
+                    _mm_shuffle_epi8(v, _mm_loadu_si128(COMPRESS[bits as usize].as_ptr().cast()));
+                _mm_storeu_si128(out.as_mut_ptr().cast(), c);
+            }
         }
         #[inline(always)]
         fn and(a: __m256d, b: __m256d) -> __m256d {

@@ -2,8 +2,10 @@
 //! pairs, each in three passes.
 //!
 //! 1. **Compact**: the overlap test of every listed pair of the block (the crossing pairs
-//!    left to phase 1), without branches: touching pairs go to one list, the others to a list
-//!    whose tangential histories are cleared.
+//!    left to phase 1) on `L::N` pairs at a time, without branches: touching pairs go to one
+//!    list, the others to a list whose tangential histories are cleared. The lists are written
+//!    by compressing the lanes (`Lanes::compress`: one instruction with AVX-512, a byte
+//!    shuffle from a table with AVX2).
 //! 2. **Evaluate**: the law on `L::N` touching pairs at a time (`lane_law`), its inputs
 //!    loaded from the particle records as rows and transposed into lanes; results go to
 //!    columns.

@@ -217,3 +217,36 @@ fn lanes_give_the_scalar_law_bits_on_random_pairs() {
         }
     }
 }
+
+/// `Lanes::compress` and `Lanes::compress_range` on `L` (the compaction's lists): every mask
+/// of every source length, against picking the set lanes one by one.
+fn compress_every_mask<L: Lanes>() {
+    let src: Vec<u32> = (0..L::N as u32).map(|l| 100 + 7 * l).collect();
+    for len in 1..=L::N {
+        for bits in 0..(1u32 << len) {
+            let set = |l: &usize| bits >> l & 1 == 1;
+            let want: Vec<u32> = (0..len).filter(set).map(|l| src[l]).collect();
+            let mut out = [0u32; 8];
+            L::compress(bits, &src[..len], &mut out);
+            assert_eq!(out[..want.len()], want, "{} lanes, {bits:b} of {len}", L::N);
+            let want: Vec<u32> = (0..len).filter(set).map(|l| 40 + l as u32).collect();
+            let mut out = [0u32; 8];
+            L::compress_range(bits, 40, &mut out);
+            assert_eq!(out[..want.len()], want, "range, {} lanes, {bits:b}", L::N);
+        }
+    }
+}
+
+#[test]
+fn compress_keeps_the_set_lanes_in_order() {
+    compress_every_mask::<Plain<4>>();
+    compress_every_mask::<Plain<8>>();
+    #[cfg(target_arch = "x86_64")]
+    if KernelPath::Avx2.supported() {
+        compress_every_mask::<crate::contact::lanes::avx2::F64x4>();
+    }
+    #[cfg(target_arch = "x86_64")]
+    if KernelPath::Avx512.supported() {
+        compress_every_mask::<crate::contact::lanes::avx512::F64x8>();
+    }
+}
