@@ -50,7 +50,7 @@ pub(crate) trait Lanes: Copy {
     /// undefined).
     #[inline(always)]
     fn compress(bits: u32, src: &[u32], out: &mut [u32]) {
-        compress_lanes(bits, src, out)
+        compress_lanes(bits, src, out);
     }
     /// As [`Self::compress`] with `src[l] = start + l`.
     #[inline(always)]
