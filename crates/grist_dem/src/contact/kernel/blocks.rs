@@ -300,8 +300,9 @@ fn prefetch_ahead(s: &Shared, shear: &[DVec3], k0: usize, n: usize, base: usize)
             }
         }
     }
-    // The histories are contiguous: every other one (24 bytes apart) meets each line.
-    for l in (0..n).step_by(2).chain([n - 1]) {
+    // Each pair's history. Asking for every other one, which meets each line as well, cost
+    // ~1 ns a particle-step more in the force phase (BENCHMARKS.md).
+    for l in 0..n {
         if let Some(h) = shear.get(ahead + l - base) {
             prefetch(h);
         }
