@@ -67,7 +67,10 @@ pub(crate) trait Lanes: Copy {
     /// Lanes true in both masks.
     fn and(a: Self::Mask, b: Self::Mask) -> Self::Mask;
     /// Whether any lane of the mask is true.
-    fn any(m: Self::Mask) -> bool;
+    #[inline(always)]
+    fn any(m: Self::Mask) -> bool {
+        Self::bits(m) != 0
+    }
     /// Lanes of `a` where `mask` is true, else of `b`.
     fn select(mask: Self::Mask, a: Self, b: Self) -> Self;
     /// From `rows[l]`, four consecutive values per lane: the transpose of `N` rows of four.
@@ -173,10 +176,6 @@ impl<const N: usize> Lanes for Plain<N> {
     #[inline(always)]
     fn and(a: [bool; N], b: [bool; N]) -> [bool; N] {
         std::array::from_fn(|l| a[l] && b[l])
-    }
-    #[inline(always)]
-    fn any(m: [bool; N]) -> bool {
-        m.contains(&true)
     }
     #[inline(always)]
     fn select(mask: [bool; N], a: Self, b: Self) -> Self {

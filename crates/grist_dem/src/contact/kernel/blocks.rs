@@ -243,13 +243,21 @@ impl SlotChunk<'_> {
     }
 }
 
+/// The start of `items[at[l]]` for each lane, as a row of `f64` (checked: each index is in
+/// `items`).
+#[inline(always)]
+fn rows_of<L: Lanes, T>(items: &[T], at: &[usize]) -> [*const f64; 8] {
+    let mut rows = [std::ptr::null::<f64>(); 8];
+    for l in 0..L::N {
+        rows[l] = (&items[at[l]] as *const T).cast::<f64>();
+    }
+    rows
+}
+
 /// The histories `shear[k[l]]` in lanes.
 #[inline(always)]
 pub(super) fn load_shear<L: Lanes>(shear: &[DVec3], k: &[usize]) -> V3<L> {
-    let mut rows = [std::ptr::null::<f64>(); 8];
-    for l in 0..L::N {
-        rows[l] = (&shear[k[l]] as *const DVec3).cast::<f64>();
-    }
+    let rows = rows_of::<L, _>(shear, k);
     // SAFETY: each row is a DVec3 of `shear`: three readable f64.
     let [x, y, z, _] = unsafe { L::columns(&rows[..L::N], true) };
     [x, y, z]
@@ -261,10 +269,7 @@ type Side<L> = (V3<L>, L, V3<L>, L, V3<L>);
 /// The records of `slots[l]`, as rows transposed into lanes.
 #[inline(always)]
 fn side<L: Lanes>(b: &[Body], slots: &[usize]) -> Side<L> {
-    let mut rows = [std::ptr::null::<f64>(); 8];
-    for l in 0..L::N {
-        rows[l] = (&b[slots[l]] as *const Body).cast::<f64>();
-    }
+    let rows = rows_of::<L, _>(b, slots);
     let at =
         |rows: &[*const f64; 8], n: usize| -> [*const f64; 8] { rows.map(|p| p.wrapping_add(n)) };
     // SAFETY: `Body` is `repr(C)`: x, r, v, m, w are 11 consecutive f64 from its start, so
@@ -284,21 +289,12 @@ fn side<L: Lanes>(b: &[Body], slots: &[usize]) -> Side<L> {
 /// these took the step at 3·10⁶ beads from ~1.45x to ~1.28x the 3·10⁴ bed's.
 #[inline(always)]
 fn prefetch_ahead(s: &Shared, shear: &[DVec3], k0: usize, n: usize, base: usize) {
-    // One bounds check for the whole vector where it can; lane by lane near the end.
+    // A whole vector behind one bounds check, its length known (one loop of unknown length
+    // measured 1-2 ns a particle-step slower on the settled bed); lane by lane near the end.
     let ahead = k0 + AHEAD;
     match s.nbr.get(ahead..ahead + n) {
-        Some(partners) => {
-            for &j in partners {
-                prefetch(&s.b[j as usize].x);
-                prefetch(&s.b[j as usize].w);
-            }
-        }
-        None => {
-            for &j in s.nbr.get(ahead..).unwrap_or_default() {
-                prefetch(&s.b[j as usize].x);
-                prefetch(&s.b[j as usize].w);
-            }
-        }
+        Some(partners) => prefetch_records(s.b, partners),
+        None => prefetch_records(s.b, s.nbr.get(ahead..).unwrap_or_default()),
     }
     // Each pair's history. Asking for every other one, which meets each line as well, cost
     // ~1 ns a particle-step more in the force phase (BENCHMARKS.md).
@@ -309,13 +305,19 @@ fn prefetch_ahead(s: &Shared, shear: &[DVec3], k0: usize, n: usize, base: usize)
     }
 }
 
+/// Both ends of each record `b[j]` of `partners`.
+#[inline(always)]
+fn prefetch_records(b: &[Body], partners: &[u32]) {
+    for &j in partners {
+        prefetch(&b[j as usize].x);
+        prefetch(&b[j as usize].w);
+    }
+}
+
 /// Position and radius of `slots[l]`, as rows transposed into lanes.
 #[inline(always)]
 fn position<L: Lanes>(b: &[Body], slots: &[usize]) -> (V3<L>, L) {
-    let mut rows = [std::ptr::null::<f64>(); 8];
-    for l in 0..L::N {
-        rows[l] = (&b[slots[l]] as *const Body).cast::<f64>();
-    }
+    let rows = rows_of::<L, _>(b, slots);
     // SAFETY: `Body` is `repr(C)` and starts with x and r, four consecutive f64.
     let [x, y, z, r] = unsafe { L::columns(&rows[..L::N], false) };
     ([x, y, z], r)

@@ -123,10 +123,6 @@ impl Lanes for F64x4 {
         unsafe { _mm256_and_pd(a, b) }
     }
     #[inline(always)]
-    fn any(m: __m256d) -> bool {
-        unsafe { _mm256_movemask_pd(m) != 0 }
-    }
-    #[inline(always)]
     fn select(mask: __m256d, a: Self, b: Self) -> Self {
         Self(unsafe { _mm256_blendv_pd(b.0, a.0, mask) })
     }

@@ -129,10 +129,6 @@ impl Lanes for F64x8 {
         a & b
     }
     #[inline(always)]
-    fn any(m: __mmask8) -> bool {
-        m != 0
-    }
-    #[inline(always)]
     fn select(mask: __mmask8, a: Self, b: Self) -> Self {
         // `blend(k, x, y)` takes `y` where `k` is set.
         Self(unsafe { _mm512_mask_blend_pd(mask, b.0, a.0) })
