@@ -87,9 +87,15 @@ fn add6(acc: &mut Sym6, t: Sym6) {
 }
 
 impl ChunkPlan {
-    /// Splits the slots of the list `first`, `nbr` of build `build` for `threads`; nothing
-    /// when already made.
-    fn make(&mut self, (first, nbr): (&[u32], &[u32]), threads: Threads, build: u64) {
+    /// Splits the slots of the list `first`, `nbr` of build `build` for `threads`, and
+    /// writes the first slot of every listed pair into `owner`; nothing when already made.
+    fn make(
+        &mut self,
+        (first, nbr): (&[u32], &[u32]),
+        owner: &mut Vec<u32>,
+        threads: Threads,
+        build: u64,
+    ) {
         if self.made_for == Some((threads.0, build)) {
             return;
         }
@@ -129,6 +135,11 @@ impl ChunkPlan {
         self.cross_out.clear();
         self.cross_out
             .resize(self.cross_k.len(), PairResult::default());
+        owner.clear();
+        for i in 0..n {
+            let count = (first[i + 1] - first[i]) as usize;
+            owner.extend(std::iter::repeat_n(i as u32, count));
+        }
         self.made_for = Some((threads.0, build));
     }
 }
@@ -138,6 +149,8 @@ struct Shared<'a> {
     b: &'a [Body],
     first: &'a [u32],
     nbr: &'a [u32],
+    /// The first slot of each listed pair.
+    owner: &'a [u32],
     image: MinimumImage,
     materials: &'a Materials,
     walls: &'a [Wall],
@@ -238,11 +251,12 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
         return;
     }
     let list = (&state.first[..], &state.nbr[..]);
-    (state.plan).make(list, threads, state.builds);
+    (state.plan).make(list, &mut state.owner, threads, state.builds);
     let shared = Shared {
         b: &state.bodies,
         first: &state.first,
         nbr: &state.nbr,
+        owner: &state.owner,
         image: domain.image(),
         materials,
         walls,

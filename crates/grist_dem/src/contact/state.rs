@@ -59,6 +59,10 @@ pub struct ContactState {
     /// How the slots are split into parallel chunks.
     #[serde(skip)]
     pub(crate) plan: super::kernel::ChunkPlan,
+    /// The first slot of every listed pair (for loops over pairs rather than slots), made
+    /// with the plan.
+    #[serde(skip)]
+    pub(crate) owner: Vec<u32>,
     /// Tangential history per (slot, wall), row-major with `n_walls` columns, m.
     pub(crate) wall_shear: Vec<DVec3>,
     pub(crate) n_walls: usize,

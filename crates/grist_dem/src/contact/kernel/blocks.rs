@@ -32,10 +32,8 @@ use crate::prefetch::prefetch;
 const BLOCK: usize = 128;
 /// Result columns: `f_i`, `t_i`, `t_j`, normal (three each), overlap.
 const COLUMNS: usize = 13;
-/// Room past the last pair for a whole vector of the widest path, and for a whole [`ROW`].
-const PAD: usize = 16;
-/// The first slots written at once per slot (`Scratch::own`): more than most slots list.
-const ROW: usize = 16;
+/// Room past the last pair for a whole vector of the widest path.
+const PAD: usize = 8;
 /// How many listed pairs ahead the compaction prefetches a partner's record and a history: a
 /// block, so that a line asked for has the rest of this block's compaction and its law and
 /// sums to arrive in. 24 (a fetch only as far ahead as the compaction itself) left the step at
@@ -53,9 +51,6 @@ pub(crate) struct Scratch {
     touching: usize,
     /// Pair indices of the listed pairs that do not touch.
     apart: Vec<u32>,
-    /// The first slot of each of the block's listed pairs, from the neighbour list's offsets
-    /// (a stored array of them would be read from memory every step: 4 bytes a pair).
-    owner: Vec<u32>,
     /// Whether the block holds crossing pairs (then the results are merged by pair index).
     crossing: bool,
     /// `COLUMNS` columns of `cap` results.
@@ -69,41 +64,11 @@ impl Scratch {
         let cap = pairs.max(BLOCK) + PAD;
         if cap > self.cap {
             self.cap = cap;
-            for v in [
-                &mut self.k,
-                &mut self.i,
-                &mut self.j,
-                &mut self.apart,
-                &mut self.owner,
-            ] {
+            for v in [&mut self.k, &mut self.i, &mut self.j, &mut self.apart] {
                 v.resize(cap, 0);
             }
             self.cols.resize(COLUMNS * cap, 0.0);
         }
-    }
-
-    /// Writes the first slot of each listed pair of `slots` into `owner`, from pair `base` on:
-    /// a whole [`ROW`] per slot, which the next slot's row overwrites from its start (a loop
-    /// of the row's own length mispredicts its end at nearly every slot), then the rest of
-    /// the rare longer row.
-    #[inline(always)]
-    fn own(&mut self, first: &[u32], slots: Range<usize>, base: usize) {
-        for i in slots {
-            let (a, b) = (first[i] as usize - base, first[i + 1] as usize - base);
-            self.owner[a..a + ROW].copy_from_slice(&[i as u32; ROW]);
-            if b - a > ROW {
-                self.owner[a + ROW..b].fill(i as u32);
-            }
-        }
-    }
-
-    /// The first slot of each listed pair of `slots`, as the compaction reads them.
-    #[cfg(test)]
-    pub(super) fn owners(&mut self, first: &[u32], slots: Range<usize>) -> Vec<u32> {
-        let pairs = first[slots.start] as usize..first[slots.end] as usize;
-        self.reserve(pairs.len());
-        self.own(first, slots, pairs.start);
-        self.owner[..pairs.len()].to_vec()
     }
 
     /// Pass 1 over `slots`, `L::N` listed pairs at a time: sorts the listed pairs that are
@@ -121,8 +86,7 @@ impl Scratch {
     ) {
         let pairs = s.first[slots.start] as usize..s.first[slots.end] as usize;
         self.reserve(pairs.len());
-        self.own(s.first, slots, pairs.start);
-        let (owner, nbr) = (&self.owner[..pairs.len()], &s.nbr[pairs.clone()]);
+        let (owner, nbr) = (&s.owner[pairs.clone()], &s.nbr[pairs.clone()]);
         let (mut touching, mut apart, mut c) = (0, 0, 0);
         let mut g = 0;
         while g < owner.len() {

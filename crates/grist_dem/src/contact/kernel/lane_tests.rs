@@ -72,6 +72,7 @@ fn shared<'a>(b: &'a [Body], domain: &Domain, m: &'a Materials, model: ContactMo
         b,
         first: &[],
         nbr: &[],
+        owner: &[],
         image: domain.image(),
         materials: m,
         walls: &[],
@@ -247,26 +248,5 @@ fn compress_keeps_the_set_lanes_in_order() {
     #[cfg(target_arch = "x86_64")]
     if KernelPath::Avx512.supported() {
         compress_every_mask::<crate::contact::lanes::avx512::F64x8>();
-    }
-}
-
-/// The compaction's first slots of a block's pairs, written a whole row per slot, against the
-/// neighbour list's offsets: rows of 0 to 40 pairs (past the 16 written at once), blocks
-/// starting anywhere in the list.
-#[test]
-fn owners_follow_the_offsets() {
-    let mut rng = CounterRng::new(7, 0, 0, RngStream::User);
-    let mut first = vec![0u32];
-    for _ in 0..400 {
-        let count = (rng.uniform() * 41.0) as u32;
-        first.push(first.last().unwrap() + count);
-    }
-    let mut scratch = Scratch::default();
-    for (a, b) in [(0, 400), (3, 9), (17, 18), (100, 250), (399, 400)] {
-        let got = scratch.owners(&first, a..b);
-        let want: Vec<u32> = (a..b)
-            .flat_map(|i| std::iter::repeat_n(i as u32, (first[i + 1] - first[i]) as usize))
-            .collect();
-        assert_eq!(got, want, "slots {a}..{b}");
     }
 }
