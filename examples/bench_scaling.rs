@@ -17,10 +17,11 @@
 //! it with `FromFile` (reading and parsing the file, the spawns and the first neighbour build).
 //! `--save-bed DIR` writes each bed, once set up, to `DIR/area-AREA/bed.csv`, for
 //! `bench_interleaved --beds DIR` to step again without packing it anew (the packing of 3·10⁶ beads
-//! takes minutes). Areas 1, 10 and 100 are beds of about 3·10⁴, 3·10⁵ and 3·10⁶ beads. Each bed
-//! runs in a process of its own (this example started again with `--bed-only`): a bed built after
-//! another in one process would reuse the memory the other freed and skip the page faults a fresh
-//! run pays, which flatters the small beds' set-up.
+//! takes minutes), and to `DIR/area-AREA/bed.data` for LIGGGHTS to step the same beads
+//! (`peers/liggghts/in.bed`). Areas 1, 10 and 100 are beds of about 3·10⁴, 3·10⁵ and 3·10⁶
+//! beads. Each bed runs in a process of its own (this example started again with
+//! `--bed-only`): a bed built after another in one process would reuse the memory the other
+//! freed and skip the page faults a fresh run pays, which flatters the small beds' set-up.
 
 use std::time::Instant;
 
@@ -30,6 +31,8 @@ use grist::dem::ContactConfig;
 mod args;
 #[path = "common/bench_bed.rs"]
 mod bench_bed;
+#[path = "common/liggghts_data.rs"]
+mod liggghts_data;
 
 /// The resident set of this process, bytes (`VmRSS` of `/proc/self/status`), if known.
 fn resident_bytes() -> Option<f64> {
@@ -105,6 +108,8 @@ fn bed_row(
         let dir = std::path::Path::new(&dir).join(format!("area-{area}"));
         std::fs::create_dir_all(&dir)?;
         std::fs::write(dir.join("bed.csv"), csv)?;
+        let data = liggghts_data::liggghts_data(sim.world_mut());
+        std::fs::write(dir.join("bed.data"), data)?;
     }
     if from_file && load.is_none() {
         let dir = bench_bed::write_bed_file(&grist::io::particles_csv::particles_csv(
