@@ -294,6 +294,7 @@ pub(crate) fn gather<'a>(
     let image = domain.image();
     let mut moved = false;
     state.visit.resize(n, 0);
+    let (mut jumps, mut last) = (0, u32::MAX);
     for (k, (slot, x, v, w)) in particles.into_iter().enumerate() {
         let s = slot.0 as usize;
         if s >= n || k >= n {
@@ -308,12 +309,15 @@ pub(crate) fn gather<'a>(
             prefetch(x0);
         }
         state.visit[k] = slot.0;
+        jumps += (slot.0 != last.wrapping_add(1)) as usize;
+        last = slot.0;
         let b = &mut state.bodies[s];
         b.x = x.0;
         b.v = v.0;
         b.w = w.0;
         moved |= image.apply(x.0 - state.x_build[s]).length_squared() > half_skin_sq;
     }
+    state.visit_out_of_order = jumps as f64 > sort::DRIFT * n as f64;
     moved
 }
 
@@ -323,7 +327,13 @@ pub(crate) fn gather<'a>(
 pub struct VirialRequests(pub Vec<u64>);
 
 /// Computes contact forces and torques and adds them to the particles' `Force` and `Torque`
-/// (and the contact virials, on the steps [`VirialRequests`] asks for).
+/// (and the contact virials, on the steps [`VirialRequests`] asks for). The serial scatter to
+/// the entities prefetches the slots' forces 16 entities ahead only when the last gather
+/// found the entities further from slot order than a sort allows (a quarter of them after
+/// another than their slot predecessor, as in [`sort`]). Nearer, the plain loop measured faster: by 0.3-0.7 ns a particle-step
+/// on beds of 3·10⁴ and 3·10⁶ beads in slot order, and by 2.5 ns on the settle run at every
+/// drift (BENCHMARKS.md, session 31; a bed larger than the caches and out of order was not
+/// measured, so there it still prefetches).
 #[allow(clippy::too_many_arguments)]
 pub fn compute_contacts(
     mut state: ResMut<ContactState>,
@@ -360,7 +370,9 @@ pub fn compute_contacts(
             t.0 += *dt;
         }
     };
-    if !threads.parallel_pass(state.len()) {
+    if !threads.parallel_pass(state.len()) && !state.visit_out_of_order {
+        particles.iter_mut().for_each(apply);
+    } else if !threads.parallel_pass(state.len()) {
         for (k, item) in particles.iter_mut().enumerate() {
             if let Some(&a) = state.visit.get(k + AHEAD)
                 && let (Some(f), Some(t)) = (state.f.get(a as usize), state.t.get(a as usize))

@@ -36,7 +36,7 @@ pub(crate) struct StorageOrder {
 
 /// A sort is worth its cost when more than this fraction of the particles are stored after a
 /// particle other than their slot predecessor (a random order: all of them).
-const DRIFT: f64 = 0.25;
+pub(crate) const DRIFT: f64 = 0.25;
 
 /// After a neighbour build, when [`ContactConfig::sort_every`] steps have passed since the
 /// order was last looked at, and the entity order has drifted from the slot order by more than

@@ -97,6 +97,10 @@ pub struct ContactState {
     /// addresses the next gather and scatter prefetch ahead (a stale order costs only time).
     #[serde(skip)]
     pub(crate) visit: Vec<u32>,
+    /// Whether the last gather met more than [`super::sort::DRIFT`] of the entities after one
+    /// that is not their slot predecessor (the scatter then prefetches ahead).
+    #[serde(skip)]
+    pub(crate) visit_out_of_order: bool,
 }
 
 impl ContactState {
