@@ -327,13 +327,15 @@ pub(crate) fn gather<'a>(
 pub struct VirialRequests(pub Vec<u64>);
 
 /// Computes contact forces and torques and adds them to the particles' `Force` and `Torque`
-/// (and the contact virials, on the steps [`VirialRequests`] asks for). The serial scatter to
-/// the entities prefetches the slots' forces 16 entities ahead only when the last gather
-/// found the entities further from slot order than a sort allows (a quarter of them after
-/// another than their slot predecessor, as in [`sort`]). Nearer, the plain loop measured faster: by 0.3-0.7 ns a particle-step
-/// on beds of 3·10⁴ and 3·10⁶ beads in slot order, and by 2.5 ns on the settle run at every
-/// drift (BENCHMARKS.md, session 31; a bed larger than the caches and out of order was not
-/// measured, so there it still prefetches).
+/// (and the contact virials, on the steps [`VirialRequests`] asks for).
+///
+/// The serial scatter to the entities prefetches the slots' forces 16 entities ahead only
+/// when the last gather found the entities further from slot order than a sort allows (a
+/// quarter of them after another than their slot predecessor, as in [`sort`]). Nearer, the
+/// plain loop measured faster: by 0.3-0.7 ns a particle-step on beds of 3·10⁴ and 3·10⁶
+/// beads in slot order, and by 2.5 ns on the settle run at every drift (BENCHMARKS.md,
+/// session 31). A bed larger than the caches and out of order was not measured, so there it
+/// still prefetches.
 #[allow(clippy::too_many_arguments)]
 pub fn compute_contacts(
     mut state: ResMut<ContactState>,
