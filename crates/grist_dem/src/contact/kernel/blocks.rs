@@ -323,10 +323,11 @@ fn position<L: Lanes>(b: &[Body], slots: &[usize]) -> (V3<L>, L) {
     ([x, y, z], r)
 }
 
-/// The separations `d` in the minimum image, per lane as `MinimumImage::apply`:
+/// The separations `xi − xj` in the minimum image, per lane as `MinimumImage::apply`:
 /// `if d > half { d -= L } else if d < -half { d += L }`.
 #[inline(always)]
-fn minimum_image<L: Lanes>(s: &Shared, mut d: V3<L>) -> V3<L> {
+fn separation<L: Lanes>(s: &Shared, xi: V3<L>, xj: V3<L>) -> V3<L> {
+    let mut d = [xi[0].sub(xj[0]), xi[1].sub(xj[1]), xi[2].sub(xj[2])];
     for (a, half, length) in s.image.periodic_axes() {
         let (h, len) = (L::splat(half), L::splat(length));
         let below = L::select(h.neg().gt(d[a]), d[a].add(len), d[a]);
@@ -341,7 +342,7 @@ fn minimum_image<L: Lanes>(s: &Shared, mut d: V3<L>) -> V3<L> {
 fn separated<L: Lanes>(s: &Shared, i: &[usize], j: &[usize]) -> L::Mask {
     let (xi, ri) = position::<L>(s.b, i);
     let (xj, rj) = position::<L>(s.b, j);
-    let d = minimum_image(s, [xi[0].sub(xj[0]), xi[1].sub(xj[1]), xi[2].sub(xj[2])]);
+    let d = separation(s, xi, xj);
     let rsum = ri.add(rj);
     lane_law::dot(d, d).ge(rsum.mul(rsum))
 }
@@ -352,7 +353,7 @@ fn separated<L: Lanes>(s: &Shared, i: &[usize], j: &[usize]) -> L::Mask {
 pub(super) fn gather<L: Lanes>(s: &Shared, i: &[usize], j: &[usize]) -> PairLanes<L> {
     let (xi, ri, vi, mi, wi) = side::<L>(s.b, i);
     let (xj, rj, vj, mj, wj) = side::<L>(s.b, j);
-    let d = minimum_image(s, [xi[0].sub(xj[0]), xi[1].sub(xj[1]), xi[2].sub(xj[2])]);
+    let d = separation(s, xi, xj);
     PairLanes {
         d,
         ri,

@@ -30,6 +30,36 @@ const fn compress_table() -> [[u8; 16]; 16] {
     t
 }
 
+/// The `u32`s of `v` whose lanes are set in `bits` (`< 16`), in order, written to the start
+/// of `out` (four values written).
+///
+/// # Safety
+/// `out` has room for four; the CPU has SSSE3.
+#[inline(always)]
+unsafe fn compress_into(v: __m128i, bits: u32, out: &mut [u32]) {
+    // SAFETY: the caller's contract.
+    unsafe {
+        let c = _mm_shuffle_epi8(v, _mm_loadu_si128(COMPRESS[bits as usize].as_ptr().cast()));
+        _mm_storeu_si128(out.as_mut_ptr().cast(), c);
+    }
+}
+
+/// Four values from `p` (the fourth lane zero when `three`, and then not read).
+///
+/// # Safety
+/// `p` points at four readable `f64` (three when `three`); the CPU has AVX.
+#[inline(always)]
+pub(super) unsafe fn row(p: *const f64, three: bool) -> __m256d {
+    // SAFETY: the caller's contract; a masked load reads only the lanes it keeps.
+    unsafe {
+        if three {
+            _mm256_maskload_pd(p, _mm256_set_epi64x(0, -1, -1, -1))
+        } else {
+            _mm256_loadu_pd(p)
+        }
+    }
+}
+
 /// Four `f64` lanes in an AVX register. Values of this type are only made inside
 /// functions compiled with AVX2, which are entered after `is_x86_feature_detected!`.
 #[derive(Clone, Copy)]
@@ -102,11 +132,7 @@ impl Lanes for F64x4 {
         }
         // SAFETY: four values of `src` read and four of `out` written; SSSE3 is part of
         // AVX2.
-        unsafe {
-            let v = _mm_loadu_si128(src.as_ptr().cast());
-            let c = _mm_shuffle_epi8(v, _mm_loadu_si128(COMPRESS[bits as usize].as_ptr().cast()));
-            _mm_storeu_si128(out.as_mut_ptr().cast(), c);
-        }
+        unsafe { compress_into(_mm_loadu_si128(src.as_ptr().cast()), bits, out) }
     }
     #[inline(always)]
     fn compress_range(bits: u32, start: u32, out: &mut [u32]) {
@@ -114,8 +140,7 @@ impl Lanes for F64x4 {
         // SAFETY: four values of `out` written; SSSE3 is part of AVX2.
         unsafe {
             let v = _mm_add_epi32(_mm_set1_epi32(start as i32), _mm_setr_epi32(0, 1, 2, 3));
-            let c = _mm_shuffle_epi8(v, _mm_loadu_si128(COMPRESS[bits as usize].as_ptr().cast()));
-            _mm_storeu_si128(out.as_mut_ptr().cast(), c);
+            compress_into(v, bits, out);
         }
     }
     #[inline(always)]
@@ -131,14 +156,8 @@ impl Lanes for F64x4 {
         debug_assert_eq!(rows.len(), 4);
         // SAFETY: the caller's contract; a masked load reads only the first three.
         unsafe {
-            let load = |p: *const f64| {
-                if three {
-                    _mm256_maskload_pd(p, _mm256_set_epi64x(0, -1, -1, -1))
-                } else {
-                    _mm256_loadu_pd(p)
-                }
-            };
-            let (r0, r1, r2, r3) = (load(rows[0]), load(rows[1]), load(rows[2]), load(rows[3]));
+            let (r0, r1) = (row(rows[0], three), row(rows[1], three));
+            let (r2, r3) = (row(rows[2], three), row(rows[3], three));
             // [a0 b0 a2 b2], [a1 b1 a3 b3], ...: pairs of rows interleaved, then halves swapped.
             let t0 = _mm256_unpacklo_pd(r0, r1);
             let t1 = _mm256_unpackhi_pd(r0, r1);

@@ -3,6 +3,7 @@
 use std::arch::x86_64::*;
 
 use super::Lanes;
+use super::avx2::row;
 
 /// Eight `f64` lanes in an AVX-512 register. Values of this type are only made inside
 /// functions compiled with AVX-512F and VL, which are entered after
@@ -10,19 +11,17 @@ use super::Lanes;
 #[derive(Clone, Copy)]
 pub(crate) struct F64x8(__m512d);
 
-/// Four values from `p` (the fourth lane zero when `three`, and then not read).
+/// The `u32`s of `v` whose lanes are set in `bits`, in order, written to the start of `out`
+/// (eight values written).
 ///
 /// # Safety
-/// `p` points at four readable `f64` (three when `three`); the CPU has AVX.
+/// `out` has room for eight; the CPU has AVX-512F and VL.
 #[inline(always)]
-unsafe fn row(p: *const f64, three: bool) -> __m256d {
-    // SAFETY: the caller's contract; a masked load reads only the lanes it keeps.
+unsafe fn compress_into(v: __m256i, bits: u32, out: &mut [u32]) {
+    // SAFETY: the caller's contract.
     unsafe {
-        if three {
-            _mm256_maskload_pd(p, _mm256_set_epi64x(0, -1, -1, -1))
-        } else {
-            _mm256_loadu_pd(p)
-        }
+        let c = _mm256_maskz_compress_epi32(bits as __mmask8, v);
+        _mm256_storeu_si256(out.as_mut_ptr().cast(), c);
     }
 }
 
@@ -107,8 +106,7 @@ impl Lanes for F64x8 {
         // store writes 8 values of `out`. The instructions are AVX-512F and VL.
         unsafe {
             let v = _mm256_maskz_loadu_epi32(bits as __mmask8, src.as_ptr().cast());
-            let c = _mm256_maskz_compress_epi32(bits as __mmask8, v);
-            _mm256_storeu_si256(out.as_mut_ptr().cast(), c);
+            compress_into(v, bits, out);
         }
     }
     #[inline(always)]
@@ -120,8 +118,7 @@ impl Lanes for F64x8 {
                 _mm256_set1_epi32(start as i32),
                 _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
             );
-            let c = _mm256_maskz_compress_epi32(bits as __mmask8, v);
-            _mm256_storeu_si256(out.as_mut_ptr().cast(), c);
+            compress_into(v, bits, out);
         }
     }
     #[inline(always)]
