@@ -372,9 +372,14 @@ pub fn compute_contacts(
             t.0 += *dt;
         }
     };
-    if !threads.parallel_pass(state.len()) && !state.visit_out_of_order {
+    if threads.parallel_pass(state.len()) {
+        particles
+            .par_iter_mut()
+            .batching_strategy(one_batch_per_thread())
+            .for_each(apply);
+    } else if !state.visit_out_of_order {
         particles.iter_mut().for_each(apply);
-    } else if !threads.parallel_pass(state.len()) {
+    } else {
         for (k, item) in particles.iter_mut().enumerate() {
             if let Some(&a) = state.visit.get(k + AHEAD)
                 && let (Some(f), Some(t)) = (state.f.get(a as usize), state.t.get(a as usize))
@@ -384,11 +389,6 @@ pub fn compute_contacts(
             }
             apply(item);
         }
-    } else {
-        particles
-            .par_iter_mut()
-            .batching_strategy(one_batch_per_thread())
-            .for_each(apply);
     }
 }
 
