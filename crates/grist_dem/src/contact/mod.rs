@@ -1,6 +1,7 @@
 //! Particle-particle and particle-wall contacts: linked-cell neighbour lists with a skin and the
 //! Hertz-Mindlin or Hooke contact law with tangential history.
 
+mod bodies;
 #[cfg(test)]
 mod bricks_tests;
 pub(crate) mod kernel;
@@ -301,20 +302,20 @@ pub(crate) fn gather<'a>(
             return true;
         }
         if let Some(&a) = state.visit.get(k + AHEAD)
-            && let (Some(b), Some(x0)) =
-                (state.bodies.get(a as usize), state.x_build.get(a as usize))
+            && let (Some(p), Some(m), Some(x0)) = (
+                state.bodies.place.get(a as usize),
+                state.bodies.motion.get(a as usize),
+                state.x_build.get(a as usize),
+            )
         {
-            prefetch(&b.x);
-            prefetch(&b.w);
+            prefetch(p);
+            prefetch(m);
             prefetch(x0);
         }
         state.visit[k] = slot.0;
         jumps += (slot.0 != last.wrapping_add(1)) as usize;
         last = slot.0;
-        let b = &mut state.bodies[s];
-        b.x = x.0;
-        b.v = v.0;
-        b.w = w.0;
+        state.bodies.set_kinematics(s, x.0, v.0, w.0);
         moved |= image.apply(x.0 - state.x_build[s]).length_squared() > half_skin_sq;
     }
     state.visit_out_of_order = jumps as f64 > sort::DRIFT * n as f64;
@@ -402,9 +403,9 @@ pub fn pairs_in_contact(world: &World) -> Vec<(u64, u64)> {
     let mut out: Vec<(u64, u64)> = state
         .pairs()
         .filter(|&(i, j, _)| {
-            let rs = state.bodies[i].r + state.bodies[j].r;
+            let rs = state.bodies.get(i).r + state.bodies.get(j).r;
             domain
-                .minimum_image(state.bodies[i].x - state.bodies[j].x)
+                .minimum_image(state.bodies.get(i).x - state.bodies.get(j).x)
                 .length_squared()
                 < rs * rs
         })
@@ -428,15 +429,15 @@ pub fn contact_elastic_energy(world: &World) -> f64 {
     let walls = world.resource::<Walls>();
     let mut e = 0.0;
     for (i, j, k) in state.pairs() {
-        let rs = state.bodies[i].r + state.bodies[j].r;
+        let rs = state.bodies.get(i).r + state.bodies.get(j).r;
         let dist = domain
-            .minimum_image(state.bodies[i].x - state.bodies[j].x)
+            .minimum_image(state.bodies.get(i).x - state.bodies.get(j).x)
             .length();
         if dist < rs {
-            let c = materials.pair(state.bodies[i].mat, state.bodies[j].mat);
-            let r_star = state.bodies[i].r * state.bodies[j].r / rs;
-            let m_star =
-                state.bodies[i].m * state.bodies[j].m / (state.bodies[i].m + state.bodies[j].m);
+            let c = materials.pair(state.bodies.get(i).mat, state.bodies.get(j).mat);
+            let r_star = state.bodies.get(i).r * state.bodies.get(j).r / rs;
+            let m_star = state.bodies.get(i).m * state.bodies.get(j).m
+                / (state.bodies.get(i).m + state.bodies.get(j).m);
             e += config
                 .model
                 .elastic_energy(c, rs - dist, r_star, m_star, state.shear[k]);

@@ -4,6 +4,7 @@
 use glam::DVec3;
 use grist_core::{Domain, MinimumImage, SimError, Threads};
 
+use super::bodies::Place;
 use super::state::{Body, ContactState};
 use crate::grid::CellGrid;
 
@@ -172,7 +173,7 @@ pub(crate) fn rebuild_with_ghosts(
     }
     let search = Search {
         ghost: &state.ghost,
-        b: &state.bodies,
+        b: &state.bodies.place,
         coords: &bins.coords,
         order: &bins.order,
         old_slot: &old_slot,
@@ -192,7 +193,7 @@ pub(crate) fn rebuild_with_ghosts(
     state.t.clear();
     state.t.resize(n, DVec3::ZERO);
     state.x_build.clear();
-    state.x_build.extend(state.bodies.iter().map(|b| b.x));
+    state.x_build.extend(state.bodies.place.iter().map(|p| p.x));
     state.grid = Some(bins.grid);
     state.builds += 1;
     Ok(slot_of_row)
@@ -332,7 +333,7 @@ fn fill_slots(
 struct Search<'a> {
     /// Whether each slot is a ghost (empty: none is).
     ghost: &'a [bool],
-    b: &'a [Body],
+    b: &'a [Place],
     coords: &'a [[i64; 3]],
     order: &'a [u32],
     old_slot: &'a [u32],

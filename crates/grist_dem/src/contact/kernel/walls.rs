@@ -31,7 +31,12 @@ impl Shared<'_> {
             .unwrap_or(0);
         let may = self.reach.of(i, self.reach_holds) & every;
         if may != 0 {
-            self.walls_in_reach::<VIRIAL>(i, may, f, t, vir, shear, loads);
+            // The sums go out of line as copies: handing over `f`, `t` and `vir` themselves
+            // kept every slot's sums in memory, where their reload from stores of other
+            // widths stalled (~16 % of the pair pass on a bed of 3·10⁴ falling beads).
+            let (mut wf, mut wt, mut wv) = (*f, *t, *vir);
+            self.walls_in_reach::<VIRIAL>(i, may, &mut wf, &mut wt, &mut wv, shear, loads);
+            (*f, *t, *vir) = (wf, wt, wv);
         }
         // Else no wall in reach until the next build (so no mesh, whose bit is always set,
         // and no load to clear): nothing to add, and every history is already zero.
@@ -50,7 +55,7 @@ impl Shared<'_> {
         shear: &mut [DVec3],
         loads: &mut [[DVec3; 2]],
     ) {
-        let Body { x, v, w, r, m, mat } = self.b[i];
+        let Body { x, v, w, r, m, mat } = self.b.get(i);
         let mut rest = shear;
         loads.fill([DVec3::ZERO; 2]);
         let mut mesh = 0;
