@@ -3,9 +3,10 @@
 //! of a touching pair only).
 //!
 //! One record of both (96 bytes) made the pair pass stream every partner's velocities through
-//! the caches whether it touched or not. Apart, the test reads 32 bytes of each: on a bed of
-//! 3·10⁶ falling beads (no contact) the split took the pair pass from 1.50-1.73× to
-//! 1.35-1.45× its cost at 3·10⁴ (BENCHMARKS.md, session 32).
+//! the caches whether it touched or not; apart, the test reads 32 bytes of each. On falling
+//! beds (no contact) the force phase went from 16.5-23.3 to 13.9-14.1 ns a particle-step at
+//! 3·10⁴ beads and from 22.0-30.0 to 18.6-21.2 at 3·10⁶. On the settled bed (most pairs
+//! touching) the two builds were within the noise (BENCHMARKS.md, session 32).
 
 use glam::DVec3;
 
