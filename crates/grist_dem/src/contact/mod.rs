@@ -403,11 +403,9 @@ pub fn pairs_in_contact(world: &World) -> Vec<(u64, u64)> {
     let mut out: Vec<(u64, u64)> = state
         .pairs()
         .filter(|&(i, j, _)| {
-            let rs = state.bodies.get(i).r + state.bodies.get(j).r;
-            domain
-                .minimum_image(state.bodies.get(i).x - state.bodies.get(j).x)
-                .length_squared()
-                < rs * rs
+            let (pi, pj) = (&state.bodies.place[i], &state.bodies.place[j]);
+            let rs = pi.r + pj.r;
+            domain.minimum_image(pi.x - pj.x).length_squared() < rs * rs
         })
         .map(|(i, j, _)| state.id_pair(i, j))
         .collect();
@@ -429,15 +427,13 @@ pub fn contact_elastic_energy(world: &World) -> f64 {
     let walls = world.resource::<Walls>();
     let mut e = 0.0;
     for (i, j, k) in state.pairs() {
-        let rs = state.bodies.get(i).r + state.bodies.get(j).r;
-        let dist = domain
-            .minimum_image(state.bodies.get(i).x - state.bodies.get(j).x)
-            .length();
+        let (bi, bj) = (state.bodies.get(i), state.bodies.get(j));
+        let rs = bi.r + bj.r;
+        let dist = domain.minimum_image(bi.x - bj.x).length();
         if dist < rs {
-            let c = materials.pair(state.bodies.get(i).mat, state.bodies.get(j).mat);
-            let r_star = state.bodies.get(i).r * state.bodies.get(j).r / rs;
-            let m_star = state.bodies.get(i).m * state.bodies.get(j).m
-                / (state.bodies.get(i).m + state.bodies.get(j).m);
+            let c = materials.pair(bi.mat, bj.mat);
+            let r_star = bi.r * bj.r / rs;
+            let m_star = bi.m * bj.m / (bi.m + bj.m);
             e += config
                 .model
                 .elastic_energy(c, rs - dist, r_star, m_star, state.shear[k]);

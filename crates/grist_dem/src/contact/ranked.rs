@@ -142,7 +142,7 @@ fn exchange_ghosts(world: &mut World, ranks: &Ranks) {
         let halo = &mut *halo;
         halo.out.clear();
         for &s in halo.send.iter().flatten() {
-            let b = &state.bodies.get(s as usize);
+            let b = state.bodies.get(s as usize);
             for v in [b.x, b.v, b.w] {
                 for c in v.to_array() {
                     halo.out.extend_from_slice(&c.to_le_bytes());

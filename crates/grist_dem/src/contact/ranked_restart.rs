@@ -41,7 +41,7 @@ pub(crate) fn whole_state(
     let slots: Vec<usize> = (0..state.len()).filter(|&s| owned(s)).collect();
     words.push(slots.len() as u64);
     for &s in &slots {
-        let b = &state.bodies.get(s);
+        let b = state.bodies.get(s);
         words.push(state.ids[s]);
         push_vec3s(&mut words, &[state.x_build[s], b.x, b.v, b.w]);
         words.extend([b.r.to_bits(), b.m.to_bits(), u64::from(b.mat), state.builds]);
@@ -204,7 +204,7 @@ pub(crate) fn localize(world: &mut World, ranks: &Ranks, bricks: Bricks) -> Resu
     take_histories(&mut state, &pairs, &walls);
     let now: HashMap<u64, (DVec3, DVec3, DVec3)> = (0..whole.len())
         .map(|s| {
-            let b = &whole.bodies.get(s);
+            let b = whole.bodies.get(s);
             (whole.ids[s], (b.x, b.v, b.w))
         })
         .collect();
