@@ -228,7 +228,7 @@ fn stepped(
             for s in 0..state.len() {
                 let k = beads.binary_search_by_key(&state.ids[s], |b| b.id).unwrap();
                 let g = &beads[k];
-                state.bodies.set_kinematics(s, g.x, g.v, g.w);
+                (state.bodies[s].x, state.bodies[s].v, state.bodies[s].w) = (g.x, g.v, g.w);
             }
             compute_forces::<false>(
                 state,

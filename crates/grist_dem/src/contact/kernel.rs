@@ -16,7 +16,7 @@ use super::virial::{Sym6, sym_outer};
 use super::{
     law::{ContactInput, ContactModel},
     mesh_near::MeshNear,
-    state::{Bodies, ContactState},
+    state::{Body, ContactState},
 };
 use crate::{material::Materials, wall::Wall};
 
@@ -146,7 +146,7 @@ impl ChunkPlan {
 
 /// Everything the loops read.
 struct Shared<'a> {
-    b: &'a Bodies,
+    b: &'a [Body],
     first: &'a [u32],
     nbr: &'a [u32],
     /// The first slot of each listed pair.
@@ -176,7 +176,7 @@ impl Shared<'_> {
     /// slower (BENCHMARKS.md).
     #[inline(always)]
     fn contact(&self, i: usize, j: usize, shear: &mut DVec3) -> Option<PairResult> {
-        let (bi, bj) = (self.b.get(i), self.b.get(j));
+        let (bi, bj) = (&self.b[i], &self.b[j]);
         let d = self.image.apply(bi.x - bj.x);
         let rsum = bi.r + bj.r;
         let dsq = d.length_squared();
@@ -468,10 +468,7 @@ impl SlotChunk<'_> {
                 tj += o.tj;
                 if VIRIAL {
                     let i = crossed.i[p as usize] as usize;
-                    add6(
-                        &mut wj,
-                        o.virials(shared.b.place[i].r, shared.b.place[a + lj].r).1,
-                    );
+                    add6(&mut wj, o.virials(shared.b[i].r, shared.b[a + lj].r).1);
                 }
             }
             *f = fj;
@@ -519,7 +516,7 @@ impl SlotChunk<'_> {
                     let o = cross_out[self.cross_base + *cursor];
                     *cursor += 1;
                     let w = if VIRIAL {
-                        o.virials(sum.r, shared.b.place[j].r).0
+                        o.virials(sum.r, shared.b[j].r).0
                     } else {
                         [0.0; 6]
                     };

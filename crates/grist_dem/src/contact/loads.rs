@@ -154,13 +154,7 @@ pub(crate) fn each_wall_force(
                 omega_rel: b.w,
             };
             let c = materials.pair(b.mat, wall.material.0);
-            f(
-                s,
-                k,
-                &b,
-                touch,
-                model.force_from_history(c, &input, history),
-            );
+            f(s, k, b, touch, model.force_from_history(c, &input, history));
         });
     }
 }

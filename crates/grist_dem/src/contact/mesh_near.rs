@@ -97,7 +97,7 @@ impl MeshNear {
         threads.run_chunks(outs.iter_mut(), |out| {
             let (mut scratch, mut near) = (Vec::new(), Vec::new());
             for s in out.range.0..out.range.1 {
-                let reach = reach(state.bodies.place[s].r, skin);
+                let reach = reach(state.bodies[s].r, skin);
                 for (mesh, pose, _) in &meshes {
                     mesh.near(
                         pose.to_local(state.x_build[s]),

@@ -1,7 +1,6 @@
 //! Particle-particle and particle-wall contacts: linked-cell neighbour lists with a skin and the
 //! Hertz-Mindlin or Hooke contact law with tangential history.
 
-mod bodies;
 #[cfg(test)]
 mod bricks_tests;
 pub(crate) mod kernel;
@@ -302,20 +301,20 @@ pub(crate) fn gather<'a>(
             return true;
         }
         if let Some(&a) = state.visit.get(k + AHEAD)
-            && let (Some(p), Some(m), Some(x0)) = (
-                state.bodies.place.get(a as usize),
-                state.bodies.motion.get(a as usize),
-                state.x_build.get(a as usize),
-            )
+            && let (Some(b), Some(x0)) =
+                (state.bodies.get(a as usize), state.x_build.get(a as usize))
         {
-            prefetch(p);
-            prefetch(m);
+            prefetch(&b.x);
+            prefetch(&b.w);
             prefetch(x0);
         }
         state.visit[k] = slot.0;
         jumps += (slot.0 != last.wrapping_add(1)) as usize;
         last = slot.0;
-        state.bodies.set_kinematics(s, x.0, v.0, w.0);
+        let b = &mut state.bodies[s];
+        b.x = x.0;
+        b.v = v.0;
+        b.w = w.0;
         moved |= image.apply(x.0 - state.x_build[s]).length_squared() > half_skin_sq;
     }
     state.visit_out_of_order = jumps as f64 > sort::DRIFT * n as f64;
@@ -403,9 +402,11 @@ pub fn pairs_in_contact(world: &World) -> Vec<(u64, u64)> {
     let mut out: Vec<(u64, u64)> = state
         .pairs()
         .filter(|&(i, j, _)| {
-            let (pi, pj) = (&state.bodies.place[i], &state.bodies.place[j]);
-            let rs = pi.r + pj.r;
-            domain.minimum_image(pi.x - pj.x).length_squared() < rs * rs
+            let rs = state.bodies[i].r + state.bodies[j].r;
+            domain
+                .minimum_image(state.bodies[i].x - state.bodies[j].x)
+                .length_squared()
+                < rs * rs
         })
         .map(|(i, j, _)| state.id_pair(i, j))
         .collect();
@@ -427,13 +428,15 @@ pub fn contact_elastic_energy(world: &World) -> f64 {
     let walls = world.resource::<Walls>();
     let mut e = 0.0;
     for (i, j, k) in state.pairs() {
-        let (bi, bj) = (state.bodies.get(i), state.bodies.get(j));
-        let rs = bi.r + bj.r;
-        let dist = domain.minimum_image(bi.x - bj.x).length();
+        let rs = state.bodies[i].r + state.bodies[j].r;
+        let dist = domain
+            .minimum_image(state.bodies[i].x - state.bodies[j].x)
+            .length();
         if dist < rs {
-            let c = materials.pair(bi.mat, bj.mat);
-            let r_star = bi.r * bj.r / rs;
-            let m_star = bi.m * bj.m / (bi.m + bj.m);
+            let c = materials.pair(state.bodies[i].mat, state.bodies[j].mat);
+            let r_star = state.bodies[i].r * state.bodies[j].r / rs;
+            let m_star =
+                state.bodies[i].m * state.bodies[j].m / (state.bodies[i].m + state.bodies[j].m);
             e += config
                 .model
                 .elastic_energy(c, rs - dist, r_star, m_star, state.shear[k]);

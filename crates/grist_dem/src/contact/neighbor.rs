@@ -4,7 +4,6 @@
 use glam::DVec3;
 use grist_core::{Domain, MinimumImage, SimError, Threads};
 
-use super::bodies::Place;
 use super::state::{Body, ContactState};
 use crate::grid::CellGrid;
 
@@ -173,7 +172,7 @@ pub(crate) fn rebuild_with_ghosts(
     }
     let search = Search {
         ghost: &state.ghost,
-        b: &state.bodies.place,
+        b: &state.bodies,
         coords: &bins.coords,
         order: &bins.order,
         old_slot: &old_slot,
@@ -193,7 +192,7 @@ pub(crate) fn rebuild_with_ghosts(
     state.t.clear();
     state.t.resize(n, DVec3::ZERO);
     state.x_build.clear();
-    state.x_build.extend(state.bodies.place.iter().map(|p| p.x));
+    state.x_build.extend(state.bodies.iter().map(|b| b.x));
     state.grid = Some(bins.grid);
     state.builds += 1;
     Ok(slot_of_row)
@@ -333,7 +332,7 @@ fn fill_slots(
 struct Search<'a> {
     /// Whether each slot is a ghost (empty: none is).
     ghost: &'a [bool],
-    b: &'a [Place],
+    b: &'a [Body],
     coords: &'a [[i64; 3]],
     order: &'a [u32],
     old_slot: &'a [u32],

@@ -142,7 +142,7 @@ fn exchange_ghosts(world: &mut World, ranks: &Ranks) {
         let halo = &mut *halo;
         halo.out.clear();
         for &s in halo.send.iter().flatten() {
-            let b = state.bodies.get(s as usize);
+            let b = &state.bodies[s as usize];
             for v in [b.x, b.v, b.w] {
                 for c in v.to_array() {
                     halo.out.extend_from_slice(&c.to_le_bytes());
@@ -159,7 +159,8 @@ fn exchange_ghosts(world: &mut World, ranks: &Ranks) {
         for (&s, bytes) in ghosts.zip(halo.got.chunks_exact(GHOST_STATE)) {
             let c = |k: usize| f64::from_le_bytes(bytes[8 * k..8 * k + 8].try_into().expect("8"));
             let v = |k: usize| DVec3::new(c(k), c(k + 1), c(k + 2));
-            (state.bodies).set_kinematics(s as usize, v(0), v(3), v(6));
+            let b = &mut state.bodies[s as usize];
+            (b.x, b.v, b.w) = (v(0), v(3), v(6));
         }
     });
 }

@@ -41,7 +41,7 @@ pub(crate) fn whole_state(
     let slots: Vec<usize> = (0..state.len()).filter(|&s| owned(s)).collect();
     words.push(slots.len() as u64);
     for &s in &slots {
-        let b = state.bodies.get(s);
+        let b = &state.bodies[s];
         words.push(state.ids[s]);
         push_vec3s(&mut words, &[state.x_build[s], b.x, b.v, b.w]);
         words.extend([b.r.to_bits(), b.m.to_bits(), u64::from(b.mat), state.builds]);
@@ -93,7 +93,7 @@ pub(crate) fn whole_state(
     let now: HashMap<u64, DVec3> = now.into_iter().collect();
     take_histories(&mut whole, &pairs, &walls);
     for s in 0..whole.len() {
-        whole.bodies.place[s].x = now[&whole.ids[s]];
+        whole.bodies[s].x = now[&whole.ids[s]];
     }
     whole.builds = builds;
     Ok(whole)
@@ -134,7 +134,7 @@ pub(crate) fn localize(world: &mut World, ranks: &Ranks, bricks: Bricks) -> Resu
     let me = ranks.rank();
     let all: Vec<Gathered> = (0..whole.len())
         .map(|s| {
-            let b = whole.bodies.get(s);
+            let b = &whole.bodies[s];
             Gathered {
                 entity: Entity::PLACEHOLDER,
                 id: whole.ids[s],
@@ -204,13 +204,13 @@ pub(crate) fn localize(world: &mut World, ranks: &Ranks, bricks: Bricks) -> Resu
     take_histories(&mut state, &pairs, &walls);
     let now: HashMap<u64, (DVec3, DVec3, DVec3)> = (0..whole.len())
         .map(|s| {
-            let b = whole.bodies.get(s);
+            let b = &whole.bodies[s];
             (whole.ids[s], (b.x, b.v, b.w))
         })
         .collect();
     for s in 0..state.len() {
-        let (x, v, w) = now[&state.ids[s]];
-        state.bodies.set_kinematics(s, x, v, w);
+        let b = &mut state.bodies[s];
+        (b.x, b.v, b.w) = now[&state.ids[s]];
     }
     for (k, g) in rows.iter().enumerate() {
         if g.entity != Entity::PLACEHOLDER {

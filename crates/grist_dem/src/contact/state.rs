@@ -6,7 +6,6 @@ use bevy_ecs::{component::Component, resource::Resource};
 use glam::DVec3;
 use grist_core::saved::Unfit;
 
-pub(crate) use super::bodies::{Bodies, Body};
 use crate::grid::CellGrid;
 
 /// A particle's index in the dense contact buffers (`NEW` until the next neighbour build).
@@ -24,6 +23,20 @@ impl Default for ContactSlot {
     }
 }
 
+/// One particle as the contact loop reads it (positions and radius first: most listed pairs
+/// only need those). `repr(C)`: the vector kernel loads `[x, r]`, `[v, m]` and `w` as rows of
+/// four (three) consecutive `f64`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[repr(C)]
+pub(crate) struct Body {
+    pub x: DVec3,
+    pub r: f64,
+    pub v: DVec3,
+    pub m: f64,
+    pub w: DVec3,
+    pub mat: u16,
+}
+
 /// The contact working set: particle copies in slot order (sorted by neighbour cell, then id),
 /// the half neighbour list in CSR form (`nbr[first[i]..first[i+1]]` holds the partners `j > i`
 /// of slot `i`), one tangential history per listed pair and per (particle, wall).
@@ -33,8 +46,8 @@ pub struct ContactState {
     /// The entity of each slot (not saved: a restored world has new entities).
     #[serde(skip)]
     pub(crate) entities: Vec<bevy_ecs::entity::Entity>,
-    /// Particle copies, one place and one motion per slot.
-    pub(crate) bodies: Bodies,
+    /// Particle copies, one cache-friendly record per slot.
+    pub(crate) bodies: Vec<Body>,
     pub(crate) f: Vec<DVec3>,
     pub(crate) t: Vec<DVec3>,
     /// Positions at the last build, for the half-skin displacement test.

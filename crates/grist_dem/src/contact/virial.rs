@@ -55,7 +55,7 @@ pub fn contact_virials(
     out.resize(state.len(), [0.0; 6]);
     let image = domain.image();
     for (i, j, k) in state.pairs() {
-        let (bi, bj) = (state.bodies.get(i), state.bodies.get(j));
+        let (bi, bj) = (&state.bodies[i], &state.bodies[j]);
         let d = image.apply(bi.x - bj.x);
         let rsum = bi.r + bj.r;
         let dsq = d.length_squared();

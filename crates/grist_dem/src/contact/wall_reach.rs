@@ -51,7 +51,7 @@ impl WallReach {
         reach.shapes = walls.iter().map(|w| followed(w, domain)).collect();
         reach.may_touch.clear();
         let columns: usize = walls.iter().map(Wall::history_width).sum();
-        for (s, (x, b)) in state.x_build.iter().zip(&state.bodies.place).enumerate() {
+        for (s, (x, b)) in state.x_build.iter().zip(&state.bodies).enumerate() {
             let grown = b.r + 0.5 * skin * (1.0 + MARGIN);
             let (mut bits, mut column) = (0u64, s * columns);
             for (w, (wall, shape)) in walls.iter().zip(&reach.shapes).enumerate() {

@@ -23,8 +23,8 @@ use glam::DVec3;
 
 use super::lane_law::{self, CoeffLanes, PairLanes, V3};
 use super::{PairResult, Shared, SlotChunk};
-use crate::contact::bodies::{Bodies, Motion, Place};
 use crate::contact::lanes::Lanes;
+use crate::contact::state::Body;
 use crate::prefetch::prefetch;
 
 /// Listed pairs, and slots, per block at most (a block is at least one slot, however many
@@ -53,10 +53,6 @@ pub(crate) struct Scratch {
     apart: Vec<u32>,
     /// Whether the block holds crossing pairs (then the results are merged by pair index).
     crossing: bool,
-    /// Whether more than a quarter of the last block's listed pairs touched: the partners'
-    /// motions are then asked for `AHEAD` pairs on with their places, else only once a pair
-    /// is found touching.
-    dense: bool,
     /// `COLUMNS` columns of `cap` results.
     cols: Vec<f64>,
     cap: usize,
@@ -96,7 +92,7 @@ impl Scratch {
         while g < owner.len() {
             let k0 = pairs.start + g;
             let valid = (owner.len() - g).min(L::N);
-            prefetch_ahead(s, shear, k0, L::N, base, self.dense);
+            prefetch_ahead(s, shear, k0, L::N, base);
             let (mut i, mut j) = ([0usize; 8], [0usize; 8]);
             for l in 0..L::N {
                 let p = g + l.min(valid - 1);
@@ -110,9 +106,6 @@ impl Scratch {
             }
             let far = L::bits(separated::<L>(s, &i[..L::N], &j[..L::N])) & sort;
             let near = !far & sort;
-            if !self.dense {
-                prefetch_motions(&s.b.motion, &j[..L::N], near);
-            }
             // The touching pairs' indices and slots, and the apart pairs' indices, each list
             // moved on by its own lanes.
             let at = g..owner.len().min(g + L::N);
@@ -126,7 +119,6 @@ impl Scratch {
         }
         self.touching = touching;
         self.crossing = c > 0;
-        self.dense = 4 * touching > touching + apart;
         for &k in &self.apart[..apart] {
             let h = &mut shear[k as usize - base];
             // Written only when not already +0 in every bit: most apart pairs hold no history,
@@ -148,7 +140,7 @@ impl Scratch {
         }
         let pair_of = |p: usize| {
             let (i, j) = (self.i[p] as usize, self.j[p] as usize);
-            s.materials.pair(s.b.motion[i].mat, s.b.motion[j].mat)
+            s.materials.pair(s.b[i].mat, s.b[j].mat)
         };
         // One material (the common case): the coefficients are the same in every vector.
         let only = s.materials.only_pair();
@@ -167,7 +159,7 @@ impl Scratch {
                     self.k[p] as usize - base,
                 );
                 if only.is_none() {
-                    let pair = s.materials.pair(s.b.motion[i[l]].mat, s.b.motion[j[l]].mat);
+                    let pair = s.materials.pair(s.b[i[l]].mat, s.b[j[l]].mat);
                     same &= std::ptr::eq(pairs[l], pair);
                     pairs[l] = pair;
                 }
@@ -276,37 +268,34 @@ type Side<L> = (V3<L>, L, V3<L>, L, V3<L>);
 
 /// The records of `slots[l]`, as rows transposed into lanes.
 #[inline(always)]
-fn side<L: Lanes>(b: &Bodies, slots: &[usize]) -> Side<L> {
-    let (x, r) = position::<L>(&b.place, slots);
-    let rows = rows_of::<L, _>(&b.motion, slots);
-    let mut w_rows = rows;
-    for row in &mut w_rows[..L::N] {
-        *row = row.wrapping_add(4);
-    }
-    // SAFETY: `Motion` is `repr(C)`: v, m, w are 7 consecutive f64 from its start, so the
-    // rows of four at 0 and of three at 4 lie inside each record.
+fn side<L: Lanes>(b: &[Body], slots: &[usize]) -> Side<L> {
+    let rows = rows_of::<L, _>(b, slots);
+    let at =
+        |rows: &[*const f64; 8], n: usize| -> [*const f64; 8] { rows.map(|p| p.wrapping_add(n)) };
+    // SAFETY: `Body` is `repr(C)`: x, r, v, m, w are 11 consecutive f64 from its start, so
+    // the rows of four at 0 and 4, and of three at 8, lie inside each record.
     unsafe {
-        let [vx, vy, vz, m] = L::columns(&rows[..L::N], false);
-        let [wx, wy, wz, _] = L::columns(&w_rows[..L::N], true);
-        (x, r, [vx, vy, vz], m, [wx, wy, wz])
+        let [x, y, z, r] = L::columns(&rows[..L::N], false);
+        let [vx, vy, vz, m] = L::columns(&at(&rows, 4)[..L::N], false);
+        let [wx, wy, wz, _] = L::columns(&at(&rows, 8)[..L::N], true);
+        ([x, y, z], r, [vx, vy, vz], m, [wx, wy, wz])
     }
 }
 
-/// Asks for what the pass will read of the `n` listed pairs `AHEAD` on from pair `k0`: the
-/// partners' places (their motions too when `dense`) and the pairs' histories. The partner's
-/// record is often this step's first read of it (-10 % of the kernel's time, BENCHMARKS.md);
-/// on a bed larger than the caches these took the step at 3·10⁶ beads from ~1.45x to ~1.28x
-/// the 3·10⁴ bed's.
+/// Asks for what the law will read of the `n` listed pairs `AHEAD` on from pair `k0`: the
+/// partners' records and the pairs' histories. The partner's record is often this step's first
+/// read of it (-10 % of the kernel's time, BENCHMARKS.md). Both ends of the record, as it may
+/// span two lines (`x` for the overlap test, `w` for the law): on a bed larger than the caches
+/// these took the step at 3·10⁶ beads from ~1.45x to ~1.28x the 3·10⁴ bed's.
 #[inline(always)]
-fn prefetch_ahead(s: &Shared, shear: &[DVec3], k0: usize, n: usize, base: usize, dense: bool) {
+fn prefetch_ahead(s: &Shared, shear: &[DVec3], k0: usize, n: usize, base: usize) {
     // A whole vector behind one bounds check, its length known (one loop of unknown length
     // measured 1-2 ns a particle-step slower on the settled bed); lane by lane near the end.
     let ahead = k0 + AHEAD;
-    let partners = match s.nbr.get(ahead..ahead + n) {
-        Some(partners) => partners,
-        None => s.nbr.get(ahead..).unwrap_or_default(),
-    };
-    prefetch_records(s.b, partners, dense);
+    match s.nbr.get(ahead..ahead + n) {
+        Some(partners) => prefetch_records(s.b, partners),
+        None => prefetch_records(s.b, s.nbr.get(ahead..).unwrap_or_default()),
+    }
     // Each pair's history. Asking for every other one, which meets each line as well, cost
     // ~1 ns a particle-step more in the force phase (BENCHMARKS.md).
     for l in 0..n {
@@ -316,39 +305,20 @@ fn prefetch_ahead(s: &Shared, shear: &[DVec3], k0: usize, n: usize, base: usize,
     }
 }
 
-/// The place of each slot `j` of `partners`, and its motion when `dense` (else it is asked
-/// for once the pair is found touching, [`Scratch::compact`]).
+/// Both ends of each record `b[j]` of `partners`.
 #[inline(always)]
-fn prefetch_records(b: &Bodies, partners: &[u32], dense: bool) {
+fn prefetch_records(b: &[Body], partners: &[u32]) {
     for &j in partners {
-        prefetch(&b.place[j as usize]);
-        if dense {
-            prefetch(&b.motion[j as usize]);
-        }
-    }
-}
-
-/// The motions of the partners `j[l]` of the lanes `near` (bit `l`) sorted as touching: the
-/// law reads them once the block is sorted. (Asked for with the places, `AHEAD` pairs on,
-/// they streamed every partner's motion through the caches, touching or not.)
-#[inline(always)]
-fn prefetch_motions(motion: &[Motion], j: &[usize], mut near: u32) {
-    while near != 0 {
-        if let Some(m) = j
-            .get(near.trailing_zeros() as usize)
-            .and_then(|&j| motion.get(j))
-        {
-            prefetch(m);
-        }
-        near &= near - 1;
+        prefetch(&b[j as usize].x);
+        prefetch(&b[j as usize].w);
     }
 }
 
 /// Position and radius of `slots[l]`, as rows transposed into lanes.
 #[inline(always)]
-fn position<L: Lanes>(place: &[Place], slots: &[usize]) -> (V3<L>, L) {
-    let rows = rows_of::<L, _>(place, slots);
-    // SAFETY: `Place` is `repr(C)`: x and r, four consecutive f64.
+fn position<L: Lanes>(b: &[Body], slots: &[usize]) -> (V3<L>, L) {
+    let rows = rows_of::<L, _>(b, slots);
+    // SAFETY: `Body` is `repr(C)` and starts with x and r, four consecutive f64.
     let [x, y, z, r] = unsafe { L::columns(&rows[..L::N], false) };
     ([x, y, z], r)
 }
@@ -370,8 +340,8 @@ fn separation<L: Lanes>(s: &Shared, xi: V3<L>, xj: V3<L>) -> V3<L> {
 /// for a NaN separation, which counts as touching there).
 #[inline(always)]
 fn separated<L: Lanes>(s: &Shared, i: &[usize], j: &[usize]) -> L::Mask {
-    let (xi, ri) = position::<L>(&s.b.place, i);
-    let (xj, rj) = position::<L>(&s.b.place, j);
+    let (xi, ri) = position::<L>(s.b, i);
+    let (xj, rj) = position::<L>(s.b, j);
     let d = separation(s, xi, xj);
     let rsum = ri.add(rj);
     lane_law::dot(d, d).ge(rsum.mul(rsum))

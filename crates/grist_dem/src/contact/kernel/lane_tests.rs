@@ -7,7 +7,6 @@ use super::blocks::{gather, load_shear};
 use super::lane_law::{self, CoeffLanes};
 use super::*;
 use crate::contact::lanes::{Lanes, Plain};
-use crate::contact::state::Body;
 use crate::material::{Material, PairCoefficients};
 use grist_core::{CounterRng, RngStream};
 
@@ -68,7 +67,7 @@ fn pairs(domain: &Domain, seed: u64) -> (Vec<Body>, Vec<DVec3>) {
 
 static REACH: crate::contact::wall_reach::WallReach = crate::contact::wall_reach::WallReach::EMPTY;
 
-fn shared<'a>(b: &'a Bodies, domain: &Domain, m: &'a Materials, model: ContactModel) -> Shared<'a> {
+fn shared<'a>(b: &'a [Body], domain: &Domain, m: &'a Materials, model: ContactModel) -> Shared<'a> {
     Shared {
         b,
         first: &[],
@@ -156,7 +155,7 @@ fn compare<L: Lanes>(s: &Shared, shear: &[DVec3]) -> usize {
             let o = s.contact(i[l], j[l], &mut h).expect("every pair touches");
             sliding += (h.length() < shear[k[l]].length() * 0.999) as usize;
             want.push((o, h));
-            coeff.push(s.materials.pair(s.b.motion[i[l]].mat, s.b.motion[j[l]].mat));
+            coeff.push(s.materials.pair(s.b[i[l]].mat, s.b[j[l]].mat));
         }
         let p = gather::<L>(s, &i, &j);
         let mut sh = load_shear::<L>(shear, &k);
@@ -194,7 +193,6 @@ fn lanes_give_the_scalar_law_bits_on_random_pairs() {
     let domain = Domain::new(DVec3::ZERO, DVec3::splat(0.004), [true, false, true]);
     for (seed, model) in models().into_iter().enumerate() {
         let (bodies, shear) = pairs(&domain, 40 + seed as u64);
-        let bodies = Bodies::from(bodies);
         let s = shared(&bodies, &domain, &m, model);
         let sliding = compare::<Plain<4>>(&s, &shear);
         assert!(

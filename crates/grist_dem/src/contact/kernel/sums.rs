@@ -16,7 +16,7 @@ impl SlotChunk<'_> {
             t: self.t[li],
             w: if VIRIAL { self.w[li] } else { [0.0; 6] },
             r: if VIRIAL {
-                shared.b.place[self.start + li].r
+                shared.b[self.start + li].r
             } else {
                 0.0
             },
@@ -39,7 +39,7 @@ impl SlotChunk<'_> {
         let mut w_i = [0.0; 6];
         if VIRIAL {
             let w_j;
-            (w_i, w_j) = o.virials(sum.r, shared.b.place[j].r);
+            (w_i, w_j) = o.virials(sum.r, shared.b[j].r);
             add6(&mut self.w[lj], w_j);
         }
         sum.add::<VIRIAL>(o, w_i);

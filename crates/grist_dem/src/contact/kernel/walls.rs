@@ -55,7 +55,7 @@ impl Shared<'_> {
         shear: &mut [DVec3],
         loads: &mut [[DVec3; 2]],
     ) {
-        let Body { x, v, w, r, m, mat } = self.b.get(i);
+        let Body { x, v, w, r, m, mat } = self.b[i];
         let mut rest = shear;
         loads.fill([DVec3::ZERO; 2]);
         let mut mesh = 0;
