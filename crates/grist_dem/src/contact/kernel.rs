@@ -221,6 +221,13 @@ struct CrossChunk<'a> {
 
 struct SlotChunk<'a> {
     start: usize,
+    /// The first slot (counted from `start`) whose force has not been started yet: each
+    /// slot's force starts from the reactions of earlier chunks' crossing pairs when it is
+    /// first needed (its own sum, or a reaction from a lower slot), so that no pass over
+    /// the chunk's forces comes before its pairs.
+    ready: usize,
+    /// The results of phase 1.
+    crossed: Crossed<'a>,
     f: &'a mut [DVec3],
     t: &'a mut [DVec3],
     /// Virials (empty unless computed).
@@ -290,24 +297,24 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
     state
         .scratch
         .resize_with(state.plan.ranges.len(), Scratch::default);
-    let chunks = slot_chunks::<VIRIAL>(&state.plan, &shared, slots).zip(&mut state.scratch);
     let crossed = Crossed::of(&state.plan);
+    let chunks =
+        slot_chunks::<VIRIAL>(&state.plan, &shared, crossed, slots).zip(&mut state.scratch);
     let path = state.kernel;
     #[allow(unsafe_code)] // The AVX2 and AVX-512 entries, after detection.
     threads.run_chunks(chunks, |(mut c, scratch)| {
-        c.fold_reactions::<VIRIAL>(&shared, &crossed);
         match path {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `KernelPath::Avx2` is only chosen where the CPU has AVX2.
             KernelPath::Avx2 => unsafe {
-                own_pairs_avx2::<VIRIAL>(&mut c, &shared, crossed.out, scratch);
+                own_pairs_avx2::<VIRIAL>(&mut c, &shared, scratch);
             },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `KernelPath::Avx512` is only chosen where the CPU has AVX-512F and VL.
             KernelPath::Avx512 => unsafe {
-                own_pairs_avx512::<VIRIAL>(&mut c, &shared, crossed.out, scratch);
+                own_pairs_avx512::<VIRIAL>(&mut c, &shared, scratch);
             },
-            _ => c.own_pairs::<VIRIAL>(&shared, crossed.out),
+            _ => c.own_pairs::<VIRIAL>(&shared),
         }
     });
 }
@@ -315,25 +322,15 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
 /// The chunk's own pairs with the law on AVX2 lanes.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn own_pairs_avx2<const VIRIAL: bool>(
-    c: &mut SlotChunk,
-    shared: &Shared,
-    cross_out: &[PairResult],
-    scratch: &mut Scratch,
-) {
-    c.own_pairs_lanes::<super::lanes::avx2::F64x4, VIRIAL>(shared, cross_out, scratch);
+fn own_pairs_avx2<const VIRIAL: bool>(c: &mut SlotChunk, shared: &Shared, scratch: &mut Scratch) {
+    c.own_pairs_lanes::<super::lanes::avx2::F64x4, VIRIAL>(shared, scratch);
 }
 
 /// The chunk's own pairs with the law on AVX-512 lanes.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl")]
-fn own_pairs_avx512<const VIRIAL: bool>(
-    c: &mut SlotChunk,
-    shared: &Shared,
-    cross_out: &[PairResult],
-    scratch: &mut Scratch,
-) {
-    c.own_pairs_lanes::<super::lanes::avx512::F64x8, VIRIAL>(shared, cross_out, scratch);
+fn own_pairs_avx512<const VIRIAL: bool>(c: &mut SlotChunk, shared: &Shared, scratch: &mut Scratch) {
+    c.own_pairs_lanes::<super::lanes::avx512::F64x8, VIRIAL>(shared, scratch);
 }
 
 /// Phase 1: the pairs that cross into a later chunk, each computed by the chunk of its first
@@ -387,6 +384,7 @@ struct Slots<'a> {
 fn slot_chunks<'a, const VIRIAL: bool>(
     plan: &'a ChunkPlan,
     shared: &'a Shared,
+    crossed: Crossed<'a>,
     slots: Slots<'a>,
 ) -> impl Iterator<Item = SlotChunk<'a>> {
     let (nw, meshes) = (shared.wall_columns, shared.meshes);
@@ -419,6 +417,8 @@ fn slot_chunks<'a, const VIRIAL: bool>(
         rest = (f1, t1, v1, s1, w1, m1);
         SlotChunk {
             start: a,
+            ready: 0,
+            crossed,
             f: f0,
             t: t0,
             w: v0,
@@ -432,6 +432,7 @@ fn slot_chunks<'a, const VIRIAL: bool>(
 }
 
 /// The results of phase 1 as phase 2 reads them.
+#[derive(Clone, Copy)]
 struct Crossed<'a> {
     /// Result of each crossing pair.
     out: &'a [PairResult],
@@ -454,39 +455,14 @@ impl<'a> Crossed<'a> {
 }
 
 impl SlotChunk<'_> {
-    /// Starts each slot's force with the reactions of the crossing pairs of earlier chunks
-    /// (the lowest slots come first, as serially).
-    #[inline]
-    fn fold_reactions<const VIRIAL: bool>(&mut self, shared: &Shared, crossed: &Crossed) {
-        let a = self.start;
-        for (lj, (f, t)) in self.f.iter_mut().zip(self.t.iter_mut()).enumerate() {
-            let (mut fj, mut tj, mut wj) = (DVec3::ZERO, DVec3::ZERO, [0.0; 6]);
-            let at = crossed.rev_first[a + lj] as usize..crossed.rev_first[a + lj + 1] as usize;
-            for &p in &crossed.rev[at] {
-                let o = &crossed.out[p as usize];
-                fj += o.fj;
-                tj += o.tj;
-                if VIRIAL {
-                    let i = crossed.i[p as usize] as usize;
-                    add6(&mut wj, o.virials(shared.b[i].r, shared.b[a + lj].r).1);
-                }
-            }
-            *f = fj;
-            *t = tj;
-            if VIRIAL {
-                self.w[lj] = wj;
-            }
-        }
-    }
-
     /// Adds each slot's own pairs in list order (a crossing pair's result from phase 1, its
     /// reaction left to the later chunk; any other pair's reaction added to its second slot
     /// here), then its walls.
     #[inline(always)]
-    fn own_pairs<const VIRIAL: bool>(&mut self, shared: &Shared, cross_out: &[PairResult]) {
+    fn own_pairs<const VIRIAL: bool>(&mut self, shared: &Shared) {
         let mut cursor = 0;
         let slots = 0..self.f.len();
-        self.own_range::<VIRIAL>(shared, cross_out, slots, &mut cursor, |_, i, j, shear| {
+        self.own_range::<VIRIAL>(shared, slots, &mut cursor, |_, i, j, shear| {
             shared.contact(i, j, shear)
         });
     }
@@ -499,7 +475,6 @@ impl SlotChunk<'_> {
     fn own_range<const VIRIAL: bool>(
         &mut self,
         shared: &Shared,
-        cross_out: &[PairResult],
         slots: std::ops::Range<usize>,
         cursor: &mut usize,
         mut own: impl FnMut(usize, usize, usize, &mut DVec3) -> Option<PairResult>,
@@ -513,7 +488,7 @@ impl SlotChunk<'_> {
                 let j = shared.nbr[k] as usize;
                 if self.cross_k.get(*cursor) == Some(&(k as u32)) {
                     // Computed in phase 1; its reaction on `j` is folded in by `j`'s chunk.
-                    let o = cross_out[self.cross_base + *cursor];
+                    let o = self.crossed.out[self.cross_base + *cursor];
                     *cursor += 1;
                     let w = if VIRIAL {
                         o.virials(sum.r, shared.b[j].r).0

@@ -374,7 +374,6 @@ impl SlotChunk<'_> {
     pub(super) fn own_pairs_lanes<L: Lanes, const VIRIAL: bool>(
         &mut self,
         s: &Shared,
-        cross_out: &[PairResult],
         scratch: &mut Scratch,
     ) {
         let (a, n) = (self.start, self.f.len());
@@ -394,7 +393,7 @@ impl SlotChunk<'_> {
             if scratch.crossing {
                 let mut p = 0;
                 let block = &*scratch;
-                self.own_range::<VIRIAL>(s, cross_out, from..to, &mut cursor, |k, _, _, _| {
+                self.own_range::<VIRIAL>(s, from..to, &mut cursor, |k, _, _, _| {
                     (p < block.touching && block.k[p] == k as u32).then(|| {
                         p += 1;
                         block.result(p - 1)

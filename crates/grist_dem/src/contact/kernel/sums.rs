@@ -8,18 +8,61 @@ use super::{PairResult, Shared, SlotChunk, add6};
 use crate::contact::virial::Sym6;
 
 impl SlotChunk<'_> {
-    /// The running sums of slot `li` (from the reactions folded in so far).
+    /// The running sums of slot `li`: the reactions added to it so far, or, when nothing has
+    /// been added yet, its start ([`Self::reactions`]) straight into registers.
     #[inline(always)]
-    pub(super) fn slot_sum<const VIRIAL: bool>(&self, shared: &Shared, li: usize) -> SlotSum {
+    pub(super) fn slot_sum<const VIRIAL: bool>(&mut self, shared: &Shared, li: usize) -> SlotSum {
+        let r = if VIRIAL {
+            shared.b[self.start + li].r
+        } else {
+            0.0
+        };
+        if li >= self.ready {
+            // Slots are summed in order, and a slot past `ready` has had nothing added: the
+            // slots between were started when a reaction reached further.
+            self.ready = li + 1;
+            let (f, t, w) = self.reactions::<VIRIAL>(shared, li);
+            return SlotSum { f, t, w, r };
+        }
         SlotSum {
             f: self.f[li],
             t: self.t[li],
             w: if VIRIAL { self.w[li] } else { [0.0; 6] },
-            r: if VIRIAL {
-                shared.b[self.start + li].r
-            } else {
-                0.0
-            },
+            r,
+        }
+    }
+
+    /// The start of slot `li`'s force, torque and virial: the reactions of the crossing pairs
+    /// of earlier chunks on it, lowest first slot first (as serially they would come first).
+    #[inline(always)]
+    fn reactions<const VIRIAL: bool>(&self, shared: &Shared, li: usize) -> (DVec3, DVec3, Sym6) {
+        let (j, x) = (self.start + li, &self.crossed);
+        let (mut f, mut t, mut w) = (DVec3::ZERO, DVec3::ZERO, [0.0; 6]);
+        for &p in &x.rev[x.rev_first[j] as usize..x.rev_first[j + 1] as usize] {
+            let o = &x.out[p as usize];
+            f += o.fj;
+            t += o.tj;
+            if VIRIAL {
+                let i = x.i[p as usize] as usize;
+                add6(&mut w, o.virials(shared.b[i].r, shared.b[j].r).1);
+            }
+        }
+        (f, t, w)
+    }
+
+    /// Starts the sums of every slot up to `lj` not started yet, before a reaction is added
+    /// to `lj` (out of line: the sums of the slots between are stored, not held).
+    #[inline(never)]
+    fn start_up_to<const VIRIAL: bool>(&mut self, shared: &Shared, lj: usize) {
+        while self.ready <= lj {
+            let li = self.ready;
+            let (f, t, w) = self.reactions::<VIRIAL>(shared, li);
+            self.f[li] = f;
+            self.t[li] = t;
+            if VIRIAL {
+                self.w[li] = w;
+            }
+            self.ready += 1;
         }
     }
 
@@ -34,6 +77,9 @@ impl SlotChunk<'_> {
         o: &PairResult,
     ) {
         let lj = j - self.start;
+        if lj >= self.ready {
+            self.start_up_to::<VIRIAL>(shared, lj);
+        }
         self.f[lj] += o.fj;
         self.t[lj] += o.tj;
         let mut w_i = [0.0; 6];
