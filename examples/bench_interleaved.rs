@@ -10,7 +10,9 @@
 //! Every bed so goes through the same step numbers, and a slow moment of the machine falls on
 //! every bed of a round alike. Reported: each bed's mean cost per particle-step, and its
 //! ratio to the first bed's, as the ratio of the sums and as the median of the rounds' ratios;
-//! and, on standard error, each bed's timed steps by phase of the step.
+//! each bed's fastest timed step and its ratio to the first bed's fastest (the least
+//! disturbed figures: other tenants only ever slow a step down); and, on standard error, each
+//! bed's timed steps by phase of the step.
 //!
 //! `cargo run --release --example bench_interleaved -- [AREA...] [--rounds R] [--threads T]
 //! [--warm W] [--beds DIR]` (defaults: areas 1 and 100, 60 rounds, 3 untimed steps, one
@@ -82,6 +84,12 @@ fn bed(area: f64, threads: usize, beds: Option<&str>) -> anyhow::Result<Bed> {
     })
 }
 
+/// The shortest of the timed steps `v`, s: the step least disturbed by the machine's other
+/// tenants.
+fn fastest(v: &[f64]) -> f64 {
+    v.iter().copied().fold(f64::INFINITY, f64::min)
+}
+
 /// The median of `v` (sorted in place).
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -104,9 +112,13 @@ fn main() -> anyhow::Result<()> {
             b.timed_step()?;
         }
     }
-    println!("area,particles,ns_per_particle_step,ratio_of_sums,median_ratio_of_rounds");
+    println!(
+        "area,particles,ns_per_particle_step,ratio_of_sums,median_ratio_of_rounds,\
+         fastest_ns_per_particle_step,ratio_of_fastest"
+    );
     let (first_n, first) = (beds[0].n, beds[0].seconds.clone());
     let first_sum: f64 = first.iter().sum();
+    let first_fastest = fastest(&first) / first_n;
     for b in &beds {
         let sum: f64 = b.seconds.iter().sum();
         let mean = sum / (b.n * rounds as f64);
@@ -114,12 +126,15 @@ fn main() -> anyhow::Result<()> {
         let mut per_round: Vec<f64> = (b.seconds.iter().zip(&first))
             .map(|(s, f)| (s / b.n) / (f / first_n))
             .collect();
+        let best = fastest(&b.seconds) / b.n;
         println!(
-            "{},{},{:.1},{sums:.3},{:.3}",
+            "{},{},{:.1},{sums:.3},{:.3},{:.1},{:.3}",
             b.area,
             b.n,
             mean * 1e9,
-            median(&mut per_round)
+            median(&mut per_round),
+            best * 1e9,
+            best / first_fastest
         );
         let phases: Vec<String> = (b.phases.iter())
             .filter(|(_, s)| *s > 0.0)
