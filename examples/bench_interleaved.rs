@@ -12,31 +12,41 @@
 //! ratio to the first bed's, as the ratio of the sums and as the median of the rounds' ratios;
 //! each bed's fastest timed step and its ratio to the first bed's fastest (the least
 //! disturbed figures: other tenants only ever slow a step down); and, on standard error, each
-//! bed's timed steps by phase of the step.
+//! bed's timed steps by phase of the step and its listed and touching pairs a particle.
+//!
+//! With `--stream B`, each bed also has a pure memory stream of `B` bytes a particle (a STREAM
+//! triad, `common/stream_pass.rs`), timed after the bed's step in every round and reported in
+//! a second table the same way: the machine's own ratio between the sizes for a pass with no
+//! arithmetic, in the same minutes as the steps.
 //!
 //! `cargo run --release --example bench_interleaved -- [AREA...] [--rounds R] [--threads T]
-//! [--warm W] [--beds DIR]` (defaults: areas 1 and 100, 60 rounds, 3 untimed steps, one
-//! thread). The beds are packed as
+//! [--warm W] [--beds DIR] [--stream B]` (defaults: areas 1 and 100, 60 rounds, 3 untimed
+//! steps, one thread, no stream). The beds are packed as
 //! `bench_scaling` packs them, or, with `--beds DIR`, loaded (`FromFile`) from the
 //! `DIR/area-AREA/bed.csv` that `bench_scaling AREA --save-bed DIR` wrote.
 
 use std::time::Instant;
 
-use grist::dem::ContactConfig;
+use grist::dem::{ContactConfig, ContactState, contact};
 
 #[path = "common/args.rs"]
 mod args;
 #[path = "common/bench_bed.rs"]
 mod bench_bed;
+#[path = "common/stream_pass.rs"]
+mod stream_pass;
+
+use stream_pass::StreamPass;
 
 /// One bed: its area, its simulation, its particle count, its timed steps' seconds and their
-/// sum by phase of the step.
+/// sum by phase of the step, and its memory stream when one is asked for.
 struct Bed {
     area: f64,
     sim: grist::Simulation,
     n: f64,
     seconds: Vec<f64>,
     phases: Vec<(String, f64)>,
+    stream: Option<StreamPass>,
 }
 
 impl Bed {
@@ -64,8 +74,9 @@ impl Bed {
 }
 
 /// The bed of `area`, packed, or loaded from `beds/area-AREA` when `beds` is given, and
-/// stepped once (its set-up step).
-fn bed(area: f64, threads: usize, beds: Option<&str>) -> anyhow::Result<Bed> {
+/// stepped once (its set-up step); with a stream of `stream_bytes` a particle when that is
+/// positive.
+fn bed(area: f64, threads: usize, beds: Option<&str>, stream_bytes: f64) -> anyhow::Result<Bed> {
     let mut sim = match beds {
         Some(dir) => {
             let dir = std::path::Path::new(dir).join(format!("area-{area}"));
@@ -74,13 +85,15 @@ fn bed(area: f64, threads: usize, beds: Option<&str>) -> anyhow::Result<Bed> {
         None => bench_bed::build_wide_with(threads, area, false, ContactConfig::default())?,
     };
     sim.run(1)?;
-    let n = sim.particle_count() as f64;
+    let n = sim.particle_count();
+    let stream = (stream_bytes > 0.0).then(|| StreamPass::for_bed(n, stream_bytes));
     Ok(Bed {
         area,
         sim,
-        n,
+        n: n as f64,
         seconds: Vec::new(),
         phases: Vec::new(),
+        stream,
     })
 }
 
@@ -96,55 +109,75 @@ fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
+/// One row of a table: the area, the particle count, the mean seconds a particle of
+/// `seconds` (one entry a round, over `n` particles), its ratio to `first`'s (the first bed's,
+/// over `first_n`) as the ratio of the sums and as the median of the rounds' ratios, the
+/// fastest entry a particle and its ratio to the first's fastest. Times in ns.
+fn row(area: f64, n: f64, seconds: &[f64], first_n: f64, first: &[f64]) -> String {
+    let per = |v: &[f64], n: f64| v.iter().sum::<f64>() / (n * v.len() as f64);
+    let mut per_round: Vec<f64> = (seconds.iter().zip(first))
+        .map(|(s, f)| (s / n) / (f / first_n))
+        .collect();
+    let best = fastest(seconds) / n;
+    format!(
+        "{area},{n},{:.1},{:.3},{:.3},{:.1},{:.3}",
+        per(seconds, n) * 1e9,
+        per(seconds, n) / per(first, first_n),
+        median(&mut per_round),
+        best * 1e9,
+        best / (fastest(first) / first_n)
+    )
+}
+
 fn main() -> anyhow::Result<()> {
     let rounds = args::named("--rounds", 60) as usize;
     let warm = args::named("--warm", 3);
     let threads = args::named("--threads", 1) as usize;
+    let stream_bytes = args::named("--stream", 0) as f64;
     let beds_dir = args::text("--beds");
     let areas = args::leading_numbers(&[1.0, 100.0]);
     let mut beds = Vec::new();
     for &area in &areas {
-        beds.push(bed(area, threads, beds_dir.as_deref())?);
+        beds.push(bed(area, threads, beds_dir.as_deref(), stream_bytes)?);
     }
     for _ in 0..rounds {
         for b in &mut beds {
             b.sim.run(warm)?;
             b.timed_step()?;
+            if let Some(stream) = &mut b.stream {
+                stream.timed_pass();
+            }
         }
     }
-    println!(
-        "area,particles,ns_per_particle_step,ratio_of_sums,median_ratio_of_rounds,\
-         fastest_ns_per_particle_step,ratio_of_fastest"
-    );
-    let (first_n, first) = (beds[0].n, beds[0].seconds.clone());
-    let first_sum: f64 = first.iter().sum();
-    let first_fastest = fastest(&first) / first_n;
+    const COLUMNS: &str = "ratio_of_sums,median_ratio_of_rounds,fastest_ns_per_particle_step,\
+                           ratio_of_fastest";
+    println!("area,particles,ns_per_particle_step,{COLUMNS}");
+    let (first_n, first) = (beds[0].n, &beds[0].seconds);
     for b in &beds {
-        let sum: f64 = b.seconds.iter().sum();
-        let mean = sum / (b.n * rounds as f64);
-        let sums = (sum / b.n) / (first_sum / first_n);
-        let mut per_round: Vec<f64> = (b.seconds.iter().zip(&first))
-            .map(|(s, f)| (s / b.n) / (f / first_n))
-            .collect();
-        let best = fastest(&b.seconds) / b.n;
-        println!(
-            "{},{},{:.1},{sums:.3},{:.3},{:.1},{:.3}",
-            b.area,
-            b.n,
-            mean * 1e9,
-            median(&mut per_round),
-            best * 1e9,
-            best / first_fastest
-        );
+        println!("{}", row(b.area, b.n, &b.seconds, first_n, first));
         let phases: Vec<String> = (b.phases.iter())
             .filter(|(_, s)| *s > 0.0)
             .map(|(p, s)| format!("{p} {:.1}", s / (b.n * rounds as f64) * 1e9))
             .collect();
+        let world = b.sim.world();
+        let listed = world.resource::<ContactState>().listed_pairs() as f64 / b.n;
+        let touching = contact::pairs_in_contact(world).len() as f64 / b.n;
         eprintln!(
-            "area {}, timed steps, ns a particle-step by phase: {}",
+            "area {}, timed steps, ns a particle-step by phase: {}; at the end {listed:.2} \
+             listed and {touching:.2} touching pairs a particle",
             b.area,
             phases.join(", ")
         );
+    }
+    if let Some(first) = &beds[0].stream {
+        println!("stream of {stream_bytes} bytes a particle:");
+        println!("area,particles,ns_per_particle,{COLUMNS}");
+        for (b, stream) in beds.iter().filter_map(|b| Some((b, b.stream.as_ref()?))) {
+            println!(
+                "{}",
+                row(b.area, b.n, &stream.seconds, first_n, &first.seconds)
+            );
+        }
     }
     Ok(())
 }
