@@ -98,7 +98,7 @@ impl SaveState for DemState {
         particles.sort_unstable_by_key(|p| p.0);
         Ok(DemSaved {
             particles,
-            contacts: world.get_resource::<ContactState>().cloned(),
+            contacts: (world.get_resource::<ContactState>()).map(ContactState::with_forces_written),
             walls: world.resource::<Walls>().clone(),
             poured: world.resource::<Insertions>().poured.clone(),
             next_id: world.resource::<NextParticleId>().0,

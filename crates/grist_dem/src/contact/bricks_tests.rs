@@ -64,7 +64,7 @@ fn forces(
         threads,
     );
     (0..state.len())
-        .map(|s| (state.ids[s], state.f[s], state.t[s]))
+        .map(|s| (state.ids[s], state.force_of(s).0, state.force_of(s).1))
         .collect()
 }
 
@@ -245,8 +245,9 @@ fn stepped(
                 }
                 let k = beads.binary_search_by_key(&state.ids[s], |b| b.id).unwrap();
                 let g = &mut next[k];
-                g.v += state.f[s] / g.m * dt;
-                g.w += state.t[s] / (0.4 * g.m * g.r * g.r) * dt;
+                let (f, t) = state.force_of(s);
+                g.v += f / g.m * dt;
+                g.w += t / (0.4 * g.m * g.r * g.r) * dt;
                 g.x = domain.wrap(g.x + g.v * dt);
             }
         }

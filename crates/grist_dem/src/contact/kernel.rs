@@ -230,6 +230,8 @@ struct SlotChunk<'a> {
     crossed: Crossed<'a>,
     f: &'a mut [DVec3],
     t: &'a mut [DVec3],
+    /// Whether each slot's sums were stored (`ContactState::pushed`).
+    pushed: &'a mut [bool],
     /// Virials (empty unless computed).
     w: &'a mut [Sym6],
     shear: &'a mut [DVec3],
@@ -241,7 +243,8 @@ struct SlotChunk<'a> {
     cross_base: usize,
 }
 
-/// Computes every contact force and torque into `state.f` and `state.t`, and with `VIRIAL`
+/// Computes every contact force and torque into `state.f` and `state.t` (each slot's marked
+/// in `state.pushed`), and with `VIRIAL`
 /// the contact virial of every slot into `state.virial`, in the same order as the forces (so
 /// its bits do not depend on the thread count either).
 pub(crate) fn compute_forces<const VIRIAL: bool>(
@@ -286,9 +289,11 @@ pub(crate) fn compute_forces<const VIRIAL: bool>(
         state.virial.resize(n, [0.0; 6]);
     }
     state.mesh_loads.resize(n * shared.meshes, [DVec3::ZERO; 2]);
+    state.pushed.resize(n, false);
     let slots = Slots {
         f: &mut state.f,
         t: &mut state.t,
+        pushed: &mut state.pushed,
         virial: &mut state.virial,
         shear: &mut state.shear,
         wall_shear: &mut state.wall_shear,
@@ -372,6 +377,7 @@ fn cross_pairs(plan: &mut ChunkPlan, shear: &mut [DVec3], shared: &Shared, threa
 struct Slots<'a> {
     f: &'a mut [DVec3],
     t: &'a mut [DVec3],
+    pushed: &'a mut [bool],
     /// Empty unless `VIRIAL`.
     virial: &'a mut [Sym6],
     shear: &'a mut [DVec3],
@@ -391,16 +397,18 @@ fn slot_chunks<'a, const VIRIAL: bool>(
     let Slots {
         f,
         t,
+        pushed,
         virial,
         shear,
         wall_shear,
         mesh_loads,
     } = slots;
-    let mut rest = (f, t, virial, shear, wall_shear, mesh_loads);
+    let mut rest = (f, t, pushed, virial, shear, wall_shear, mesh_loads);
     plan.ranges.iter().enumerate().map(move |(c, &(a, b))| {
-        let (f, t, w, sh, ws, ml) = std::mem::take(&mut rest);
+        let (f, t, p, w, sh, ws, ml) = std::mem::take(&mut rest);
         let (f0, f1) = f.split_at_mut(b - a);
         let (t0, t1) = t.split_at_mut(b - a);
+        let (q0, q1) = p.split_at_mut(b - a);
         let (v0, v1) = if VIRIAL {
             w.split_at_mut(b - a)
         } else {
@@ -414,13 +422,14 @@ fn slot_chunks<'a, const VIRIAL: bool>(
             plan.cross_start[c] as usize,
             plan.cross_start[c + 1] as usize,
         );
-        rest = (f1, t1, v1, s1, w1, m1);
+        rest = (f1, t1, q1, v1, s1, w1, m1);
         SlotChunk {
             start: a,
             ready: 0,
             crossed,
             f: f0,
             t: t0,
+            pushed: q0,
             w: v0,
             shear: s0,
             wall_shear: w0,

@@ -366,8 +366,14 @@ pub fn compute_contacts(
     state.virial_step = virial.then_some(clock.step);
     let state = &*state;
     let apply = |(slot, mut f, mut t): (&ContactSlot, Mut<Force>, Mut<Torque>)| {
-        let (f, t) = (unmarked(&mut f), unmarked(&mut t));
-        if let (Some(df), Some(dt)) = (state.f.get(slot.0 as usize), state.t.get(slot.0 as usize)) {
+        let s = slot.0 as usize;
+        // A particle whose contact force is +0 in every bit is left untouched: adding +0
+        // changes no value but -0, which no sum from the drift's +0 reaches.
+        if state.pushed.get(s) == Some(&false) {
+            return;
+        }
+        if let (Some(df), Some(dt)) = (state.f.get(s), state.t.get(s)) {
+            let (f, t) = (unmarked(&mut f), unmarked(&mut t));
             f.0 += *df;
             t.0 += *dt;
         }
@@ -382,6 +388,7 @@ pub fn compute_contacts(
     } else {
         for (k, item) in particles.iter_mut().enumerate() {
             if let Some(&a) = state.visit.get(k + AHEAD)
+                && state.pushed.get(a as usize) != Some(&false)
                 && let (Some(f), Some(t)) = (state.f.get(a as usize), state.t.get(a as usize))
             {
                 prefetch(f);

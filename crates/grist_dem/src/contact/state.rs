@@ -48,8 +48,18 @@ pub struct ContactState {
     pub(crate) entities: Vec<bevy_ecs::entity::Entity>,
     /// Particle copies, one cache-friendly record per slot.
     pub(crate) bodies: Vec<Body>,
+    /// Contact force (N) and torque (N·m) of each slot, where [`Self::pushed`] holds; read
+    /// them through [`Self::force_of`].
     pub(crate) f: Vec<DVec3>,
     pub(crate) t: Vec<DVec3>,
+    /// Whether the last force phase left each slot a contact force or torque other than +0 in
+    /// every bit. Where it did not, the kernel wrote neither `f` nor `t` (what they hold is
+    /// stale) and the force scatter skips the particle: a slot that touches nothing costs no
+    /// force traffic (~240 bytes a particle-step: the dense force and torque written and read
+    /// back, the entity's read and written). Empty (a state read from a file): every slot's
+    /// `f` and `t` hold. Not saved: [`Self::with_forces_written`] writes the zeros first.
+    #[serde(skip)]
+    pub(crate) pushed: Vec<bool>,
     /// Positions at the last build, for the half-skin displacement test.
     pub(crate) x_build: Vec<DVec3>,
     pub(crate) first: Vec<u32>,
@@ -164,6 +174,26 @@ impl ContactState {
             return Err("a wall history per (slot, wall) is missing".into());
         }
         Ok(())
+    }
+
+    /// The contact force (N) and torque (N·m) of slot `s` from the last force phase.
+    pub fn force_of(&self, s: usize) -> (DVec3, DVec3) {
+        if self.pushed.get(s) == Some(&false) {
+            (DVec3::ZERO, DVec3::ZERO)
+        } else {
+            (self.f[s], self.t[s])
+        }
+    }
+
+    /// A copy whose `f` and `t` hold every slot's force and torque (zero where the last force
+    /// phase wrote none), as a restart file stores them.
+    pub(crate) fn with_forces_written(&self) -> Self {
+        let mut c = self.clone();
+        for (s, _) in (self.pushed.iter().enumerate()).filter(|(_, p)| !**p) {
+            (c.f[s], c.t[s]) = (DVec3::ZERO, DVec3::ZERO);
+        }
+        c.pushed.clear();
+        c
     }
 
     /// Whether slot `s` is a ghost (a copy of another process's particle in a decomposed

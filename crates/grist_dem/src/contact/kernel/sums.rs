@@ -91,7 +91,8 @@ impl SlotChunk<'_> {
         sum.add::<VIRIAL>(o, w_i);
     }
 
-    /// Adds the slot's walls to `sum` and stores it.
+    /// Adds the slot's walls to `sum` and stores it, unless it is +0 in every bit
+    /// (`ContactState::pushed`).
     #[inline(always)]
     pub(super) fn finish_slot<const VIRIAL: bool>(
         &mut self,
@@ -110,8 +111,17 @@ impl SlotChunk<'_> {
                 &mut self.mesh_loads[li * nm..(li + 1) * nm],
             );
         }
-        self.f[li] = sum.f;
-        self.t[li] = sum.t;
+        // A slot that touched nothing has +0 sums (they start at +0 and nothing was added):
+        // they are not stored, so that its force's lines are neither read for ownership nor
+        // written back, and the scatter skips it. Adding +0 changes no sum that starts at +0.
+        let (f, t) = (sum.f, sum.t);
+        let bits = f.x.to_bits() | f.y.to_bits() | f.z.to_bits();
+        let pushed = (bits | t.x.to_bits() | t.y.to_bits() | t.z.to_bits()) != 0;
+        self.pushed[li] = pushed;
+        if pushed {
+            self.f[li] = sum.f;
+            self.t[li] = sum.t;
+        }
         if VIRIAL {
             self.w[li] = sum.w;
         }

@@ -43,13 +43,14 @@ fn pair_forces_sum_to_zero() {
     let (mut state, domain) = bed(false);
     let model = ContactModel::HertzMindlin;
     compute_forces::<false>(&mut state, &domain, &m, &[], model, 1e-6, Threads(1));
-    let touching = state.f.iter().filter(|f| **f != DVec3::ZERO).count();
+    let f: Vec<DVec3> = (0..state.len()).map(|s| state.force_of(s).0).collect();
+    let touching = f.iter().filter(|f| **f != DVec3::ZERO).count();
     assert!(
         touching > 100,
         "{touching} particles touch: too few to test"
     );
-    let scale = state.f.iter().map(|f| f.length()).fold(0.0, f64::max);
-    let sum: DVec3 = state.f.iter().sum();
+    let scale = f.iter().map(|f| f.length()).fold(0.0, f64::max);
+    let sum: DVec3 = f.iter().sum();
     assert!(
         sum.length() < 1e-12 * scale * state.len() as f64,
         "Σf = {sum}"
@@ -82,7 +83,8 @@ fn a_sliding_pair_gets_opposite_forces_and_equal_torques() {
     for _ in 0..5 {
         compute_forces::<false>(&mut state, &domain, &m, &[], model, 1e-7, Threads(1));
     }
-    let (f, t) = (&state.f, &state.t);
+    let ((f0, t0), (f1, t1)) = (state.force_of(0), state.force_of(1));
+    let (f, t) = ([f0, f1], [t0, t1]);
     assert_eq!(f[0], -f[1]);
     assert!(f[0].y != 0.0 && f[0].x != 0.0, "{f:?}");
     assert!(t[0].z != 0.0 && t[0].x == 0.0 && t[0].y == 0.0, "{t:?}");
@@ -107,8 +109,12 @@ fn forces_are_the_same_bits_on_one_and_two_threads() {
             .map(|x| x.to_array().map(f64::to_bits))
             .collect::<Vec<_>>()
     };
-    assert_eq!(bits(&one.f), bits(&two.f));
-    assert_eq!(bits(&one.t), bits(&two.t));
+    let forces = |s: &ContactState| {
+        (0..s.len())
+            .map(|k| [s.force_of(k).0, s.force_of(k).1].map(|x| x.to_array().map(f64::to_bits)))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(forces(&one), forces(&two));
     assert_eq!(bits(&one.shear), bits(&two.shear));
     let virial = |s: &ContactState| {
         s.virial
