@@ -244,9 +244,9 @@ struct SlotChunk<'a> {
 }
 
 /// Computes every contact force and torque into `state.f` and `state.t` (each slot's marked
-/// in `state.pushed`), and with `VIRIAL`
-/// the contact virial of every slot into `state.virial`, in the same order as the forces (so
-/// its bits do not depend on the thread count either).
+/// in `state.pushed`), and with `VIRIAL` the contact virial of every slot into
+/// `state.virial`, in the same order as the forces (so its bits do not depend on the thread
+/// count either).
 pub(crate) fn compute_forces<const VIRIAL: bool>(
     state: &mut ContactState,
     domain: &Domain,
