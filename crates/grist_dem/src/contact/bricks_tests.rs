@@ -64,7 +64,10 @@ fn forces(
         threads,
     );
     (0..state.len())
-        .map(|s| (state.ids[s], state.force_of(s).0, state.force_of(s).1))
+        .map(|s| {
+            let (f, t) = state.force_of(s);
+            (state.ids[s], f, t)
+        })
         .collect()
 }
 

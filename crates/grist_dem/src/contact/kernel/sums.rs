@@ -119,8 +119,8 @@ impl SlotChunk<'_> {
         let pushed = (bits | t.x.to_bits() | t.y.to_bits() | t.z.to_bits()) != 0;
         self.pushed[li] = pushed;
         if pushed {
-            self.f[li] = sum.f;
-            self.t[li] = sum.t;
+            self.f[li] = f;
+            self.t[li] = t;
         }
         if VIRIAL {
             self.w[li] = sum.w;

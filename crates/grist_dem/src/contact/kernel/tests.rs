@@ -111,7 +111,7 @@ fn forces_are_the_same_bits_on_one_and_two_threads() {
     };
     let forces = |s: &ContactState| {
         (0..s.len())
-            .map(|k| [s.force_of(k).0, s.force_of(k).1].map(|x| x.to_array().map(f64::to_bits)))
+            .map(|k| <[DVec3; 2]>::from(s.force_of(k)).map(|x| x.to_array().map(f64::to_bits)))
             .collect::<Vec<_>>()
     };
     assert_eq!(forces(&one), forces(&two));
